@@ -1,0 +1,241 @@
+//! Constrained cross-entropy method (DESIGN §1.7, the paper's Algorithm 1): candidate
+//! evaluation and the bounded, streaming elite set.
+//!
+//! Candidates are generated, evaluated and either kept in an [`EliteSet`] of capacity `E` or
+//! dropped, so the working memory is `O(E·K + P·K)` whatever the number of samples `N`.
+
+use crate::cost::CostWeights;
+use crate::dynamics::Dynamics;
+use crate::geom::Vec2;
+use crate::moments::Moments;
+use crate::risk::{self, RiskModel};
+
+/// Settings of the cross-entropy iterations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CemConfig {
+    /// Iterations `I` per control step (paper: 5).
+    pub iterations: usize,
+    /// Smoothing `α` of `m ← α m + (1 − α) m_elite` and `s ← α s + (1 − α) s_elite`
+    /// (0.8, from the reference code; the paper is silent). `0 ≤ α < 1`.
+    pub smoothing: f32,
+    /// Floor `s_min > 0` of the sampling standard deviation (m/s), so one elite cannot collapse
+    /// the distribution.
+    pub std_min: f32,
+    /// Start each step from the previous plan shifted by one step (its last input repeated)
+    /// instead of zero. The reference code starts from zero.
+    pub warm_start: bool,
+}
+
+impl Default for CemConfig {
+    /// `I = 5`, `α = 0.8`, `s_min = 0.05 m/s`, warm start on.
+    fn default() -> Self {
+        Self { iterations: 5, smoothing: 0.8, std_min: 0.05, warm_start: true }
+    }
+}
+
+/// Rolls out `p[k+1] = f(p[k], u[k])` from `p0`; `positions[k]` receives `p[k+1]`.
+pub fn rollout<D: Dynamics>(plant: &D, p0: Vec2, inputs: &[Vec2], positions: &mut [Vec2]) {
+    let mut p = p0;
+    for (u, out) in inputs.iter().zip(positions.iter_mut()) {
+        p = plant.step(p, *u);
+        *out = p;
+    }
+}
+
+/// The cost of DESIGN §1.6 for inputs `u[0..K]` and the positions `p[1..=K]` they produce:
+/// `J = Σ_{k=0}^{K−1} γ^k [q|p_k − g|² + r|u_k|²] + q_K|p_K − g|²` (summed in `k` order).
+pub fn trajectory_cost(
+    w: &CostWeights,
+    p0: Vec2,
+    goal: Vec2,
+    inputs: &[Vec2],
+    positions: &[Vec2],
+) -> f32 {
+    let mut j = 0.0f32;
+    let mut g = 1.0f32;
+    let mut p = p0;
+    for (u, next) in inputs.iter().zip(positions.iter()) {
+        j += g * w.stage(p, *u, goal);
+        g *= w.discount;
+        p = *next;
+    }
+    j + w.terminal(p, goal)
+}
+
+/// Risk of a whole plan: the largest constraint value over steps and pedestrians, and the risk
+/// score `Σ_{k=1}^{K} γ^k max_i DR-CVaR_i^k` (paper eq. 11). A step without pedestrians counts
+/// as `−1` (the value of a pedestrian with zero covariance).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RiskSummary {
+    /// `max_{i,k}` of the constraint value; the plan is feasible iff this is `≤ 0`.
+    pub max_risk: f32,
+    /// The discounted risk score the CEM ranks infeasible candidates by.
+    pub score: f32,
+}
+
+/// Common parameters of the risk evaluation of one control step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RiskContext {
+    /// The risk model.
+    pub model: RiskModel,
+    /// Collision radius `r_c` (m).
+    pub collision_radius: f32,
+    /// Per-pair level (ε after the allocation of DESIGN §1.5).
+    pub epsilon: f32,
+    /// Discount `γ` of the risk score.
+    pub discount: f32,
+}
+
+/// Full risk evaluation of positions `p[1..=K]` against `predictions[i][k]` (pedestrian `i` at
+/// `p[k+1]`), see [`RiskSummary`] and [`risk::evaluate`].
+pub fn risk_summary<const K: usize>(
+    ctx: &RiskContext,
+    positions: &[Vec2; K],
+    predictions: &[[Moments; K]],
+) -> RiskSummary {
+    let mut max_risk = -1.0f32;
+    let mut score = 0.0f32;
+    let mut g = 1.0f32;
+    for (k, p) in positions.iter().enumerate() {
+        g *= ctx.discount;
+        let mut step_max = -1.0f32;
+        for ped in predictions {
+            let v = risk::evaluate(ctx.model, *p, &ped[k], ctx.collision_radius, ctx.epsilon).value;
+            step_max = libm::fmaxf(step_max, v);
+        }
+        max_risk = libm::fmaxf(max_risk, step_max);
+        score += g * step_max;
+    }
+    RiskSummary { max_risk, score }
+}
+
+/// Feasibility only (`max_risk ≤ 0`), with early exit and the conservative distance shortcut of
+/// [`risk::safe_distance_squared`] (`safe_r2[i][k]`); gives the same answer as
+/// [`risk_summary`]`.max_risk <= 0`, faster.
+pub fn is_feasible<const K: usize>(
+    ctx: &RiskContext,
+    positions: &[Vec2; K],
+    predictions: &[[Moments; K]],
+    safe_r2: &[[f32; K]],
+) -> bool {
+    for (k, p) in positions.iter().enumerate() {
+        for (ped, safe) in predictions.iter().zip(safe_r2.iter()) {
+            let m = &ped[k];
+            if (*p - m.mean).norm_squared() >= safe[k] {
+                continue;
+            }
+            let v = risk::evaluate(ctx.model, *p, m, ctx.collision_radius, ctx.epsilon).value;
+            if !(v <= 0.0) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// The best `E` candidates seen so far by a key (lower is better), in fixed storage.
+///
+/// Ties are broken by the candidate's index (earlier wins), so the contents depend only on the
+/// sequence of offers. Offering is `O(E)` in the worst case; there is no allocation.
+#[derive(Clone, Debug)]
+pub struct EliteSet<const E: usize, const K: usize> {
+    len: usize,
+    keys: [f32; E],
+    index: [u32; E],
+    inputs: [[Vec2; K]; E],
+    worst: usize,
+}
+
+impl<const E: usize, const K: usize> Default for EliteSet<E, K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const E: usize, const K: usize> EliteSet<E, K> {
+    /// An empty set.
+    pub const fn new() -> Self {
+        Self {
+            len: 0,
+            keys: [0.0; E],
+            index: [0; E],
+            inputs: [[Vec2::ZERO; K]; E],
+            worst: 0,
+        }
+    }
+
+    /// Empties the set.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.worst = 0;
+    }
+
+    /// Number of elites held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// `true` when no elite is held.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// `true` when `E` elites are held.
+    pub fn is_full(&self) -> bool {
+        self.len >= E
+    }
+
+    fn worse(ka: f32, ia: u32, kb: f32, ib: u32) -> bool {
+        ka > kb || (ka == kb && ia > ib)
+    }
+
+    /// `true` if a candidate with this key would enter the set (NaN counts as `+∞`).
+    pub fn accepts(&self, key: f32) -> bool {
+        let key = if key.is_nan() { f32::INFINITY } else { key };
+        !self.is_full() || (E > 0 && key < self.keys[self.worst])
+    }
+
+    /// Offers candidate `index` with `key`; it is kept if the set is not full or it beats the
+    /// current worst (which is then dropped). Returns whether it was kept.
+    pub fn offer(&mut self, key: f32, index: u32, inputs: &[Vec2; K]) -> bool {
+        let key = if key.is_nan() { f32::INFINITY } else { key };
+        let slot = if self.len < E {
+            self.len += 1;
+            self.len - 1
+        } else if E > 0 && Self::worse(self.keys[self.worst], self.index[self.worst], key, index) {
+            self.worst
+        } else {
+            return false;
+        };
+        self.keys[slot] = key;
+        self.index[slot] = index;
+        self.inputs[slot] = *inputs;
+        let mut w = 0;
+        for s in 1..self.len {
+            if Self::worse(self.keys[s], self.index[s], self.keys[w], self.index[w]) {
+                w = s;
+            }
+        }
+        self.worst = w;
+        true
+    }
+
+    /// The best elite: `(key, inputs)`.
+    pub fn best(&self) -> Option<(f32, &[Vec2; K])> {
+        let mut b: Option<usize> = None;
+        for s in 0..self.len {
+            b = match b {
+                Some(c) if !Self::worse(self.keys[c], self.index[c], self.keys[s], self.index[s]) => {
+                    Some(c)
+                }
+                _ => Some(s),
+            };
+        }
+        b.map(|s| (self.keys[s], &self.inputs[s]))
+    }
+
+    /// The elites' input sequences (in storage order).
+    pub fn inputs(&self) -> &[[Vec2; K]] {
+        &self.inputs[..self.len]
+    }
+}

@@ -1,0 +1,377 @@
+//! The DRCC-MPC controller: one constrained-CEM solve per control step (DESIGN §1.7).
+
+use rand_core::Rng;
+
+use crate::cem::{self, CemConfig, EliteSet, RiskContext};
+use crate::cost::CostWeights;
+use crate::dynamics::{InputBound, SingleIntegrator};
+use crate::error::{InputError, MAX_MAGNITUDE, check_point};
+use crate::geom::Vec2;
+use crate::moments::Predictions;
+use crate::risk::{self, RiskAllocation, RiskModel};
+use crate::rng::Normal;
+
+/// The risk constraint's settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RiskConfig {
+    /// Which bound (DESIGN §1.3/§1.4).
+    pub model: RiskModel,
+    /// What `ε` bounds (DESIGN §1.5).
+    pub allocation: RiskAllocation,
+    /// Risk level `ε ∈ (0, 1)` (paper: 0.05, 0.1, 0.15).
+    pub epsilon: f32,
+    /// Collision radius `r_c` (m), centre to centre (paper: 0.4 m).
+    pub collision_radius: f32,
+}
+
+impl Default for RiskConfig {
+    /// Paper model, per-step allocation, `ε = 0.05`, `r_c = 0.4 m`.
+    fn default() -> Self {
+        Self {
+            model: RiskModel::Paper,
+            allocation: RiskAllocation::PerStep,
+            epsilon: 0.05,
+            collision_radius: 0.4,
+        }
+    }
+}
+
+/// Everything that configures a [`Controller`].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ControllerConfig {
+    /// The plant (paper: single integrator, `Δt = 0.1 s`, `|u| ≤ 2 m/s`).
+    pub plant: SingleIntegrator,
+    /// Cost weights (paper: `Q = Q_K = 0.5 I`, `R = 0.05 I`, `γ = 0.99`).
+    pub cost: CostWeights,
+    /// Risk constraint.
+    pub risk: RiskConfig,
+    /// CEM settings.
+    pub cem: CemConfig,
+}
+
+impl ControllerConfig {
+    /// Checks every field; the error names the first one out of range.
+    pub fn validate(&self) -> Result<(), InputError> {
+        let bad = |field| Err(InputError::InvalidConfig { field });
+        let ok_pos = |v: f32| v.is_finite() && v > 0.0 && v <= MAX_MAGNITUDE;
+        let ok_nonneg = |v: f32| v.is_finite() && (0.0..=MAX_MAGNITUDE).contains(&v);
+        if !ok_pos(self.plant.dt) {
+            return bad("plant.dt");
+        }
+        if !ok_pos(self.plant.bound.u_max()) {
+            return bad("plant.bound");
+        }
+        if !ok_nonneg(self.cost.position) {
+            return bad("cost.position");
+        }
+        if !ok_nonneg(self.cost.terminal) {
+            return bad("cost.terminal");
+        }
+        if !ok_nonneg(self.cost.input) {
+            return bad("cost.input");
+        }
+        if !(self.cost.discount > 0.0 && self.cost.discount <= 1.0) {
+            return bad("cost.discount");
+        }
+        if !(self.risk.epsilon >= 1.0e-6 && self.risk.epsilon < 1.0) {
+            return bad("risk.epsilon");
+        }
+        if !ok_pos(self.risk.collision_radius) {
+            return bad("risk.collision_radius");
+        }
+        if self.cem.iterations == 0 || self.cem.iterations > 1000 {
+            return bad("cem.iterations");
+        }
+        if !(self.cem.smoothing >= 0.0 && self.cem.smoothing < 1.0) {
+            return bad("cem.smoothing");
+        }
+        if !(ok_pos(self.cem.std_min) && self.cem.std_min <= self.plant.bound.u_max()) {
+            return bad("cem.std_min");
+        }
+        Ok(())
+    }
+}
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// The returned plan satisfies the risk constraint at every step and for every pedestrian.
+    Feasible,
+    /// No candidate of any iteration was feasible: the returned plan is the one with the lowest
+    /// risk score (the paper's fallback). The caller decides whether to apply it, stop, or slow
+    /// down.
+    NoFeasibleSample,
+}
+
+/// The result of one control step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan<const K: usize> {
+    /// The control to apply now, `u[0]` (within the input bound).
+    pub control: Vec2,
+    /// The planned inputs `u[0..K]`.
+    pub inputs: [Vec2; K],
+    /// The planned positions `p[1..=K]`.
+    pub positions: [Vec2; K],
+    /// Whether the plan is feasible.
+    pub status: Status,
+    /// Cost `J` of the plan (DESIGN §1.6).
+    pub cost: f32,
+    /// Largest constraint value of the plan over steps and pedestrians (`≤ 0` iff feasible).
+    pub max_risk: f32,
+    /// Risk score of the plan (paper eq. 11).
+    pub risk_score: f32,
+    /// How many candidates, over all iterations, were feasible when checked. Candidates that
+    /// could not enter a full feasible elite set on cost are not checked.
+    pub feasible_candidates: u32,
+}
+
+impl<const K: usize> Plan<K> {
+    const EMPTY: Self = Self {
+        control: Vec2::ZERO,
+        inputs: [Vec2::ZERO; K],
+        positions: [Vec2::ZERO; K],
+        status: Status::NoFeasibleSample,
+        cost: 0.0,
+        max_risk: 0.0,
+        risk_score: 0.0,
+        feasible_candidates: 0,
+    };
+}
+
+/// DRCC-MPC with horizon `K`, `N` samples per iteration, `E` elites and up to `P` pedestrians.
+///
+/// All storage is inline and fixed: `size_of::<Controller<K, N, E, P>>()` grows with
+/// `E·K + P·K` and not with `N`. A step never allocates and never panics.
+#[derive(Clone, Debug)]
+pub struct Controller<const K: usize, const N: usize, const E: usize, const P: usize> {
+    config: ControllerConfig,
+    normal: Normal,
+    mean: [Vec2; K],
+    std: [Vec2; K],
+    elites: EliteSet<E, K>,
+    safe_r2: [[f32; K]; P],
+    candidate: [Vec2; K],
+    positions: [Vec2; K],
+    plan: Plan<K>,
+    has_plan: bool,
+}
+
+/// The configuration of the paper: horizon 40 (4 s), 400 samples, 40 elites, up to 16
+/// pedestrians.
+pub type PaperController = Controller<40, 400, 40, 16>;
+
+/// Predictions sized for [`PaperController`].
+pub type PaperPredictions = Predictions<16, 40>;
+
+impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<K, N, E, P> {
+    /// A controller with a validated configuration. `K`, `N` and `E` must be at least 1 and
+    /// `N`, `E` fit in `u32`.
+    pub fn new(config: ControllerConfig) -> Result<Self, InputError> {
+        config.validate()?;
+        if K == 0 {
+            return Err(InputError::InvalidConfig { field: "K" });
+        }
+        if N == 0 || N > u32::MAX as usize {
+            return Err(InputError::InvalidConfig { field: "N" });
+        }
+        if E == 0 {
+            return Err(InputError::InvalidConfig { field: "E" });
+        }
+        Ok(Self {
+            config,
+            normal: Normal::new(),
+            mean: [Vec2::ZERO; K],
+            std: [Vec2::ZERO; K],
+            elites: EliteSet::new(),
+            safe_r2: [[0.0; K]; P],
+            candidate: [Vec2::ZERO; K],
+            positions: [Vec2::ZERO; K],
+            plan: Plan::EMPTY,
+            has_plan: false,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// Forgets the previous plan, so the next step starts from zero (a new episode).
+    pub fn reset(&mut self) {
+        self.has_plan = false;
+    }
+
+    /// The last plan, if a step has run since construction or [`Self::reset`].
+    pub fn last_plan(&self) -> Option<&Plan<K>> {
+        if self.has_plan { Some(&self.plan) } else { None }
+    }
+
+    /// The risk context of a step with `pedestrians` present.
+    pub fn risk_context(&self, pedestrians: usize) -> RiskContext {
+        let r = &self.config.risk;
+        RiskContext {
+            model: r.model,
+            collision_radius: r.collision_radius,
+            epsilon: r.allocation.per_pair_epsilon(r.epsilon, pedestrians, K),
+            discount: self.config.cost.discount,
+        }
+    }
+
+    /// One control step: plans from robot position `robot` towards `goal` against the
+    /// pedestrians' moments on the controller grid, drawing all randomness from `rng`.
+    ///
+    /// Algorithm (DESIGN §1.7): for `I` iterations draw `N` input sequences
+    /// `u = bound(m + s ⊙ ξ)`, `ξ ~ N(0, I)` (candidate 0 is `bound(m)` itself), roll out, and
+    /// keep the `E` lowest-cost feasible candidates, or — while none is feasible — the `E`
+    /// lowest risk scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, α s + (1−α)
+    /// s_elite)`. The returned plan is the best over all iterations: the lowest-cost feasible
+    /// candidate, else the lowest risk score ([`Status::NoFeasibleSample`]).
+    ///
+    /// Errors: non-finite or out-of-range `robot` or `goal`. The same inputs, state and
+    /// generator state give bit-identical outputs on every target.
+    pub fn step<G: Rng + ?Sized>(
+        &mut self,
+        robot: Vec2,
+        goal: Vec2,
+        predictions: &Predictions<P, K>,
+        rng: &mut G,
+    ) -> Result<&Plan<K>, InputError> {
+        check_point(robot, "robot")?;
+        check_point(goal, "goal")?;
+        let cfg = self.config;
+        let bound = cfg.plant.bound;
+        let u_max = bound.u_max();
+        let ctx = self.risk_context(predictions.len());
+        let peds = predictions.steps();
+
+        for (safe, ped) in self.safe_r2.iter_mut().zip(peds.iter()) {
+            for (s, m) in safe.iter_mut().zip(ped.iter()) {
+                *s = risk::safe_distance_squared(ctx.model, m.cov, ctx.collision_radius, ctx.epsilon);
+            }
+        }
+        let npeds = peds.len();
+
+        // Initial sampling distribution.
+        for k in 0..K {
+            self.mean[k] = if cfg.cem.warm_start && self.has_plan {
+                self.plan.inputs[if k + 1 < K { k + 1 } else { K - 1 }]
+            } else {
+                Vec2::ZERO
+            };
+            self.std[k] = Vec2::new(u_max, u_max);
+        }
+
+        let mut best_feasible = false;
+        let mut best_key = f32::INFINITY;
+        let mut have_best = false;
+        let mut feasible_count: u32 = 0;
+        let mut best_inputs = [Vec2::ZERO; K];
+
+        for _ in 0..cfg.cem.iterations {
+            self.elites.clear();
+            let mut feasible_mode = false;
+            for c in 0..N {
+                for k in 0..K {
+                    let m = self.mean[k];
+                    self.candidate[k] = if c == 0 {
+                        bound.apply(m)
+                    } else {
+                        let s = self.std[k];
+                        let xi_x = self.normal.sample(rng);
+                        let xi_y = self.normal.sample(rng);
+                        bound.apply(Vec2::new(m.x + s.x * xi_x, m.y + s.y * xi_y))
+                    };
+                }
+                cem::rollout(&cfg.plant, robot, &self.candidate, &mut self.positions);
+                let cost = cem::trajectory_cost(&cfg.cost, robot, goal, &self.candidate, &self.positions);
+                let index = c as u32;
+                if feasible_mode {
+                    if !self.elites.accepts(cost) {
+                        continue;
+                    }
+                    if cem::is_feasible(&ctx, &self.positions, peds, &self.safe_r2[..npeds]) {
+                        feasible_count = feasible_count.saturating_add(1);
+                        self.elites.offer(cost, index, &self.candidate);
+                    }
+                } else {
+                    let summary = cem::risk_summary(&ctx, &self.positions, peds);
+                    if summary.max_risk <= 0.0 {
+                        feasible_count = feasible_count.saturating_add(1);
+                        feasible_mode = true;
+                        self.elites.clear();
+                        self.elites.offer(cost, index, &self.candidate);
+                    } else {
+                        self.elites.offer(summary.score, index, &self.candidate);
+                    }
+                }
+            }
+
+            if let Some((key, inputs)) = self.elites.best() {
+                let better = match (feasible_mode, best_feasible) {
+                    (true, false) => true,
+                    (false, true) => false,
+                    _ => !have_best || key < best_key,
+                };
+                if better {
+                    best_feasible = feasible_mode;
+                    best_key = key;
+                    best_inputs = *inputs;
+                    have_best = true;
+                }
+            }
+            self.refit(cfg.cem, bound);
+        }
+
+        // Evaluate the chosen plan fully, for the figures the caller logs.
+        cem::rollout(&cfg.plant, robot, &best_inputs, &mut self.positions);
+        let summary = cem::risk_summary(&ctx, &self.positions, peds);
+        self.plan = Plan {
+            control: best_inputs[0],
+            inputs: best_inputs,
+            positions: self.positions,
+            status: if best_feasible { Status::Feasible } else { Status::NoFeasibleSample },
+            cost: cem::trajectory_cost(&cfg.cost, robot, goal, &best_inputs, &self.positions),
+            max_risk: summary.max_risk,
+            risk_score: summary.score,
+            feasible_candidates: feasible_count,
+        };
+        self.has_plan = true;
+        Ok(&self.plan)
+    }
+
+    /// Refits the sampling distribution to the elites (DESIGN §1.7 step 4).
+    fn refit(&mut self, cem_cfg: CemConfig, bound: InputBound) {
+        let elites = self.elites.inputs();
+        let n = elites.len();
+        if n == 0 {
+            return;
+        }
+        let a = cem_cfg.smoothing;
+        let inv_n = 1.0 / n as f32;
+        for k in 0..K {
+            let mut sum = Vec2::ZERO;
+            for e in elites {
+                sum += e[k];
+            }
+            let me = sum * inv_n;
+            let (mut vx, mut vy) = (0.0f32, 0.0f32);
+            if n > 1 {
+                for e in elites {
+                    let d = e[k] - me;
+                    vx += d.x * d.x;
+                    vy += d.y * d.y;
+                }
+                let inv = 1.0 / (n - 1) as f32;
+                vx *= inv;
+                vy *= inv;
+            }
+            let m = self.mean[k];
+            self.mean[k] = bound.apply(Vec2::new(a * m.x + (1.0 - a) * me.x, a * m.y + (1.0 - a) * me.y));
+            let s = self.std[k];
+            self.std[k] = Vec2::new(
+                libm::fmaxf(cem_cfg.std_min, a * s.x + (1.0 - a) * libm::sqrtf(vx)),
+                libm::fmaxf(cem_cfg.std_min, a * s.y + (1.0 - a) * libm::sqrtf(vy)),
+            );
+        }
+    }
+}

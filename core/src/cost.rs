@@ -1,0 +1,42 @@
+//! The quadratic tracking cost (DESIGN §1.6).
+//!
+//! ```text
+//! J = Σ_{k=0}^{K−1} γ^k [ (p_k − g)ᵀQ(p_k − g) + u_kᵀ R u_k ] + (p_K − g)ᵀ Q_K (p_K − g)
+//! ```
+//! with isotropic weights `Q = q I`, `Q_K = q_K I`, `R = r I`; the paper's values are
+//! `q = q_K = 0.5`, `r = 0.05`, `γ = 0.99`. (The paper prints `x_Kᵀ Q_K x_K`; the goal offset is
+//! meant. The reference code uses `γ = 0.9` and no terminal term.)
+
+use crate::geom::Vec2;
+
+/// Weights of the quadratic cost.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostWeights {
+    /// Position weight `q` of `Q = q I` (1/m²·s⁰).
+    pub position: f32,
+    /// Terminal position weight `q_K` of `Q_K = q_K I`.
+    pub terminal: f32,
+    /// Input weight `r` of `R = r I`.
+    pub input: f32,
+    /// Discount `γ ∈ (0, 1]`, also used by the risk score of the CEM (paper eq. 11).
+    pub discount: f32,
+}
+
+impl Default for CostWeights {
+    /// The paper's weights: `Q = Q_K = 0.5 I`, `R = 0.05 I`, `γ = 0.99`.
+    fn default() -> Self {
+        Self { position: 0.5, terminal: 0.5, input: 0.05, discount: 0.99 }
+    }
+}
+
+impl CostWeights {
+    /// Stage cost `q|p − g|² + r|u|²` (undiscounted).
+    pub fn stage(&self, p: Vec2, u: Vec2, goal: Vec2) -> f32 {
+        self.position * (p - goal).norm_squared() + self.input * u.norm_squared()
+    }
+
+    /// Terminal cost `q_K |p_K − g|²`.
+    pub fn terminal(&self, p: Vec2, goal: Vec2) -> f32 {
+        self.terminal * (p - goal).norm_squared()
+    }
+}

@@ -1,0 +1,77 @@
+//! Robot dynamics behind a small trait (DESIGN §1.1).
+
+use crate::geom::Vec2;
+
+/// How the control input is bounded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InputBound {
+    /// Euclidean norm bound `|u| ≤ u_max` (the paper's).
+    Norm(f32),
+    /// Per-axis box bound `|u_x|, |u_y| ≤ u_max` (what the reference code does; speed up to
+    /// `√2·u_max`).
+    Box(f32),
+}
+
+impl InputBound {
+    /// The bound's `u_max` (m/s).
+    pub fn u_max(self) -> f32 {
+        match self {
+            Self::Norm(m) | Self::Box(m) => m,
+        }
+    }
+
+    /// Projects `u` onto the admissible set: radial scaling for [`InputBound::Norm`], clamping
+    /// each axis for [`InputBound::Box`]. The result is always finite for finite `u`.
+    pub fn apply(self, u: Vec2) -> Vec2 {
+        match self {
+            Self::Norm(m) => {
+                let n2 = u.norm_squared();
+                if n2 > m * m {
+                    u * (m / libm::sqrtf(n2))
+                } else {
+                    u
+                }
+            }
+            Self::Box(m) => Vec2::new(libm::fmaxf(-m, libm::fminf(m, u.x)), libm::fmaxf(-m, libm::fminf(m, u.y))),
+        }
+    }
+}
+
+/// A discrete-time planar plant whose planning state is the robot position.
+pub trait Dynamics {
+    /// Time step `Δt` (s).
+    fn dt(&self) -> f32;
+    /// The input bound.
+    fn bound(&self) -> InputBound;
+    /// Next position `p[k+1]` from position `p[k]` and an admissible input `u[k]`.
+    fn step(&self, p: Vec2, u: Vec2) -> Vec2;
+}
+
+/// Single integrator `p[k+1] = p[k] + u[k]·Δt`, `u` a velocity (DESIGN §1.1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingleIntegrator {
+    /// Time step `Δt` (s); the paper's is 0.1 s.
+    pub dt: f32,
+    /// Input bound; the paper's is `|u| ≤ 2 m/s`.
+    pub bound: InputBound,
+}
+
+impl Default for SingleIntegrator {
+    /// The paper's plant: `Δt = 0.1 s`, `|u| ≤ 2 m/s`.
+    fn default() -> Self {
+        Self { dt: 0.1, bound: InputBound::Norm(2.0) }
+    }
+}
+
+impl Dynamics for SingleIntegrator {
+    fn dt(&self) -> f32 {
+        self.dt
+    }
+    fn bound(&self) -> InputBound {
+        self.bound
+    }
+    /// `p[k+1] = p[k] + u[k]·Δt`.
+    fn step(&self, p: Vec2, u: Vec2) -> Vec2 {
+        p + u * self.dt
+    }
+}

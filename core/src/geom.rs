@@ -1,0 +1,160 @@
+//! Two-dimensional vectors and symmetric 2×2 matrices.
+//!
+//! The whole problem is planar, so the core carries its own small, `Copy`, `f32` types instead of
+//! a general linear-algebra crate: every formula is a closed form on 2-vectors and 2×2 symmetric
+//! matrices, and writing them out keeps the order of floating-point operations fixed (which is
+//! what makes results bit-identical across targets).
+
+use core::ops::{Add, AddAssign, Mul, Neg, Sub};
+
+/// A point or vector in the plane, in metres (positions) or metres per second (inputs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vec2 {
+    /// First coordinate.
+    pub x: f32,
+    /// Second coordinate.
+    pub y: f32,
+}
+
+impl Vec2 {
+    /// The zero vector.
+    pub const ZERO: Self = Self { x: 0.0, y: 0.0 };
+
+    /// Builds a vector from its coordinates.
+    pub const fn new(x: f32, y: f32) -> Self {
+        Self { x, y }
+    }
+
+    /// Dot product `a·b = a_x b_x + a_y b_y`.
+    pub fn dot(self, other: Self) -> f32 {
+        self.x * other.x + self.y * other.y
+    }
+
+    /// Squared Euclidean norm `|a|²`.
+    pub fn norm_squared(self) -> f32 {
+        self.dot(self)
+    }
+
+    /// Euclidean norm `|a|` (correctly rounded `libm::sqrtf`).
+    pub fn norm(self) -> f32 {
+        libm::sqrtf(self.norm_squared())
+    }
+
+    /// The vector rotated by +90°: `(−a_y, a_x)`.
+    pub fn perp(self) -> Self {
+        Self::new(-self.y, self.x)
+    }
+
+    /// `true` when both coordinates are finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite()
+    }
+
+    /// Largest absolute coordinate, `max(|a_x|, |a_y|)`.
+    pub fn max_abs(self) -> f32 {
+        libm::fmaxf(libm::fabsf(self.x), libm::fabsf(self.y))
+    }
+}
+
+impl Add for Vec2 {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y)
+    }
+}
+
+impl AddAssign for Vec2 {
+    fn add_assign(&mut self, o: Self) {
+        self.x += o.x;
+        self.y += o.y;
+    }
+}
+
+impl Sub for Vec2 {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y)
+    }
+}
+
+impl Neg for Vec2 {
+    type Output = Self;
+    fn neg(self) -> Self {
+        Self::new(-self.x, -self.y)
+    }
+}
+
+impl Mul<f32> for Vec2 {
+    type Output = Self;
+    fn mul(self, s: f32) -> Self {
+        Self::new(self.x * s, self.y * s)
+    }
+}
+
+/// A symmetric 2×2 matrix `[[xx, xy], [xy, yy]]`, used for covariances (m²).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sym2 {
+    /// Entry (1, 1).
+    pub xx: f32,
+    /// Entries (1, 2) and (2, 1).
+    pub xy: f32,
+    /// Entry (2, 2).
+    pub yy: f32,
+}
+
+impl Sym2 {
+    /// The zero matrix.
+    pub const ZERO: Self = Self { xx: 0.0, xy: 0.0, yy: 0.0 };
+
+    /// Builds the matrix `[[xx, xy], [xy, yy]]`.
+    pub const fn new(xx: f32, xy: f32, yy: f32) -> Self {
+        Self { xx, xy, yy }
+    }
+
+    /// `σ² I`.
+    pub const fn isotropic(variance: f32) -> Self {
+        Self::new(variance, 0.0, variance)
+    }
+
+    /// Quadratic form `aᵀ S a = S₁₁a_x² + 2S₁₂a_x a_y + S₂₂a_y²`.
+    pub fn quad(self, a: Vec2) -> f32 {
+        self.xx * a.x * a.x + 2.0 * self.xy * a.x * a.y + self.yy * a.y * a.y
+    }
+
+    /// Trace `S₁₁ + S₂₂`.
+    pub fn trace(self) -> f32 {
+        self.xx + self.yy
+    }
+
+    /// Determinant `S₁₁S₂₂ − S₁₂²`.
+    pub fn det(self) -> f32 {
+        self.xx * self.yy - self.xy * self.xy
+    }
+
+    /// Largest eigenvalue `λ_max = (S₁₁+S₂₂)/2 + sqrt(((S₁₁−S₂₂)/2)² + S₁₂²)`.
+    pub fn max_eigenvalue(self) -> f32 {
+        let h = 0.5 * (self.xx - self.yy);
+        0.5 * (self.xx + self.yy) + libm::sqrtf(h * h + self.xy * self.xy)
+    }
+
+    /// Convex combination `(1 − w)·a + w·b`, entry by entry (PSD is preserved for `w ∈ [0,1]`).
+    pub fn lerp(a: Self, b: Self, w: f32) -> Self {
+        Self::new(
+            a.xx + w * (b.xx - a.xx),
+            a.xy + w * (b.xy - a.xy),
+            a.yy + w * (b.yy - a.yy),
+        )
+    }
+
+    /// `true` when all entries are finite.
+    pub fn is_finite(self) -> bool {
+        self.xx.is_finite() && self.xy.is_finite() && self.yy.is_finite()
+    }
+}
+
+impl Vec2 {
+    /// Linear interpolation `(1 − w)·a + w·b`.
+    pub fn lerp(a: Self, b: Self, w: f32) -> Self {
+        Self::new(a.x + w * (b.x - a.x), a.y + w * (b.y - a.y))
+    }
+}

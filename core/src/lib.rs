@@ -1,0 +1,20 @@
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+#![doc = include_str!("../README.md")]
+
+pub mod cem;
+pub mod controller;
+pub mod cost;
+pub mod dynamics;
+pub mod error;
+pub mod geom;
+pub mod moments;
+pub mod risk;
+pub mod rng;
+
+pub use controller::{Controller, ControllerConfig, PaperController, PaperPredictions, Plan, RiskConfig, Status};
+pub use error::InputError;
+pub use geom::{Sym2, Vec2};
+pub use moments::{Moments, Predictions};
+pub use risk::{RiskAllocation, RiskModel};

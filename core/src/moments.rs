@@ -1,0 +1,252 @@
+//! Forecast moments: sample mean and covariance, covariance hygiene, and interpolation from the
+//! forecaster's grid onto the controller's grid (DESIGN §1.2).
+//!
+//! The forecaster gives `M` samples of each pedestrian's position at `H` future steps of
+//! `Δt_pred` (paper: 30 samples, 10 steps of 0.4 s). The controller needs the mean and covariance
+//! at each of its `K` steps of `Δt` (paper: 40 steps of 0.1 s). [`Predictions`] holds those,
+//! for up to `P` pedestrians, in fixed storage.
+
+use crate::error::{InputError, MAX_MAGNITUDE};
+use crate::geom::{Sym2, Vec2};
+
+/// Mean and covariance of one pedestrian's position at one time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Moments {
+    /// Mean position `μ` (m).
+    pub mean: Vec2,
+    /// Covariance `Σ` (m²), symmetric positive semi-definite.
+    pub cov: Sym2,
+}
+
+/// Relative tolerance of the PSD check: `det(Σ) ≥ −PSD_TOLERANCE·tr(Σ)²` is accepted (rounding in
+/// a sample covariance of nearly collinear samples can make an exactly singular `Σ` slightly
+/// indefinite).
+pub const PSD_TOLERANCE: f32 = 1.0e-5;
+
+/// Sample mean `μ̂ = (1/M) Σ_j x_j` and unbiased sample covariance
+/// `Σ̂ = 1/(M−1) Σ_j (x_j − μ̂)(x_j − μ̂)ᵀ` (DESIGN §1.2).
+///
+/// Accumulates in `f64` (locally, for accuracy on large `M`), rounds once to `f32`.
+/// `M < 2` is [`InputError::TooFewSamples`]; a non-finite or out-of-range sample is
+/// [`InputError::NonFinite`] / [`InputError::OutOfRange`] with field `"forecast.samples"`.
+pub fn sample_moments(samples: &[Vec2]) -> Result<Moments, InputError> {
+    let m = samples.len();
+    if m < 2 {
+        return Err(InputError::TooFewSamples { samples: m });
+    }
+    let (mut sx, mut sy) = (0.0f64, 0.0f64);
+    for s in samples {
+        crate::error::check_point(*s, "forecast.samples")?;
+        sx += f64::from(s.x);
+        sy += f64::from(s.y);
+    }
+    let mf = m as f64;
+    let (mx, my) = (sx / mf, sy / mf);
+    let (mut cxx, mut cxy, mut cyy) = (0.0f64, 0.0f64, 0.0f64);
+    for s in samples {
+        let dx = f64::from(s.x) - mx;
+        let dy = f64::from(s.y) - my;
+        cxx += dx * dx;
+        cxy += dx * dy;
+        cyy += dy * dy;
+    }
+    let n = mf - 1.0;
+    Ok(Moments {
+        mean: Vec2::new(mx as f32, my as f32),
+        cov: Sym2::new((cxx / n) as f32, (cxy / n) as f32, (cyy / n) as f32),
+    })
+}
+
+/// Covariance hygiene (DESIGN §1.2): returns the symmetrized matrix, or an error naming the
+/// pedestrian and step when an entry is non-finite or out of range, a variance is negative, or
+/// `det Σ < −PSD_TOLERANCE·tr(Σ)²`.
+///
+/// `xy` and `yx` are the two off-diagonal entries as given; the result uses their mean.
+pub fn check_covariance(
+    xx: f32,
+    xy: f32,
+    yx: f32,
+    yy: f32,
+    pedestrian: u32,
+    step: usize,
+) -> Result<Sym2, InputError> {
+    let all = [xx, xy, yx, yy];
+    if all.iter().any(|v| !v.is_finite()) {
+        return Err(InputError::NonFiniteForecast { pedestrian, step });
+    }
+    if all.iter().any(|v| libm::fabsf(*v) > MAX_MAGNITUDE) {
+        return Err(InputError::OutOfRange { field: "forecast.cov" });
+    }
+    let s = Sym2::new(xx, 0.5 * (xy + yx), yy);
+    let tr = s.trace();
+    if s.xx < 0.0 || s.yy < 0.0 || s.det() < -PSD_TOLERANCE * tr * tr {
+        return Err(InputError::NotPositiveSemidefinite { pedestrian, step });
+    }
+    Ok(s)
+}
+
+/// Checks one pedestrian's moments: finite, in range, PSD (see [`check_covariance`]).
+pub fn check_moments(m: &Moments, pedestrian: u32, step: usize) -> Result<Moments, InputError> {
+    if !m.mean.is_finite() {
+        return Err(InputError::NonFiniteForecast { pedestrian, step });
+    }
+    if m.mean.max_abs() > MAX_MAGNITUDE {
+        return Err(InputError::OutOfRange { field: "forecast.mean" });
+    }
+    let cov = check_covariance(m.cov.xx, m.cov.xy, m.cov.xy, m.cov.yy, pedestrian, step)?;
+    Ok(Moments { mean: m.mean, cov })
+}
+
+/// Moments at time `τ` after the forecast was made, by linear interpolation in time on the
+/// forecast grid (DESIGN §1.2):
+///
+/// node 0 is `(origin, 0)` at `τ = 0` (the observed position, no uncertainty), node `j ≥ 1` is
+/// `forecast[j−1]` at `τ = j·Δt_pred`; for `τ_j ≤ τ ≤ τ_{j+1}` with `w = (τ − τ_j)/Δt_pred`,
+/// `μ(τ) = (1−w) μ_j + w μ_{j+1}` and `Σ(τ) = (1−w) Σ_j + w Σ_{j+1}` (entry by entry: a convex
+/// combination of PSD matrices is PSD). Past the last node the last step is held; the second
+/// return value is `true` then, so the caller can report a forecast shorter than the horizon.
+pub fn interpolate(origin: Vec2, forecast: &[Moments], dt_pred: f32, tau: f32) -> (Moments, bool) {
+    let start = Moments { mean: origin, cov: Sym2::ZERO };
+    let h = forecast.len();
+    let node = |j: usize| if j == 0 { start } else { forecast.get(j - 1).copied().unwrap_or(start) };
+    let s = if tau > 0.0 { tau / dt_pred } else { 0.0 };
+    if h == 0 || !(s < h as f32) {
+        return (node(h), tau > 0.0 && (h == 0 || s > h as f32));
+    }
+    let j = libm::floorf(s) as usize;
+    let w = s - j as f32;
+    let (a, b) = (node(j), node(j + 1));
+    (
+        Moments { mean: Vec2::lerp(a.mean, b.mean, w), cov: Sym2::lerp(a.cov, b.cov, w) },
+        false,
+    )
+}
+
+/// Moments of up to `P` pedestrians at each of the controller's `K` planning steps, in fixed
+/// storage (`P·K` entries, no allocation).
+///
+/// Entry `[i][k]` is pedestrian `i` at time `(k+1)·Δt` after now, i.e. at the planned robot
+/// position `p[k+1]`. Every entry is validated when pushed, so the controller never sees an
+/// invalid forecast.
+#[derive(Clone, Debug)]
+pub struct Predictions<const P: usize, const K: usize> {
+    len: usize,
+    ids: [u32; P],
+    steps: [[Moments; K]; P],
+    held: usize,
+}
+
+impl<const P: usize, const K: usize> Default for Predictions<P, K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const P: usize, const K: usize> Predictions<P, K> {
+    /// An empty set.
+    pub const fn new() -> Self {
+        Self {
+            len: 0,
+            ids: [0; P],
+            steps: [[Moments { mean: Vec2::ZERO, cov: Sym2::ZERO }; K]; P],
+            held: 0,
+        }
+    }
+
+    /// Removes all pedestrians.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.held = 0;
+    }
+
+    /// Number of pedestrians held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// `true` when no pedestrian is held.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Pedestrian `i`'s identifier and its `K` moments, if `i < len()`.
+    pub fn get(&self, i: usize) -> Option<(u32, &[Moments; K])> {
+        if i < self.len { Some((self.ids[i], &self.steps[i])) } else { None }
+    }
+
+    /// The held moments, one array of `K` steps per pedestrian.
+    pub fn steps(&self) -> &[[Moments; K]] {
+        &self.steps[..self.len]
+    }
+
+    /// How many pushed forecasts ended before the horizon and were held at their last step.
+    pub fn held_forecasts(&self) -> usize {
+        self.held
+    }
+
+    /// Adds a pedestrian whose moments are already on the controller grid (`K` steps).
+    ///
+    /// Errors: [`InputError::CapacityExceeded`] when `P` pedestrians are held, or the first
+    /// invalid entry (see [`check_moments`]); nothing is added on error.
+    pub fn push(&mut self, id: u32, steps: &[Moments; K]) -> Result<(), InputError> {
+        if self.len >= P {
+            return Err(InputError::CapacityExceeded { field: "pedestrians", capacity: P });
+        }
+        let slot = &mut self.steps[self.len];
+        for (k, (dst, src)) in slot.iter_mut().zip(steps.iter()).enumerate() {
+            *dst = check_moments(src, id, k)?;
+        }
+        self.ids[self.len] = id;
+        self.len += 1;
+        Ok(())
+    }
+
+    /// Adds a pedestrian from a forecast on its own grid, interpolated onto the controller grid
+    /// with [`interpolate`]: entry `k` is at `τ = age + (k+1)·dt` after the forecast was made.
+    ///
+    /// `origin` is the position observed when the forecast was made, `forecast[j]` the moments
+    /// at `(j+1)·dt_pred`, `age ≥ 0` the time since the forecast was made. Returns whether the
+    /// forecast had to be held past its end (also counted in [`Self::held_forecasts`]).
+    pub fn push_forecast(
+        &mut self,
+        id: u32,
+        origin: Vec2,
+        forecast: &[Moments],
+        dt_pred: f32,
+        age: f32,
+        dt: f32,
+    ) -> Result<bool, InputError> {
+        if self.len >= P {
+            return Err(InputError::CapacityExceeded { field: "pedestrians", capacity: P });
+        }
+        crate::error::check_point(origin, "forecast.origin")?;
+        if !(dt_pred > 0.0 && dt_pred.is_finite()) {
+            return Err(InputError::InvalidConfig { field: "dt_pred" });
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(InputError::InvalidConfig { field: "dt" });
+        }
+        if !(age >= 0.0 && age.is_finite()) {
+            return Err(InputError::InvalidConfig { field: "age" });
+        }
+        for (j, m) in forecast.iter().enumerate() {
+            check_moments(m, id, j)?;
+        }
+        let mut held = false;
+        let slot = &mut self.steps[self.len];
+        for (k, dst) in slot.iter_mut().enumerate() {
+            let tau = age + (k + 1) as f32 * dt;
+            let (m, h) = interpolate(origin, forecast, dt_pred, tau);
+            held |= h;
+            // Re-symmetrize and re-check: interpolation of valid matrices is valid, but the
+            // check is cheap and keeps the invariant local.
+            *dst = check_moments(&m, id, k)?;
+        }
+        self.ids[self.len] = id;
+        self.len += 1;
+        if held {
+            self.held += 1;
+        }
+        Ok(held)
+    }
+}

@@ -1,0 +1,1 @@
+//! DRCC-MPC on the host: datasets, forecasters, closed-loop simulation and evaluation.

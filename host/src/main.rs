@@ -1,0 +1,2 @@
+//! The `drcc` command-line tool.
+fn main() {}

@@ -1,0 +1,1 @@
+//! Shared helpers of the cross-crate tests: `f64` oracles and scene builders.
