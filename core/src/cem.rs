@@ -15,8 +15,12 @@ use crate::risk::{self, RiskModel};
 pub struct CemConfig {
     /// Iterations `I` per control step (paper: 5).
     pub iterations: usize,
-    /// Smoothing `α` of `m ← α m + (1 − α) m_elite` and `s ← α s + (1 − α) s_elite`
-    /// (0.8, from the reference code; the paper is silent). `0 ≤ α < 1`.
+    /// Smoothing `α` of the mean update `m ← α m + (1 − α) m_elite` (0.8, from the reference
+    /// code; the paper is silent). `0 ≤ α < 1`. The standard deviation is refit to the elites'
+    /// without smoothing, `s ← max(s_min, s_elite)`: the reference also smooths its variance
+    /// with `α`, which keeps `s` above 1 m/s after five iterations and leaves the first input
+    /// of the best elite mostly noise (a robot with no pedestrians around then wanders up to
+    /// 0.5 m off the straight line; refit without smoothing, about 0.1 m).
     pub smoothing: f32,
     /// Floor `s_min > 0` of the sampling standard deviation (m/s), so one elite cannot collapse
     /// the distribution.
@@ -237,5 +241,44 @@ impl<const E: usize, const K: usize> EliteSet<E, K> {
     /// The elites' input sequences (in storage order).
     pub fn inputs(&self) -> &[[Vec2; K]] {
         &self.inputs[..self.len]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn elite_set_keeps_the_e_smallest_like_a_full_sort() {
+        let mut seed = 12345u64;
+        let mut keys = [0f32; 300];
+        for k in keys.iter_mut() {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            // Few distinct values, so ties are exercised.
+            *k = ((seed >> 33) % 50) as f32;
+        }
+        let mut set = EliteSet::<16, 1>::new();
+        for (i, &k) in keys.iter().enumerate() {
+            set.offer(k, i as u32, &[Vec2::new(i as f32, 0.0)]);
+        }
+        // Oracle: sort (key, index) and take 16.
+        let mut all: [(f32, u32); 300] = [(0.0, 0); 300];
+        for (i, &k) in keys.iter().enumerate() {
+            all[i] = (k, i as u32);
+        }
+        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut kept = [0u32; 16];
+        for (dst, inp) in kept.iter_mut().zip(set.inputs()) {
+            *dst = inp[0].x as u32;
+        }
+        kept.sort_unstable();
+        let mut want = [0u32; 16];
+        for (dst, a) in want.iter_mut().zip(all.iter()) {
+            *dst = a.1;
+        }
+        want.sort_unstable();
+        assert_eq!(kept, want);
+        assert_eq!(set.best().map(|(k, i)| (k, i[0].x as u32)), Some((all[0].0, all[0].1)));
+        assert!(!set.accepts(all[15].0) && set.accepts(all[15].0 - 0.5));
     }
 }

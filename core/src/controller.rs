@@ -223,8 +223,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// Algorithm (DESIGN §1.7): for `I` iterations draw `N` input sequences
     /// `u = bound(m + s ⊙ ξ)`, `ξ ~ N(0, I)` (candidate 0 is `bound(m)` itself), roll out, and
     /// keep the `E` lowest-cost feasible candidates, or — while none is feasible — the `E`
-    /// lowest risk scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, α s + (1−α)
-    /// s_elite)`. The returned plan is the best over all iterations: the lowest-cost feasible
+    /// lowest risk scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, s_elite)`. The returned plan is the best over all iterations: the lowest-cost feasible
     /// candidate, else the lowest risk score ([`Status::NoFeasibleSample`]).
     ///
     /// Errors: non-finite or out-of-range `robot` or `goal`. The same inputs, state and
@@ -367,10 +366,9 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             }
             let m = self.mean[k];
             self.mean[k] = bound.apply(Vec2::new(a * m.x + (1.0 - a) * me.x, a * m.y + (1.0 - a) * me.y));
-            let s = self.std[k];
             self.std[k] = Vec2::new(
-                libm::fmaxf(cem_cfg.std_min, a * s.x + (1.0 - a) * libm::sqrtf(vx)),
-                libm::fmaxf(cem_cfg.std_min, a * s.y + (1.0 - a) * libm::sqrtf(vy)),
+                libm::fmaxf(cem_cfg.std_min, libm::sqrtf(vx)),
+                libm::fmaxf(cem_cfg.std_min, libm::sqrtf(vy)),
             );
         }
     }

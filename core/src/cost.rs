@@ -40,3 +40,34 @@ impl CostWeights {
         self.terminal * (p - goal).norm_squared()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cem::{rollout, trajectory_cost};
+    use crate::dynamics::SingleIntegrator;
+
+    #[test]
+    fn trajectory_cost_matches_f64_formula() {
+        let w = CostWeights::default();
+        let plant = SingleIntegrator::default();
+        let inputs = [Vec2::new(1.0, 0.5), Vec2::new(-0.5, 2.0), Vec2::new(0.3, -0.1)];
+        let p0 = Vec2::new(0.2, -0.4);
+        let g = Vec2::new(3.0, 1.0);
+        let mut pos = [Vec2::ZERO; 3];
+        rollout(&plant, p0, &inputs, &mut pos);
+        let got = trajectory_cost(&w, p0, g, &inputs, &pos);
+        // f64 oracle: J = Σ_k γ^k [0.5|p_k−g|² + 0.05|u_k|²] + 0.5|p_K−g|².
+        let mut p = (0.2f64, -0.4f64);
+        let mut j = 0.0;
+        for (k, u) in inputs.iter().enumerate() {
+            let (ux, uy) = (f64::from(u.x), f64::from(u.y));
+            let e = (p.0 - 3.0, p.1 - 1.0);
+            j += 0.99f64.powi(k as i32) * (0.5 * (e.0 * e.0 + e.1 * e.1) + 0.05 * (ux * ux + uy * uy));
+            p = (p.0 + 0.1 * ux, p.1 + 0.1 * uy);
+        }
+        let e = (p.0 - 3.0, p.1 - 1.0);
+        j += 0.5 * (e.0 * e.0 + e.1 * e.1);
+        assert!((f64::from(got) - j).abs() < 1e-5 * j, "{got} vs {j}");
+    }
+}

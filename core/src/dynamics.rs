@@ -75,3 +75,21 @@ impl Dynamics for SingleIntegrator {
         p + u * self.dt
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_project_correctly() {
+        let n = InputBound::Norm(2.0);
+        let u = n.apply(Vec2::new(3.0, 4.0));
+        assert!((u.x - 1.2).abs() < 1e-6 && (u.y - 1.6).abs() < 1e-6);
+        assert_eq!(n.apply(Vec2::new(1.0, 1.0)), Vec2::new(1.0, 1.0));
+        let b = InputBound::Box(2.0);
+        assert_eq!(b.apply(Vec2::new(3.0, -4.0)), Vec2::new(2.0, -2.0));
+        assert_eq!(b.apply(Vec2::new(1.5, -0.5)), Vec2::new(1.5, -0.5));
+        let plant = SingleIntegrator::default();
+        assert_eq!(plant.step(Vec2::new(1.0, 1.0), Vec2::new(2.0, -1.0)), Vec2::new(1.2, 0.9));
+    }
+}

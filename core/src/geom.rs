@@ -158,3 +158,21 @@ impl Vec2 {
         Self::new(a.x + w * (b.x - a.x), a.y + w * (b.y - a.y))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_forms() {
+        let s = Sym2::new(2.0, 1.0, 3.0);
+        assert_eq!(s.quad(Vec2::new(1.0, -2.0)), 2.0 - 4.0 + 12.0);
+        assert_eq!(s.det(), 5.0);
+        // Eigenvalues of [[2,1],[1,3]]: (5 ± √5)/2.
+        let want = (5.0 + 5f64.sqrt()) / 2.0;
+        assert!((f64::from(s.max_eigenvalue()) - want).abs() < 1e-6);
+        assert_eq!(Vec2::new(3.0, 4.0).norm(), 5.0);
+        assert_eq!(Vec2::new(1.0, 2.0).perp(), Vec2::new(-2.0, 1.0));
+        assert_eq!(Sym2::lerp(Sym2::ZERO, s, 0.5), Sym2::new(1.0, 0.5, 1.5));
+    }
+}

@@ -250,3 +250,108 @@ impl<const P: usize, const K: usize> Predictions<P, K> {
         Ok(held)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_moments_match_two_pass_f64() {
+        let pts = [(1.0, 2.0), (2.0, 0.5), (-0.5, 1.5), (3.0, 3.0), (0.25, -1.0)];
+        let s: [Vec2; 5] = pts.map(|(x, y)| Vec2::new(x as f32, y as f32));
+        let m = sample_moments(&s).unwrap();
+        let n = pts.len() as f64;
+        let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+        let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+        let cxx = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum::<f64>() / (n - 1.0);
+        let cxy = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / (n - 1.0);
+        let cyy = pts.iter().map(|p| (p.1 - my) * (p.1 - my)).sum::<f64>() / (n - 1.0);
+        for (got, want) in [
+            (m.mean.x, mx),
+            (m.mean.y, my),
+            (m.cov.xx, cxx),
+            (m.cov.xy, cxy),
+            (m.cov.yy, cyy),
+        ] {
+            assert!((f64::from(got) - want).abs() < 1e-6, "{got} vs {want}");
+        }
+        // Hand value: two samples (0,0), (2,0): mean (1,0), unbiased var 2.
+        let two = sample_moments(&[Vec2::ZERO, Vec2::new(2.0, 0.0)]).unwrap();
+        assert_eq!(two.cov, Sym2::new(2.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn sample_moments_reject_bad_input() {
+        assert_eq!(sample_moments(&[Vec2::ZERO]), Err(InputError::TooFewSamples { samples: 1 }));
+        assert_eq!(sample_moments(&[]), Err(InputError::TooFewSamples { samples: 0 }));
+        assert_eq!(
+            sample_moments(&[Vec2::ZERO, Vec2::new(f32::NAN, 0.0)]),
+            Err(InputError::NonFinite { field: "forecast.samples" })
+        );
+    }
+
+    #[test]
+    fn covariance_hygiene() {
+        assert_eq!(check_covariance(1.0, 0.2, 0.4, 2.0, 3, 4), Ok(Sym2::new(1.0, 0.3, 2.0)));
+        assert_eq!(
+            check_covariance(-0.1, 0.0, 0.0, 1.0, 3, 4),
+            Err(InputError::NotPositiveSemidefinite { pedestrian: 3, step: 4 })
+        );
+        // det = 1 − 4 < 0.
+        assert_eq!(
+            check_covariance(1.0, 2.0, 2.0, 1.0, 9, 0),
+            Err(InputError::NotPositiveSemidefinite { pedestrian: 9, step: 0 })
+        );
+        assert_eq!(
+            check_covariance(1.0, f32::INFINITY, 0.0, 1.0, 1, 2),
+            Err(InputError::NonFiniteForecast { pedestrian: 1, step: 2 })
+        );
+        // Exactly singular (rank one) is accepted.
+        assert!(check_covariance(1.0, 1.0, 1.0, 1.0, 0, 0).is_ok());
+    }
+
+    #[test]
+    fn interpolation_on_the_control_grid() {
+        let f = [
+            Moments { mean: Vec2::new(0.4, 0.0), cov: Sym2::isotropic(0.04) },
+            Moments { mean: Vec2::new(0.8, 0.4), cov: Sym2::new(0.08, 0.02, 0.08) },
+        ];
+        let o = Vec2::new(0.0, 0.0);
+        // τ = 0.1: a quarter of the way from the origin (zero covariance) to step 1.
+        let (m, held) = interpolate(o, &f, 0.4, 0.1);
+        assert!(!held);
+        assert!((m.mean.x - 0.1).abs() < 1e-6 && m.mean.y.abs() < 1e-6);
+        assert!((m.cov.xx - 0.01).abs() < 1e-6 && m.cov.xy.abs() < 1e-7);
+        // τ = 0.6: half way between steps 1 and 2.
+        let (m, _) = interpolate(o, &f, 0.4, 0.6);
+        assert!((m.mean.x - 0.6).abs() < 1e-6 && (m.mean.y - 0.2).abs() < 1e-6);
+        assert!((m.cov.xx - 0.06).abs() < 1e-6 && (m.cov.xy - 0.01).abs() < 1e-6);
+        // τ = 1.0 is past the last step (0.8 s): held, and reported.
+        let (m, held) = interpolate(o, &f, 0.4, 1.0);
+        assert!(held && m == f[1]);
+        // Exactly at the last node is not "held".
+        assert!(!interpolate(o, &f, 0.4, 0.8).1);
+    }
+
+    #[test]
+    fn predictions_push_forecast_and_capacity() {
+        let mut p = Predictions::<1, 8>::new();
+        let f = [Moments { mean: Vec2::new(0.4, 0.0), cov: Sym2::isotropic(0.04) }];
+        // Age 0.2 s: entry k is at τ = 0.2 + 0.1(k+1); forecast ends at 0.4 s → held.
+        assert_eq!(p.push_forecast(5, Vec2::ZERO, &f, 0.4, 0.2, 0.1), Ok(true));
+        let (id, steps) = p.get(0).unwrap();
+        assert_eq!(id, 5);
+        assert!((steps[0].mean.x - 0.3).abs() < 1e-6);
+        assert!((steps[0].cov.xx - 0.03).abs() < 1e-6);
+        assert_eq!(steps[7].mean, f[0].mean);
+        assert_eq!(p.held_forecasts(), 1);
+        assert_eq!(
+            p.push_forecast(6, Vec2::ZERO, &f, 0.4, 0.0, 0.1),
+            Err(InputError::CapacityExceeded { field: "pedestrians", capacity: 1 })
+        );
+        let mut q = Predictions::<2, 2>::new();
+        let bad = [Moments { mean: Vec2::ZERO, cov: Sym2::new(1.0, 2.0, 1.0) }; 2];
+        assert_eq!(q.push(8, &bad), Err(InputError::NotPositiveSemidefinite { pedestrian: 8, step: 0 }));
+        assert!(q.is_empty());
+    }
+}

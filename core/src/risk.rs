@@ -143,3 +143,143 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
     let s = r_c + 1.001 * libm::sqrtf(c * lambda / epsilon) + 1.0e-4;
     s * s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Independent `f64` oracle: builds `E = Qᵀ D Q` with rows `Q = [nᵀ; tᵀ]`, `D = diag(1/d²,
+    /// 1/R²)` explicitly and returns `−1 + tr(ΣE)/ε`.
+    fn oracle_paper(p: (f64, f64), mu: (f64, f64), s: [[f64; 2]; 2], rc: f64, eps: f64) -> f64 {
+        let (rx, ry) = (p.0 - mu.0, p.1 - mu.1);
+        let rho = (rx * rx + ry * ry).sqrt();
+        let d = rho - rc;
+        let q = [[rx / rho, ry / rho], [-ry / rho, rx / rho]];
+        let rr = d.max(100.0);
+        let dd = [1.0 / (d * d), 1.0 / (rr * rr)];
+        let mut e = [[0.0f64; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                for k in 0..2 {
+                    e[i][j] += q[k][i] * dd[k] * q[k][j];
+                }
+            }
+        }
+        let tr = s[0][0] * e[0][0] + s[0][1] * e[1][0] + s[1][0] * e[0][1] + s[1][1] * e[1][1];
+        -1.0 + tr / eps
+    }
+
+    fn m(mx: f32, my: f32, xx: f32, xy: f32, yy: f32) -> Moments {
+        Moments { mean: Vec2::new(mx, my), cov: Sym2::new(xx, xy, yy) }
+    }
+
+    #[test]
+    fn paper_matches_f64_matrix_oracle() {
+        let cases = [
+            ((2.0, 1.0), (0.5, -0.3), [[0.3, 0.12], [0.12, 0.05]], 0.4, 0.05),
+            ((-1.0, 3.0), (0.0, 0.0), [[1.0, -0.9], [-0.9, 1.0]], 0.4, 0.1),
+            ((150.0, 0.0), (0.0, 0.0), [[4.0, 1.0], [1.0, 9.0]], 0.5, 0.2),
+            ((0.3, -0.8), (0.0, 0.0), [[0.01, 0.0], [0.0, 0.02]], 0.2, 0.01),
+        ];
+        for (p, mu, s, rc, eps) in cases {
+            let want = oracle_paper(p, mu, s, rc, eps);
+            let got = evaluate(
+                RiskModel::Paper,
+                Vec2::new(p.0 as f32, p.1 as f32),
+                &m(mu.0 as f32, mu.1 as f32, s[0][0] as f32, s[0][1] as f32, s[1][1] as f32),
+                rc as f32,
+                eps as f32,
+            );
+            let tol = 1e-5 * want.abs().max(1.0);
+            assert!((f64::from(got.value) - want).abs() < tol, "{p:?}: got {} want {want}", got.value);
+        }
+    }
+
+    /// Hand-derived: Σ = [[1, 0.9], [0.9, 1]], robot at (2,2)/√2·(1+…) on the major axis.
+    /// n = (1,1)/√2 → nᵀΣn = 1.9; t = (−1,1)/√2 → tᵀΣt = 0.1. With ρ = 2.4, r_c = 0.4: d = 2,
+    /// tr(ΣE) = 1.9/4 + 0.1/100² = 0.47501. The reference's reflected ellipse uses
+    /// [r_x, −r_y], i.e. the minor axis: 0.1·ρ²/d⁴ = 0.036 — ten times too small.
+    #[test]
+    fn ellipse_orientation_for_correlated_covariance() {
+        let a = 2.4 / core::f32::consts::SQRT_2;
+        let p = Vec2::new(a, a);
+        let mm = m(0.0, 0.0, 1.0, 0.9, 1.0);
+        let e = evaluate(RiskModel::Paper, p, &mm, 0.4, 1.0);
+        assert!((e.bound - 0.475_01).abs() < 1e-6, "paper tr = {}", e.bound);
+        let r = evaluate(RiskModel::ReferenceCompat, p, &mm, 0.4, 1.0);
+        assert!((r.bound - 0.1 * 2.4 * 2.4 / 16.0).abs() < 1e-6, "reference tr = {}", r.bound);
+        // The same robot on the minor axis sees the small variance.
+        let q = Vec2::new(-a, a);
+        let e2 = evaluate(RiskModel::Paper, q, &mm, 0.4, 1.0);
+        assert!((e2.bound - (0.1 / 4.0 + 1.9 / 1.0e4)).abs() < 1e-6, "minor axis tr = {}", e2.bound);
+    }
+
+    #[test]
+    fn tight_is_cantelli_and_never_more_conservative() {
+        // σ² = nᵀΣn = 0.5 along x, d = 1.6: Cantelli σ²/(σ²+d²) = 0.5/3.06.
+        let mm = m(0.0, 0.0, 0.5, 0.0, 2.0);
+        let p = Vec2::new(2.0, 0.0);
+        let t = evaluate(RiskModel::Tight, p, &mm, 0.4, 0.2);
+        assert!((f64::from(t.bound) - 0.5 / 3.06).abs() < 1e-6);
+        let want = -1.0 + 0.8 * 0.5 / (0.2 * 2.56);
+        assert!((f64::from(t.value) - want).abs() < 1e-5);
+        let pap = evaluate(RiskModel::Paper, p, &mm, 0.4, 0.2);
+        assert!(t.value <= pap.value);
+        // Feasibility equivalence at the boundary: σ²/(σ²+d²) = ε ⇔ value = 0.
+        let eps = 0.5 / 3.06;
+        let tb = evaluate(RiskModel::Tight, p, &mm, 0.4, eps as f32);
+        assert!(tb.value.abs() < 1e-5, "{}", tb.value);
+    }
+
+    #[test]
+    fn penetration_is_infeasible_and_grows() {
+        let mm = m(0.0, 0.0, 0.0, 0.0, 0.0);
+        let a = evaluate(RiskModel::Paper, Vec2::new(0.3, 0.0), &mm, 0.4, 0.1);
+        let b = evaluate(RiskModel::Paper, Vec2::new(0.1, 0.0), &mm, 0.4, 0.1);
+        let c = evaluate(RiskModel::Paper, Vec2::new(0.0, 0.0), &mm, 0.4, 0.1);
+        assert!(a.value >= PENETRATION_RISK && b.value > a.value && c.value > b.value);
+        assert!(c.value.is_finite());
+        // Zero covariance outside the disk: value −1 exactly.
+        let f = evaluate(RiskModel::Paper, Vec2::new(0.5, 0.0), &mm, 0.4, 0.1);
+        assert_eq!(f.value, -1.0);
+    }
+
+    #[test]
+    fn joint_allocation_divides_by_pairs() {
+        assert_eq!(RiskAllocation::PerStep.per_pair_epsilon(0.1, 8, 40), 0.1);
+        assert!((RiskAllocation::Joint.per_pair_epsilon(0.1, 8, 40) - 0.1 / 320.0).abs() < 1e-12);
+        assert_eq!(RiskAllocation::Joint.per_pair_epsilon(0.1, 0, 40), 0.1 / 40.0);
+    }
+
+    #[test]
+    fn safe_distance_shortcut_is_conservative() {
+        // Deterministic sweep over covariances, directions and distances near the threshold.
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for _ in 0..20_000 {
+            let l1 = 10f32.powf(-4.0 + 4.0 * next());
+            let l2 = l1 * 10f32.powf(-3.0 * next());
+            let th = 6.283 * next();
+            let (c, s) = (libm::cosf(th), libm::sinf(th));
+            let cov = Sym2::new(l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c);
+            let eps = 0.001 + 0.3 * next();
+            let rc = 0.1 + next();
+            for model in [RiskModel::Paper, RiskModel::Tight] {
+                let r2 = safe_distance_squared(model, cov, rc, eps);
+                let phi = 6.283 * next();
+                let rho = libm::sqrtf(r2) * (1.0 + 1e-3 * next());
+                let p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
+                let mm = Moments { mean: Vec2::ZERO, cov };
+                if p.norm_squared() >= r2 {
+                    let v = evaluate(model, p, &mm, rc, eps).value;
+                    assert!(v <= 0.0, "{model:?} cov {cov:?} eps {eps} rc {rc}: {v}");
+                }
+            }
+        }
+    }
+}

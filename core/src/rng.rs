@@ -96,3 +96,64 @@ impl Normal {
 fn uniform<G: Rng + ?Sized>(rng: &mut G) -> f64 {
     ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_core::SeedableRng;
+
+    /// Standard normal CDF in f64 from `libm::erfc` (independent of the Ziggurat tables).
+    fn phi(x: f64) -> f64 {
+        0.5 * libm::erfc(-x / core::f64::consts::SQRT_2)
+    }
+
+    #[test]
+    fn normal_moments_and_kolmogorov_smirnov() {
+        let z = Normal::new();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
+        const N: usize = 200_000;
+        let mut xs = [0f32; N];
+        for x in xs.iter_mut() {
+            *x = z.sample(&mut rng);
+        }
+        let mean = xs.iter().map(|&x| f64::from(x)).sum::<f64>() / N as f64;
+        let var = xs.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / (N - 1) as f64;
+        let kurt = xs.iter().map(|&x| (f64::from(x) - mean).powi(4)).sum::<f64>() / N as f64 / (var * var);
+        // Standard errors: mean 1/√N ≈ 0.0022, var √(2/N) ≈ 0.0032, kurtosis √(24/N) ≈ 0.011.
+        assert!(mean.abs() < 0.011, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.016, "var {var}");
+        assert!((kurt - 3.0).abs() < 0.06, "kurtosis {kurt}");
+        xs.sort_by(|a, b| a.total_cmp(b));
+        let mut dmax = 0.0f64;
+        for (i, &x) in xs.iter().enumerate() {
+            let f = phi(f64::from(x));
+            dmax = dmax.max((f - i as f64 / N as f64).abs()).max((f - (i + 1) as f64 / N as f64).abs());
+        }
+        // KS critical value at α = 0.001 is 1.95/√N ≈ 0.0044.
+        assert!(dmax < 1.95 / (N as f64).sqrt(), "KS distance {dmax}");
+        // The tails are reached: P(|Z| > 3.44) ≈ 5.8e-4 → about 116 samples beyond the base strip.
+        let tail = xs.iter().filter(|x| x.abs() > 3.442_62).count();
+        assert!((60..200).contains(&tail), "tail count {tail}");
+    }
+
+    /// A generator stuck at one value must not hang the sampler.
+    #[test]
+    fn broken_generator_terminates() {
+        struct Stuck;
+        impl rand_core::TryRng for Stuck {
+            type Error = core::convert::Infallible;
+            fn try_next_u32(&mut self) -> Result<u32, Self::Error> {
+                Ok(u32::MAX)
+            }
+            fn try_next_u64(&mut self) -> Result<u64, Self::Error> {
+                Ok(u64::MAX)
+            }
+            fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Self::Error> {
+                dst.fill(0xff);
+                Ok(())
+            }
+        }
+        let x = Normal::new().sample(&mut Stuck);
+        assert!(x.is_finite());
+    }
+}

@@ -1,1 +1,296 @@
-//! Shared helpers of the cross-crate tests: `f64` oracles and scene builders.
+//! Shared helpers of the cross-crate tests: `f64` oracles of the risk bounds, and a Monte Carlo
+//! harness that checks a bound against several distributions with the same mean and covariance.
+//!
+//! Everything here is written independently of `drcc-core` (own `f64` formulas, own Box–Muller
+//! sampler), so the tests compare the core against a separate computation.
+
+use rand_core::Rng;
+
+/// A 2-vector in `f64`.
+pub type P2 = (f64, f64);
+
+/// One test case: pedestrian moments, collision radius and risk level.
+#[derive(Clone, Copy, Debug)]
+pub struct Case {
+    /// Pedestrian mean `μ`.
+    pub mu: P2,
+    /// Covariance `(Σ₁₁, Σ₁₂, Σ₂₂)`.
+    pub cov: (f64, f64, f64),
+    /// Collision radius `r_c`.
+    pub rc: f64,
+    /// Risk level `ε`.
+    pub eps: f64,
+}
+
+impl Case {
+    /// Rounds every number to `f32` (what the core sees), so oracle and core use the same inputs.
+    pub fn rounded(self) -> Self {
+        let r = |v: f64| f64::from(v as f32);
+        Self {
+            mu: (r(self.mu.0), r(self.mu.1)),
+            cov: (r(self.cov.0), r(self.cov.1), r(self.cov.2)),
+            rc: r(self.rc),
+            eps: r(self.eps),
+        }
+    }
+
+    /// `σ² = vᵀΣv` for a vector `v`.
+    pub fn quad(&self, v: P2) -> f64 {
+        self.cov.0 * v.0 * v.0 + 2.0 * self.cov.1 * v.0 * v.1 + self.cov.2 * v.1 * v.1
+    }
+
+    /// The robot position at distance `rho` from `μ` in direction `phi`, rounded to `f32`.
+    pub fn robot(&self, phi: f64, rho: f64) -> P2 {
+        let r = |v: f64| f64::from(v as f32);
+        (r(self.mu.0 + rho * phi.cos()), r(self.mu.1 + rho * phi.sin()))
+    }
+
+    /// Cholesky factor `L` (lower) of `Σ`, `(l11, l21, l22)`.
+    pub fn cholesky(&self) -> (f64, f64, f64) {
+        let l11 = self.cov.0.max(0.0).sqrt();
+        let l21 = if l11 > 0.0 { self.cov.1 / l11 } else { 0.0 };
+        let l22 = (self.cov.2 - l21 * l21).max(0.0).sqrt();
+        (l11, l21, l22)
+    }
+}
+
+/// Geometry of robot `p` against the case: `(n, t, ρ, d)` with `n` the unit vector from `μ` to
+/// `p`, `t = n⊥`, `ρ = |p − μ|`, `d = ρ − r_c`.
+pub fn geometry(c: &Case, p: P2) -> (P2, P2, f64, f64) {
+    let r = (p.0 - c.mu.0, p.1 - c.mu.1);
+    let rho = (r.0 * r.0 + r.1 * r.1).sqrt();
+    let n = (r.0 / rho, r.1 / rho);
+    (n, (-n.1, n.0), rho, rho - c.rc)
+}
+
+/// `f64` oracle of the paper's DR-CVaR (DESIGN §1.3): `−1 + (nᵀΣn/d² + tᵀΣt/R²)/ε`.
+pub fn paper_value(c: &Case, p: P2) -> f64 {
+    let (n, t, _, d) = geometry(c, p);
+    if d <= 0.0 {
+        return f64::INFINITY;
+    }
+    let r = d.max(100.0);
+    -1.0 + (c.quad(n) / (d * d) + c.quad(t) / (r * r)) / c.eps
+}
+
+/// `f64` oracle of the tight form (DESIGN §1.4): `−1 + (1−ε)nᵀΣn/(ε d²)`.
+pub fn tight_value(c: &Case, p: P2) -> f64 {
+    let (n, _, _, d) = geometry(c, p);
+    if d <= 0.0 {
+        return f64::INFINITY;
+    }
+    -1.0 + (1.0 - c.eps) * c.quad(n) / (c.eps * d * d)
+}
+
+/// A deliberately wrong bound: the paper's constraint without the `1/ε`, `−1 + tr(ΣE)`.
+pub fn wrong_without_epsilon(c: &Case, p: P2) -> f64 {
+    paper_value(c, p) * c.eps + c.eps - 1.0
+}
+
+/// A deliberately wrong bound: the reference code's reflected ellipse,
+/// `−1 + (Σ₁₁r_x² − 2Σ₁₂r_x r_y + Σ₂₂r_y²)/(ε d⁴)` (reference-implementation.md §2.2).
+pub fn wrong_reflected(c: &Case, p: P2) -> f64 {
+    let (_, _, rho, d) = geometry(c, p);
+    if d <= 0.0 {
+        return f64::INFINITY;
+    }
+    let r = (p.0 - c.mu.0, p.1 - c.mu.1);
+    let q = c.cov.0 * r.0 * r.0 - 2.0 * c.cov.1 * r.0 * r.1 + c.cov.2 * r.1 * r.1;
+    let _ = rho;
+    -1.0 + q / (c.eps * d * d * d * d)
+}
+
+/// Smallest distance `ρ` along direction `phi` at which `value ≤ 0`, by bisection (every bound
+/// here decreases with distance along a ray once `d > 0`). Returns `None` if even 10⁴ m is not
+/// enough.
+pub fn boundary_distance(c: &Case, phi: f64, value: &dyn Fn(&Case, P2) -> f64) -> Option<f64> {
+    let at = |rho: f64| value(c, (c.mu.0 + rho * phi.cos(), c.mu.1 + rho * phi.sin()));
+    let (mut lo, mut hi) = (c.rc, 1.0e4);
+    if at(hi) > 0.0 {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// Standard normal pair by Box–Muller, in `f64` (independent of the core's Ziggurat).
+pub fn normal_pair<G: Rng>(rng: &mut G) -> P2 {
+    let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) / 9_007_199_254_740_992.0;
+    let u2 = (rng.next_u64() >> 11) as f64 / 9_007_199_254_740_992.0;
+    let r = (-2.0 * u1.ln()).sqrt();
+    let a = std::f64::consts::TAU * u2;
+    (r * a.cos(), r * a.sin())
+}
+
+/// Distributions that all have mean `μ` and covariance `Σ` of the case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    /// Gaussian `N(μ, Σ)`.
+    Gaussian,
+    /// Two Gaussians at `μ ± a·u` along the major axis, each with covariance `Σ − a²uuᵀ`.
+    Bimodal,
+    /// Student-t with 3 degrees of freedom scaled to covariance `Σ` (heavy tails).
+    StudentT,
+    /// Cantelli-tight along `n`: `Y ∈ {a, −qa/(1−q)}` with `P(Y=a) = q = σ²/(σ²+a²)`,
+    /// `a` just past the clearance `d`; lateral coordinate matched to `Σ` with a three-point
+    /// variable that is zero with high probability. Exact atoms, no sampling.
+    CantelliAtoms,
+    /// Chebyshev/Markov-tight three-point along `n`: `Y ∈ {−a, 0, a}` with masses
+    /// `q/2, 1−q, q/2`, `q = σ²/a²`; lateral as above. Exact atoms.
+    MarkovAtoms,
+}
+
+/// All families, in a fixed order.
+pub const FAMILIES: [Family; 5] =
+    [Family::Gaussian, Family::Bimodal, Family::StudentT, Family::CantelliAtoms, Family::MarkovAtoms];
+
+fn inside(c: &Case, p: P2, x: P2) -> bool {
+    let (dx, dy) = (x.0 - p.0, x.1 - p.1);
+    dx * dx + dy * dy < c.rc * c.rc
+}
+
+/// Atoms `(position, mass)` of the discrete families, with mean `μ` and covariance `Σ` exactly.
+/// Returns `None` when the construction does not apply (e.g. `σ² > a²` for the Markov atoms).
+pub fn atoms(c: &Case, p: P2, family: Family) -> Option<Vec<(P2, f64)>> {
+    let (n, t, _, d) = geometry(c, p);
+    if d <= 0.0 {
+        return None;
+    }
+    let s_nn = c.quad(n);
+    let s_nt = c.cov.0 * n.0 * t.0 + c.cov.1 * (n.0 * t.1 + n.1 * t.0) + c.cov.2 * n.1 * t.1;
+    let s_tt = c.quad(t);
+    let a = d + 1e-7 * d.max(1.0);
+    let ys: Vec<(f64, f64)> = match family {
+        Family::CantelliAtoms => {
+            let q = s_nn / (s_nn + a * a);
+            if q >= 1.0 {
+                return None;
+            }
+            vec![(a, q), (-q * a / (1.0 - q), 1.0 - q)]
+        }
+        Family::MarkovAtoms => {
+            let q = s_nn / (a * a);
+            if q > 1.0 {
+                return None;
+            }
+            vec![(a, q / 2.0), (0.0, 1.0 - q), (-a, q / 2.0)]
+        }
+        _ => return None,
+    };
+    // lateral = cY + Z, c = Σ_nt/Σ_nn, Var Z = Σ_tt − Σ_nt²/Σ_nn (the Schur complement).
+    let cc = if s_nn > 0.0 { s_nt / s_nn } else { 0.0 };
+    let vz = (s_tt - cc * s_nt).max(0.0);
+    let z = 10.0 * vz.sqrt() + 10.0;
+    let w = vz / (z * z);
+    let zs = [(-z, w / 2.0), (0.0, 1.0 - w), (z, w / 2.0)];
+    let mut out = Vec::new();
+    for &(y, my) in &ys {
+        for &(zv, mz) in &zs {
+            let l = cc * y + zv;
+            out.push(((c.mu.0 + y * n.0 + l * t.0, c.mu.1 + y * n.1 + l * t.1), my * mz));
+        }
+    }
+    Some(out)
+}
+
+/// One draw of a sampled family.
+pub fn draw<G: Rng>(c: &Case, family: Family, rng: &mut G) -> P2 {
+    let (l11, l21, l22) = c.cholesky();
+    let corr = |z: P2| (l11 * z.0, l21 * z.0 + l22 * z.1);
+    match family {
+        Family::Gaussian => {
+            let x = corr(normal_pair(rng));
+            (c.mu.0 + x.0, c.mu.1 + x.1)
+        }
+        Family::StudentT => {
+            let z = normal_pair(rng);
+            let w = {
+                let (a, b) = normal_pair(rng);
+                let (e, _) = normal_pair(rng);
+                a * a + b * b + e * e
+            };
+            // Cov = Σ·(ν−2)·E[1/χ²_ν] = Σ for ν = 3.
+            let s = (1.0 / w).sqrt();
+            let x = corr(z);
+            (c.mu.0 + s * x.0, c.mu.1 + s * x.1)
+        }
+        Family::Bimodal => {
+            // Major axis u and a² = 0.9 / (uᵀΣ⁻¹u) keep Σ − a²uuᵀ PSD.
+            let (xx, xy, yy) = c.cov;
+            let h = 0.5 * (xx - yy);
+            let lmax = 0.5 * (xx + yy) + (h * h + xy * xy).sqrt();
+            let u = if xy.abs() > 1e-300 { (lmax - yy, xy) } else if xx >= yy { (1.0, 0.0) } else { (0.0, 1.0) };
+            let un = (u.0 * u.0 + u.1 * u.1).sqrt();
+            let u = (u.0 / un, u.1 / un);
+            let a2 = 0.9 * lmax;
+            let a = a2.sqrt();
+            let within = Case { cov: (xx - a2 * u.0 * u.0, xy - a2 * u.0 * u.1, yy - a2 * u.1 * u.1), ..*c };
+            let (m11, m21, m22) = within.cholesky();
+            let z = normal_pair(rng);
+            let sgn = if rng.next_u32() & 1 == 0 { 1.0 } else { -1.0 };
+            (
+                c.mu.0 + sgn * a * u.0 + m11 * z.0,
+                c.mu.1 + sgn * a * u.1 + m21 * z.0 + m22 * z.1,
+            )
+        }
+        Family::CantelliAtoms | Family::MarkovAtoms => c.mu,
+    }
+}
+
+/// The verdict of one family on one case.
+#[derive(Clone, Debug)]
+pub struct Verdict {
+    /// The family.
+    pub family: Family,
+    /// Estimated (or exact, for atoms) collision probability.
+    pub probability: f64,
+    /// The largest value still accepted as `≤ ε` (ε plus the binomial margin).
+    pub limit: f64,
+}
+
+impl Verdict {
+    /// `true` if the probability exceeds the limit: a counterexample to the bound.
+    pub fn violates(&self) -> bool {
+        self.probability > self.limit
+    }
+}
+
+/// Number of Monte Carlo samples per sampled family.
+pub const MC_SAMPLES: usize = 20_000;
+
+/// Collision probability of robot `p` under every family. Sampled families get a one-sided
+/// binomial margin of 5 standard deviations (`P(false alarm) < 3·10⁻⁷` per check), the exact
+/// families a margin of `1e-9`.
+pub fn verdicts<G: Rng>(c: &Case, p: P2, rng: &mut G) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    for family in FAMILIES {
+        match family {
+            Family::CantelliAtoms | Family::MarkovAtoms => {
+                if let Some(at) = atoms(c, p, family) {
+                    let prob: f64 = at.iter().filter(|(x, _)| inside(c, p, *x)).map(|(_, m)| m).sum();
+                    out.push(Verdict { family, probability: prob, limit: c.eps + 1e-9 });
+                }
+            }
+            _ => {
+                let hits = (0..MC_SAMPLES).filter(|_| inside(c, p, draw(c, family, rng))).count();
+                let n = MC_SAMPLES as f64;
+                let margin = 5.0 * (c.eps * (1.0 - c.eps) / n).sqrt() + 1.0 / n;
+                out.push(Verdict { family, probability: hits as f64 / n, limit: c.eps + margin });
+            }
+        }
+    }
+    out
+}
+
+/// A covariance from eigenvalues and angle: `R(θ) diag(λ₁, λ₂) R(θ)ᵀ`.
+pub fn covariance(l1: f64, l2: f64, theta: f64) -> (f64, f64, f64) {
+    let (s, c) = theta.sin_cos();
+    (l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c)
+}

@@ -1,0 +1,177 @@
+//! The property the user asked for: **whenever the trace bound holds, the collision probability
+//! is at most ε** — for every distribution with the forecast's mean and covariance, not only the
+//! Gaussian. And the power of that check: the same harness rejects deliberately wrong bounds.
+//!
+//! Cases are biased towards nearly tight constraints (the robot placed on or just beyond the
+//! boundary of the bound along a random or eigen-aligned direction) and include strongly
+//! anisotropic and correlated covariances. Each accepted case is checked against the families of
+//! `drcc_tests::Family` (Gaussian, bimodal mixture, Student-t, and exact two/three-point
+//! distributions that make Cantelli's and Markov's inequalities tight), with a one-sided
+//! binomial margin of five standard deviations for the sampled ones.
+
+use drcc_core::risk::{self, RiskModel};
+use drcc_core::{Moments, Sym2, Vec2};
+use drcc_tests::{
+    Case, Family, P2, boundary_distance, covariance, paper_value, tight_value, verdicts,
+    wrong_reflected, wrong_without_epsilon,
+};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+use rand_core::SeedableRng;
+
+fn core_value(model: RiskModel, c: &Case, p: P2) -> f32 {
+    let m = Moments {
+        mean: Vec2::new(c.mu.0 as f32, c.mu.1 as f32),
+        cov: Sym2::new(c.cov.0 as f32, c.cov.1 as f32, c.cov.2 as f32),
+    };
+    risk::evaluate(model, Vec2::new(p.0 as f32, p.1 as f32), &m, c.rc as f32, c.eps as f32).value
+}
+
+/// Case, direction and relative slack beyond the boundary.
+fn cases() -> impl Strategy<Value = (Case, f64, f64)> {
+    let phi_offset = prop_oneof![
+        2 => (0u8..4).prop_map(|k| f64::from(k) * std::f64::consts::FRAC_PI_2),
+        3 => 0.0..std::f64::consts::TAU,
+    ];
+    let slack = prop_oneof![
+        3 => Just(0.0),
+        3 => 0.0..1e-3,
+        2 => 0.0..0.05,
+        1 => 0.0..1.0,
+    ];
+    (
+        (-3.0..3.0f64, -3.0..3.0f64),
+        -4.0..0.5f64,
+        prop_oneof![1 => Just(0.0), 3 => 0.0..3.0f64],
+        0.0..std::f64::consts::PI,
+        phi_offset,
+        0.1..1.0f64,
+        0.01..0.3f64,
+        slack,
+    )
+        .prop_map(|(mu, log_l1, log_aniso, theta, phi_off, rc, eps, slack)| {
+            let l1 = 10f64.powf(log_l1);
+            let l2 = l1 / 10f64.powf(log_aniso);
+            let case = Case { mu, cov: covariance(l1, l2, theta), rc, eps }.rounded();
+            (case, theta + phi_off, slack)
+        })
+}
+
+fn seed_of(c: &Case, phi: f64) -> u64 {
+    (c.mu.0.to_bits() ^ c.cov.1.to_bits().rotate_left(17) ^ phi.to_bits().rotate_left(31))
+        .wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
+fn config() -> Config {
+    Config { cases: 192, rng_seed: RngSeed::Fixed(0x5afe), failure_persistence: None, ..Config::default() }
+}
+
+/// Places the robot on the boundary of `bound` (times `1 + slack`), and returns the position if
+/// the core's model accepts it.
+fn accepted(
+    model: RiskModel,
+    bound: &dyn Fn(&Case, P2) -> f64,
+    c: &Case,
+    phi: f64,
+    slack: f64,
+) -> Option<P2> {
+    let rho = boundary_distance(c, phi, bound)?;
+    let p = c.robot(phi, rho * (1.0 + slack));
+    (core_value(model, c, p) <= 0.0).then_some(p)
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn paper_bound_holds_for_every_family((c, phi, slack) in cases()) {
+        let p = accepted(RiskModel::Paper, &paper_value, &c, phi, slack);
+        prop_assume!(p.is_some());
+        let p = p.unwrap();
+        // The core agrees with the f64 oracle.
+        let want = paper_value(&c, p);
+        let got = f64::from(core_value(RiskModel::Paper, &c, p));
+        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0), "core {got} vs oracle {want}");
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
+        for v in verdicts(&c, p, &mut rng) {
+            prop_assert!(!v.violates(), "{c:?} robot {p:?}: {v:?}");
+        }
+    }
+
+    #[test]
+    fn tight_bound_holds_for_every_family((c, phi, slack) in cases()) {
+        let p = accepted(RiskModel::Tight, &tight_value, &c, phi, slack);
+        prop_assume!(p.is_some());
+        let p = p.unwrap();
+        let want = tight_value(&c, p);
+        let got = f64::from(core_value(RiskModel::Tight, &c, p));
+        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0), "core {got} vs oracle {want}");
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
+        for v in verdicts(&c, p, &mut rng) {
+            prop_assert!(!v.violates(), "{c:?} robot {p:?}: {v:?}");
+        }
+    }
+
+    /// The tight form is never more conservative than the paper's.
+    #[test]
+    fn tight_never_more_conservative((c, phi, slack) in cases()) {
+        let rho = 0.05 + c.rc * (1.0 + slack) + slack;
+        let p = c.robot(phi, rho);
+        prop_assert!(core_value(RiskModel::Tight, &c, p) <= core_value(RiskModel::Paper, &c, p));
+    }
+}
+
+/// Runs the harness on cases accepted by `bound` (robot on its boundary) and returns the first
+/// counterexample found, if any, with the number of cases tried.
+fn find_counterexample(
+    bound: &dyn Fn(&Case, P2) -> f64,
+    correlated_only: bool,
+) -> (Option<(Case, P2, Family, f64)>, usize) {
+    use proptest::strategy::ValueTree;
+    let mut runner = proptest::test_runner::TestRunner::new(config());
+    let strategy = cases();
+    for tried in 1..=300 {
+        let (c, phi, slack) = strategy.new_tree(&mut runner).unwrap().current();
+        if correlated_only && c.cov.1.abs() < 0.3 * (c.cov.0 * c.cov.2).sqrt() {
+            continue;
+        }
+        let Some(rho) = boundary_distance(&c, phi, bound) else { continue };
+        let p = c.robot(phi, rho * (1.0 + slack.min(1e-3)));
+        if bound(&c, p) > 0.0 {
+            continue;
+        }
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
+        if let Some(v) = verdicts(&c, p, &mut rng).into_iter().find(|v| v.violates()) {
+            return (Some((c, p, v.family, v.probability)), tried);
+        }
+    }
+    (None, 300)
+}
+
+#[test]
+fn harness_rejects_the_bound_without_one_over_epsilon() {
+    let (found, tried) = find_counterexample(&wrong_without_epsilon, false);
+    let (c, p, family, prob) = found.expect("the harness must find a counterexample");
+    eprintln!("without 1/ε: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3} at {c:?}, robot {p:?}", c.eps);
+    assert!(prob > c.eps);
+}
+
+#[test]
+fn harness_rejects_the_reference_reflected_ellipse() {
+    let (found, tried) = find_counterexample(&wrong_reflected, true);
+    let (c, p, family, prob) = found.expect("the harness must find a counterexample");
+    eprintln!("reflected ellipse: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3} at {c:?}, robot {p:?}", c.eps);
+    assert!(prob > c.eps);
+    // The correct ellipse rejects that very position.
+    assert!(paper_value(&c, p) > 0.0);
+}
+
+/// Sensitivity: the tight form with ε inflated by only 10 % is caught by the Cantelli atoms.
+#[test]
+fn harness_rejects_a_tight_bound_ten_percent_too_loose() {
+    let loose = |c: &Case, p: P2| tight_value(&Case { eps: c.eps * 1.1, ..*c }, p);
+    let (found, tried) = find_counterexample(&loose, false);
+    let (c, _p, family, prob) = found.expect("the harness must find a counterexample");
+    eprintln!("tight ×1.1: after {tried} cases, {family:?} gives P = {prob:.5} > ε = {:.4}", c.eps);
+    assert!(prob > c.eps);
+}
