@@ -23,18 +23,30 @@ fn main() {
             for (k, m) in steps.iter_mut().enumerate() {
                 let t = t0 + (k + 1) as f32 * 0.1;
                 let tau = (k + 1) as f32 * 0.1;
-                *m = Moments { mean: *p + *v * t, cov: Sym2::isotropic(0.02 * tau) };
+                *m = Moments {
+                    mean: *p + *v * t,
+                    cov: Sym2::isotropic(0.02 * tau),
+                };
             }
             preds.push(i as u32, &steps).expect("valid forecast");
         }
-        let plan = controller.step(robot, goal, &preds, &mut rng).expect("valid input");
+        let plan = controller
+            .step(robot, goal, &preds, &mut rng)
+            .expect("valid input");
         if step % 10 == 0 {
             println!(
                 "t={t0:4.1}s robot=({:6.2},{:6.2}) u=({:5.2},{:5.2}) {:?} cost={:.2} max_risk={:.3} feasible={}",
-                robot.x, robot.y, plan.control.x, plan.control.y, plan.status, plan.cost, plan.max_risk, plan.feasible_candidates
+                robot.x,
+                robot.y,
+                plan.control.x,
+                plan.control.y,
+                plan.status,
+                plan.cost,
+                plan.max_risk,
+                plan.feasible_candidates
             );
         }
-        robot = robot + plan.control * 0.1;
+        robot += plan.control * 0.1;
     }
     println!("final robot=({:.2},{:.2})", robot.x, robot.y);
 }

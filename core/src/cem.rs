@@ -33,7 +33,12 @@ pub struct CemConfig {
 impl Default for CemConfig {
     /// `I = 5`, `α = 0.8`, `s_min = 0.05 m/s`, warm start on.
     fn default() -> Self {
-        Self { iterations: 5, smoothing: 0.8, std_min: 0.05, warm_start: true }
+        Self {
+            iterations: 5,
+            smoothing: 0.8,
+            std_min: 0.05,
+            warm_start: true,
+        }
     }
 }
 
@@ -229,7 +234,9 @@ impl<const E: usize, const K: usize> EliteSet<E, K> {
         let mut b: Option<usize> = None;
         for s in 0..self.len {
             b = match b {
-                Some(c) if !Self::worse(self.keys[c], self.index[c], self.keys[s], self.index[s]) => {
+                Some(c)
+                    if !Self::worse(self.keys[c], self.index[c], self.keys[s], self.index[s]) =>
+                {
                     Some(c)
                 }
                 _ => Some(s),
@@ -253,7 +260,9 @@ mod tests {
         let mut seed = 12345u64;
         let mut keys = [0f32; 300];
         for k in keys.iter_mut() {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             // Few distinct values, so ties are exercised.
             *k = ((seed >> 33) % 50) as f32;
         }
@@ -278,7 +287,10 @@ mod tests {
         }
         want.sort_unstable();
         assert_eq!(kept, want);
-        assert_eq!(set.best().map(|(k, i)| (k, i[0].x as u32)), Some((all[0].0, all[0].1)));
+        assert_eq!(
+            set.best().map(|(k, i)| (k, i[0].x as u32)),
+            Some((all[0].0, all[0].1))
+        );
         assert!(!set.accepts(all[15].0) && set.accepts(all[15].0 - 0.5));
     }
 }

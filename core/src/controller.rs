@@ -203,7 +203,11 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
 
     /// The last plan, if a step has run since construction or [`Self::reset`].
     pub fn last_plan(&self) -> Option<&Plan<K>> {
-        if self.has_plan { Some(&self.plan) } else { None }
+        if self.has_plan {
+            Some(&self.plan)
+        } else {
+            None
+        }
     }
 
     /// The risk context of a step with `pedestrians` present.
@@ -245,7 +249,12 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
 
         for (safe, ped) in self.safe_r2.iter_mut().zip(peds.iter()) {
             for (s, m) in safe.iter_mut().zip(ped.iter()) {
-                *s = risk::safe_distance_squared(ctx.model, m.cov, ctx.collision_radius, ctx.epsilon);
+                *s = risk::safe_distance_squared(
+                    ctx.model,
+                    m.cov,
+                    ctx.collision_radius,
+                    ctx.epsilon,
+                );
             }
         }
         let npeds = peds.len();
@@ -276,13 +285,13 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                         bound.apply(m)
                     } else {
                         let s = self.std[k];
-                        let xi_x = self.normal.sample(rng);
-                        let xi_y = self.normal.sample(rng);
+                        let (xi_x, xi_y) = self.normal.sample_pair(rng);
                         bound.apply(Vec2::new(m.x + s.x * xi_x, m.y + s.y * xi_y))
                     };
                 }
                 cem::rollout(&cfg.plant, robot, &self.candidate, &mut self.positions);
-                let cost = cem::trajectory_cost(&cfg.cost, robot, goal, &self.candidate, &self.positions);
+                let cost =
+                    cem::trajectory_cost(&cfg.cost, robot, goal, &self.candidate, &self.positions);
                 let index = c as u32;
                 if feasible_mode {
                     if !self.elites.accepts(cost) {
@@ -328,7 +337,11 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             control: best_inputs[0],
             inputs: best_inputs,
             positions: self.positions,
-            status: if best_feasible { Status::Feasible } else { Status::NoFeasibleSample },
+            status: if best_feasible {
+                Status::Feasible
+            } else {
+                Status::NoFeasibleSample
+            },
             cost: cem::trajectory_cost(&cfg.cost, robot, goal, &best_inputs, &self.positions),
             max_risk: summary.max_risk,
             risk_score: summary.score,
@@ -365,7 +378,10 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                 vy *= inv;
             }
             let m = self.mean[k];
-            self.mean[k] = bound.apply(Vec2::new(a * m.x + (1.0 - a) * me.x, a * m.y + (1.0 - a) * me.y));
+            self.mean[k] = bound.apply(Vec2::new(
+                a * m.x + (1.0 - a) * me.x,
+                a * m.y + (1.0 - a) * me.y,
+            ));
             self.std[k] = Vec2::new(
                 libm::fmaxf(cem_cfg.std_min, libm::sqrtf(vx)),
                 libm::fmaxf(cem_cfg.std_min, libm::sqrtf(vy)),

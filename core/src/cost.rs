@@ -25,7 +25,12 @@ pub struct CostWeights {
 impl Default for CostWeights {
     /// The paper's weights: `Q = Q_K = 0.5 I`, `R = 0.05 I`, `γ = 0.99`.
     fn default() -> Self {
-        Self { position: 0.5, terminal: 0.5, input: 0.05, discount: 0.99 }
+        Self {
+            position: 0.5,
+            terminal: 0.5,
+            input: 0.05,
+            discount: 0.99,
+        }
     }
 }
 
@@ -51,7 +56,11 @@ mod tests {
     fn trajectory_cost_matches_f64_formula() {
         let w = CostWeights::default();
         let plant = SingleIntegrator::default();
-        let inputs = [Vec2::new(1.0, 0.5), Vec2::new(-0.5, 2.0), Vec2::new(0.3, -0.1)];
+        let inputs = [
+            Vec2::new(1.0, 0.5),
+            Vec2::new(-0.5, 2.0),
+            Vec2::new(0.3, -0.1),
+        ];
         let p0 = Vec2::new(0.2, -0.4);
         let g = Vec2::new(3.0, 1.0);
         let mut pos = [Vec2::ZERO; 3];
@@ -63,7 +72,8 @@ mod tests {
         for (k, u) in inputs.iter().enumerate() {
             let (ux, uy) = (f64::from(u.x), f64::from(u.y));
             let e = (p.0 - 3.0, p.1 - 1.0);
-            j += 0.99f64.powi(k as i32) * (0.5 * (e.0 * e.0 + e.1 * e.1) + 0.05 * (ux * ux + uy * uy));
+            j += 0.99f64.powi(k as i32)
+                * (0.5 * (e.0 * e.0 + e.1 * e.1) + 0.05 * (ux * ux + uy * uy));
             p = (p.0 + 0.1 * ux, p.1 + 0.1 * uy);
         }
         let e = (p.0 - 3.0, p.1 - 1.0);

@@ -32,7 +32,10 @@ impl InputBound {
                     u
                 }
             }
-            Self::Box(m) => Vec2::new(libm::fmaxf(-m, libm::fminf(m, u.x)), libm::fmaxf(-m, libm::fminf(m, u.y))),
+            Self::Box(m) => Vec2::new(
+                libm::fmaxf(-m, libm::fminf(m, u.x)),
+                libm::fmaxf(-m, libm::fminf(m, u.y)),
+            ),
         }
     }
 }
@@ -59,7 +62,10 @@ pub struct SingleIntegrator {
 impl Default for SingleIntegrator {
     /// The paper's plant: `Δt = 0.1 s`, `|u| ≤ 2 m/s`.
     fn default() -> Self {
-        Self { dt: 0.1, bound: InputBound::Norm(2.0) }
+        Self {
+            dt: 0.1,
+            bound: InputBound::Norm(2.0),
+        }
     }
 }
 
@@ -90,6 +96,9 @@ mod tests {
         assert_eq!(b.apply(Vec2::new(3.0, -4.0)), Vec2::new(2.0, -2.0));
         assert_eq!(b.apply(Vec2::new(1.5, -0.5)), Vec2::new(1.5, -0.5));
         let plant = SingleIntegrator::default();
-        assert_eq!(plant.step(Vec2::new(1.0, 1.0), Vec2::new(2.0, -1.0)), Vec2::new(1.2, 0.9));
+        assert_eq!(
+            plant.step(Vec2::new(1.0, 1.0), Vec2::new(2.0, -1.0)),
+            Vec2::new(1.2, 0.9)
+        );
     }
 }

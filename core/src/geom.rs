@@ -104,7 +104,11 @@ pub struct Sym2 {
 
 impl Sym2 {
     /// The zero matrix.
-    pub const ZERO: Self = Self { xx: 0.0, xy: 0.0, yy: 0.0 };
+    pub const ZERO: Self = Self {
+        xx: 0.0,
+        xy: 0.0,
+        yy: 0.0,
+    };
 
     /// Builds the matrix `[[xx, xy], [xy, yy]]`.
     pub const fn new(xx: f32, xy: f32, yy: f32) -> Self {

@@ -13,7 +13,9 @@ pub mod moments;
 pub mod risk;
 pub mod rng;
 
-pub use controller::{Controller, ControllerConfig, PaperController, PaperPredictions, Plan, RiskConfig, Status};
+pub use controller::{
+    Controller, ControllerConfig, PaperController, PaperPredictions, Plan, RiskConfig, Status,
+};
 pub use error::InputError;
 pub use geom::{Sym2, Vec2};
 pub use moments::{Moments, Predictions};

@@ -75,7 +75,9 @@ pub fn check_covariance(
         return Err(InputError::NonFiniteForecast { pedestrian, step });
     }
     if all.iter().any(|v| libm::fabsf(*v) > MAX_MAGNITUDE) {
-        return Err(InputError::OutOfRange { field: "forecast.cov" });
+        return Err(InputError::OutOfRange {
+            field: "forecast.cov",
+        });
     }
     let s = Sym2::new(xx, 0.5 * (xy + yx), yy);
     let tr = s.trace();
@@ -91,7 +93,9 @@ pub fn check_moments(m: &Moments, pedestrian: u32, step: usize) -> Result<Moment
         return Err(InputError::NonFiniteForecast { pedestrian, step });
     }
     if m.mean.max_abs() > MAX_MAGNITUDE {
-        return Err(InputError::OutOfRange { field: "forecast.mean" });
+        return Err(InputError::OutOfRange {
+            field: "forecast.mean",
+        });
     }
     let cov = check_covariance(m.cov.xx, m.cov.xy, m.cov.xy, m.cov.yy, pedestrian, step)?;
     Ok(Moments { mean: m.mean, cov })
@@ -106,9 +110,18 @@ pub fn check_moments(m: &Moments, pedestrian: u32, step: usize) -> Result<Moment
 /// combination of PSD matrices is PSD). Past the last node the last step is held; the second
 /// return value is `true` then, so the caller can report a forecast shorter than the horizon.
 pub fn interpolate(origin: Vec2, forecast: &[Moments], dt_pred: f32, tau: f32) -> (Moments, bool) {
-    let start = Moments { mean: origin, cov: Sym2::ZERO };
+    let start = Moments {
+        mean: origin,
+        cov: Sym2::ZERO,
+    };
     let h = forecast.len();
-    let node = |j: usize| if j == 0 { start } else { forecast.get(j - 1).copied().unwrap_or(start) };
+    let node = |j: usize| {
+        if j == 0 {
+            start
+        } else {
+            forecast.get(j - 1).copied().unwrap_or(start)
+        }
+    };
     let s = if tau > 0.0 { tau / dt_pred } else { 0.0 };
     if h == 0 || !(s < h as f32) {
         return (node(h), tau > 0.0 && (h == 0 || s > h as f32));
@@ -117,7 +130,10 @@ pub fn interpolate(origin: Vec2, forecast: &[Moments], dt_pred: f32, tau: f32) -
     let w = s - j as f32;
     let (a, b) = (node(j), node(j + 1));
     (
-        Moments { mean: Vec2::lerp(a.mean, b.mean, w), cov: Sym2::lerp(a.cov, b.cov, w) },
+        Moments {
+            mean: Vec2::lerp(a.mean, b.mean, w),
+            cov: Sym2::lerp(a.cov, b.cov, w),
+        },
         false,
     )
 }
@@ -148,7 +164,10 @@ impl<const P: usize, const K: usize> Predictions<P, K> {
         Self {
             len: 0,
             ids: [0; P],
-            steps: [[Moments { mean: Vec2::ZERO, cov: Sym2::ZERO }; K]; P],
+            steps: [[Moments {
+                mean: Vec2::ZERO,
+                cov: Sym2::ZERO,
+            }; K]; P],
             held: 0,
         }
     }
@@ -171,7 +190,11 @@ impl<const P: usize, const K: usize> Predictions<P, K> {
 
     /// Pedestrian `i`'s identifier and its `K` moments, if `i < len()`.
     pub fn get(&self, i: usize) -> Option<(u32, &[Moments; K])> {
-        if i < self.len { Some((self.ids[i], &self.steps[i])) } else { None }
+        if i < self.len {
+            Some((self.ids[i], &self.steps[i]))
+        } else {
+            None
+        }
     }
 
     /// The held moments, one array of `K` steps per pedestrian.
@@ -190,7 +213,10 @@ impl<const P: usize, const K: usize> Predictions<P, K> {
     /// invalid entry (see [`check_moments`]); nothing is added on error.
     pub fn push(&mut self, id: u32, steps: &[Moments; K]) -> Result<(), InputError> {
         if self.len >= P {
-            return Err(InputError::CapacityExceeded { field: "pedestrians", capacity: P });
+            return Err(InputError::CapacityExceeded {
+                field: "pedestrians",
+                capacity: P,
+            });
         }
         let slot = &mut self.steps[self.len];
         for (k, (dst, src)) in slot.iter_mut().zip(steps.iter()).enumerate() {
@@ -217,7 +243,10 @@ impl<const P: usize, const K: usize> Predictions<P, K> {
         dt: f32,
     ) -> Result<bool, InputError> {
         if self.len >= P {
-            return Err(InputError::CapacityExceeded { field: "pedestrians", capacity: P });
+            return Err(InputError::CapacityExceeded {
+                field: "pedestrians",
+                capacity: P,
+            });
         }
         crate::error::check_point(origin, "forecast.origin")?;
         if !(dt_pred > 0.0 && dt_pred.is_finite()) {
@@ -257,7 +286,13 @@ mod tests {
 
     #[test]
     fn sample_moments_match_two_pass_f64() {
-        let pts = [(1.0, 2.0), (2.0, 0.5), (-0.5, 1.5), (3.0, 3.0), (0.25, -1.0)];
+        let pts = [
+            (1.0, 2.0),
+            (2.0, 0.5),
+            (-0.5, 1.5),
+            (3.0, 3.0),
+            (0.25, -1.0),
+        ];
         let s: [Vec2; 5] = pts.map(|(x, y)| Vec2::new(x as f32, y as f32));
         let m = sample_moments(&s).unwrap();
         let n = pts.len() as f64;
@@ -282,29 +317,49 @@ mod tests {
 
     #[test]
     fn sample_moments_reject_bad_input() {
-        assert_eq!(sample_moments(&[Vec2::ZERO]), Err(InputError::TooFewSamples { samples: 1 }));
-        assert_eq!(sample_moments(&[]), Err(InputError::TooFewSamples { samples: 0 }));
+        assert_eq!(
+            sample_moments(&[Vec2::ZERO]),
+            Err(InputError::TooFewSamples { samples: 1 })
+        );
+        assert_eq!(
+            sample_moments(&[]),
+            Err(InputError::TooFewSamples { samples: 0 })
+        );
         assert_eq!(
             sample_moments(&[Vec2::ZERO, Vec2::new(f32::NAN, 0.0)]),
-            Err(InputError::NonFinite { field: "forecast.samples" })
+            Err(InputError::NonFinite {
+                field: "forecast.samples"
+            })
         );
     }
 
     #[test]
     fn covariance_hygiene() {
-        assert_eq!(check_covariance(1.0, 0.2, 0.4, 2.0, 3, 4), Ok(Sym2::new(1.0, 0.3, 2.0)));
+        assert_eq!(
+            check_covariance(1.0, 0.2, 0.4, 2.0, 3, 4),
+            Ok(Sym2::new(1.0, 0.3, 2.0))
+        );
         assert_eq!(
             check_covariance(-0.1, 0.0, 0.0, 1.0, 3, 4),
-            Err(InputError::NotPositiveSemidefinite { pedestrian: 3, step: 4 })
+            Err(InputError::NotPositiveSemidefinite {
+                pedestrian: 3,
+                step: 4
+            })
         );
         // det = 1 − 4 < 0.
         assert_eq!(
             check_covariance(1.0, 2.0, 2.0, 1.0, 9, 0),
-            Err(InputError::NotPositiveSemidefinite { pedestrian: 9, step: 0 })
+            Err(InputError::NotPositiveSemidefinite {
+                pedestrian: 9,
+                step: 0
+            })
         );
         assert_eq!(
             check_covariance(1.0, f32::INFINITY, 0.0, 1.0, 1, 2),
-            Err(InputError::NonFiniteForecast { pedestrian: 1, step: 2 })
+            Err(InputError::NonFiniteForecast {
+                pedestrian: 1,
+                step: 2
+            })
         );
         // Exactly singular (rank one) is accepted.
         assert!(check_covariance(1.0, 1.0, 1.0, 1.0, 0, 0).is_ok());
@@ -313,8 +368,14 @@ mod tests {
     #[test]
     fn interpolation_on_the_control_grid() {
         let f = [
-            Moments { mean: Vec2::new(0.4, 0.0), cov: Sym2::isotropic(0.04) },
-            Moments { mean: Vec2::new(0.8, 0.4), cov: Sym2::new(0.08, 0.02, 0.08) },
+            Moments {
+                mean: Vec2::new(0.4, 0.0),
+                cov: Sym2::isotropic(0.04),
+            },
+            Moments {
+                mean: Vec2::new(0.8, 0.4),
+                cov: Sym2::new(0.08, 0.02, 0.08),
+            },
         ];
         let o = Vec2::new(0.0, 0.0);
         // τ = 0.1: a quarter of the way from the origin (zero covariance) to step 1.
@@ -336,7 +397,10 @@ mod tests {
     #[test]
     fn predictions_push_forecast_and_capacity() {
         let mut p = Predictions::<1, 8>::new();
-        let f = [Moments { mean: Vec2::new(0.4, 0.0), cov: Sym2::isotropic(0.04) }];
+        let f = [Moments {
+            mean: Vec2::new(0.4, 0.0),
+            cov: Sym2::isotropic(0.04),
+        }];
         // Age 0.2 s: entry k is at τ = 0.2 + 0.1(k+1); forecast ends at 0.4 s → held.
         assert_eq!(p.push_forecast(5, Vec2::ZERO, &f, 0.4, 0.2, 0.1), Ok(true));
         let (id, steps) = p.get(0).unwrap();
@@ -347,11 +411,23 @@ mod tests {
         assert_eq!(p.held_forecasts(), 1);
         assert_eq!(
             p.push_forecast(6, Vec2::ZERO, &f, 0.4, 0.0, 0.1),
-            Err(InputError::CapacityExceeded { field: "pedestrians", capacity: 1 })
+            Err(InputError::CapacityExceeded {
+                field: "pedestrians",
+                capacity: 1
+            })
         );
         let mut q = Predictions::<2, 2>::new();
-        let bad = [Moments { mean: Vec2::ZERO, cov: Sym2::new(1.0, 2.0, 1.0) }; 2];
-        assert_eq!(q.push(8, &bad), Err(InputError::NotPositiveSemidefinite { pedestrian: 8, step: 0 }));
+        let bad = [Moments {
+            mean: Vec2::ZERO,
+            cov: Sym2::new(1.0, 2.0, 1.0),
+        }; 2];
+        assert_eq!(
+            q.push(8, &bad),
+            Err(InputError::NotPositiveSemidefinite {
+                pedestrian: 8,
+                step: 0
+            })
+        );
         assert!(q.is_empty());
     }
 }

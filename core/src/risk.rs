@@ -101,7 +101,11 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
     let rho = r.norm();
     let d = rho - r_c;
     if !(d > 0.0) {
-        return RiskEval { clearance: d, bound: 1.0, value: PENETRATION_RISK * (1.0 - d) };
+        return RiskEval {
+            clearance: d,
+            bound: 1.0,
+            value: PENETRATION_RISK * (1.0 - d),
+        };
     }
     let n = r * (1.0 / rho);
     let (bound, value) = match model {
@@ -122,7 +126,11 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
             (tr, -1.0 + tr / epsilon)
         }
     };
-    RiskEval { clearance: d, bound, value: libm::fminf(value, PENETRATION_RISK) }
+    RiskEval {
+        clearance: d,
+        bound,
+        value: libm::fminf(value, PENETRATION_RISK),
+    }
 }
 
 /// A conservative squared distance beyond which a pair is certainly feasible, so the optimizer
@@ -170,28 +178,59 @@ mod tests {
     }
 
     fn m(mx: f32, my: f32, xx: f32, xy: f32, yy: f32) -> Moments {
-        Moments { mean: Vec2::new(mx, my), cov: Sym2::new(xx, xy, yy) }
+        Moments {
+            mean: Vec2::new(mx, my),
+            cov: Sym2::new(xx, xy, yy),
+        }
     }
 
     #[test]
     fn paper_matches_f64_matrix_oracle() {
         let cases = [
-            ((2.0, 1.0), (0.5, -0.3), [[0.3, 0.12], [0.12, 0.05]], 0.4, 0.05),
-            ((-1.0, 3.0), (0.0, 0.0), [[1.0, -0.9], [-0.9, 1.0]], 0.4, 0.1),
+            (
+                (2.0, 1.0),
+                (0.5, -0.3),
+                [[0.3, 0.12], [0.12, 0.05]],
+                0.4,
+                0.05,
+            ),
+            (
+                (-1.0, 3.0),
+                (0.0, 0.0),
+                [[1.0, -0.9], [-0.9, 1.0]],
+                0.4,
+                0.1,
+            ),
             ((150.0, 0.0), (0.0, 0.0), [[4.0, 1.0], [1.0, 9.0]], 0.5, 0.2),
-            ((0.3, -0.8), (0.0, 0.0), [[0.01, 0.0], [0.0, 0.02]], 0.2, 0.01),
+            (
+                (0.3, -0.8),
+                (0.0, 0.0),
+                [[0.01, 0.0], [0.0, 0.02]],
+                0.2,
+                0.01,
+            ),
         ];
         for (p, mu, s, rc, eps) in cases {
             let want = oracle_paper(p, mu, s, rc, eps);
             let got = evaluate(
                 RiskModel::Paper,
                 Vec2::new(p.0 as f32, p.1 as f32),
-                &m(mu.0 as f32, mu.1 as f32, s[0][0] as f32, s[0][1] as f32, s[1][1] as f32),
+                &m(
+                    mu.0 as f32,
+                    mu.1 as f32,
+                    s[0][0] as f32,
+                    s[0][1] as f32,
+                    s[1][1] as f32,
+                ),
                 rc as f32,
                 eps as f32,
             );
             let tol = 1e-5 * want.abs().max(1.0);
-            assert!((f64::from(got.value) - want).abs() < tol, "{p:?}: got {} want {want}", got.value);
+            assert!(
+                (f64::from(got.value) - want).abs() < tol,
+                "{p:?}: got {} want {want}",
+                got.value
+            );
         }
     }
 
@@ -207,11 +246,19 @@ mod tests {
         let e = evaluate(RiskModel::Paper, p, &mm, 0.4, 1.0);
         assert!((e.bound - 0.475_01).abs() < 1e-6, "paper tr = {}", e.bound);
         let r = evaluate(RiskModel::ReferenceCompat, p, &mm, 0.4, 1.0);
-        assert!((r.bound - 0.1 * 2.4 * 2.4 / 16.0).abs() < 1e-6, "reference tr = {}", r.bound);
+        assert!(
+            (r.bound - 0.1 * 2.4 * 2.4 / 16.0).abs() < 1e-6,
+            "reference tr = {}",
+            r.bound
+        );
         // The same robot on the minor axis sees the small variance.
         let q = Vec2::new(-a, a);
         let e2 = evaluate(RiskModel::Paper, q, &mm, 0.4, 1.0);
-        assert!((e2.bound - (0.1 / 4.0 + 1.9 / 1.0e4)).abs() < 1e-6, "minor axis tr = {}", e2.bound);
+        assert!(
+            (e2.bound - (0.1 / 4.0 + 1.9 / 1.0e4)).abs() < 1e-6,
+            "minor axis tr = {}",
+            e2.bound
+        );
     }
 
     #[test]
@@ -248,7 +295,10 @@ mod tests {
     fn joint_allocation_divides_by_pairs() {
         assert_eq!(RiskAllocation::PerStep.per_pair_epsilon(0.1, 8, 40), 0.1);
         assert!((RiskAllocation::Joint.per_pair_epsilon(0.1, 8, 40) - 0.1 / 320.0).abs() < 1e-12);
-        assert_eq!(RiskAllocation::Joint.per_pair_epsilon(0.1, 0, 40), 0.1 / 40.0);
+        assert_eq!(
+            RiskAllocation::Joint.per_pair_epsilon(0.1, 0, 40),
+            0.1 / 40.0
+        );
     }
 
     #[test]
@@ -264,17 +314,24 @@ mod tests {
         for _ in 0..20_000 {
             let l1 = 10f32.powf(-4.0 + 4.0 * next());
             let l2 = l1 * 10f32.powf(-3.0 * next());
-            let th = 6.283 * next();
+            let th = core::f32::consts::TAU * next();
             let (c, s) = (libm::cosf(th), libm::sinf(th));
-            let cov = Sym2::new(l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c);
+            let cov = Sym2::new(
+                l1 * c * c + l2 * s * s,
+                (l1 - l2) * c * s,
+                l1 * s * s + l2 * c * c,
+            );
             let eps = 0.001 + 0.3 * next();
             let rc = 0.1 + next();
             for model in [RiskModel::Paper, RiskModel::Tight] {
                 let r2 = safe_distance_squared(model, cov, rc, eps);
-                let phi = 6.283 * next();
+                let phi = core::f32::consts::TAU * next();
                 let rho = libm::sqrtf(r2) * (1.0 + 1e-3 * next());
                 let p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
-                let mm = Moments { mean: Vec2::ZERO, cov };
+                let mm = Moments {
+                    mean: Vec2::ZERO,
+                    cov,
+                };
                 if p.norm_squared() >= r2 {
                     let v = evaluate(model, p, &mm, rc, eps).value;
                     assert!(v <= 0.0, "{model:?} cov {cov:?} eps {eps} rc {rc}: {v}");

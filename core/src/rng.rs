@@ -4,8 +4,11 @@
 //! Variables", `RNOR` with 128 strips): almost every sample costs one table look-up, one
 //! comparison and one multiplication, which matters because one control step draws
 //! `N·I·K·2` normals (160 000 for the paper's configuration). The tables are computed once, in
-//! `f64` with `libm`, so they are bit-identical on every target. The index and the value use
-//! separate bits of one 64-bit draw (the original shares the low 7 bits between them).
+//! `f64` with `libm`, so they are bit-identical on every target.
+//!
+//! Each sample uses 32 random bits: the low 7 select the strip and the high 25 are the signed
+//! abscissa (an `f32` carries 24 bits, so nothing is lost), so one 64-bit draw gives two
+//! samples. (The original shares the low 7 bits between strip and value.)
 
 use rand_core::Rng;
 
@@ -14,7 +17,8 @@ const STRIPS: usize = 128;
 const R: f64 = 3.442_619_855_899;
 /// Area of each strip, `v`.
 const V: f64 = 9.912_563_035_262_17e-3;
-const M1: f64 = 2_147_483_648.0;
+/// Scale of the signed 25-bit abscissa, `2²⁴`.
+const M1: f64 = 16_777_216.0;
 /// Rejection attempts before giving up on a sample (only a broken generator reaches this; the
 /// chance for a good one is far below 1e-100).
 const MAX_TRIES: usize = 64;
@@ -34,7 +38,8 @@ impl Default for Normal {
 }
 
 impl Normal {
-    /// Computes the tables (Marsaglia & Tsang's `zigset`, in `f64`).
+    /// Computes the tables (Marsaglia & Tsang's `zigset`, in `f64`, for a 25-bit signed
+    /// abscissa).
     pub fn new() -> Self {
         let mut kn = [0u32; STRIPS];
         let mut wn = [0f32; STRIPS];
@@ -60,11 +65,25 @@ impl Normal {
 
     /// One sample of `N(0, 1)`.
     pub fn sample<G: Rng + ?Sized>(&self, rng: &mut G) -> f32 {
+        let bits = rng.next_u32();
+        self.sample_with(bits, rng)
+    }
+
+    /// Two independent samples of `N(0, 1)` from one 64-bit draw (more draws only on the rare
+    /// rejection path).
+    pub fn sample_pair<G: Rng + ?Sized>(&self, rng: &mut G) -> (f32, f32) {
+        let bits = rng.next_u64();
+        let a = self.sample_with(bits as u32, rng);
+        let b = self.sample_with((bits >> 32) as u32, rng);
+        (a, b)
+    }
+
+    fn sample_with<G: Rng + ?Sized>(&self, first: u32, rng: &mut G) -> f32 {
+        let mut bits = first;
         let mut x = 0.0f32;
         for _ in 0..MAX_TRIES {
-            let bits = rng.next_u64();
-            let hz = bits as u32 as i32;
-            let iz = ((bits >> 32) as usize) & (STRIPS - 1);
+            let iz = (bits as usize) & (STRIPS - 1);
+            let hz = (bits as i32) >> 7;
             x = hz as f32 * self.wn[iz];
             if hz.unsigned_abs() < self.kn[iz] {
                 return x;
@@ -87,6 +106,7 @@ impl Normal {
             if f0 + u * (f1 - f0) < libm::expf(-0.5 * x * x) {
                 return x;
             }
+            bits = rng.next_u32();
         }
         x
     }
@@ -113,12 +133,26 @@ mod tests {
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(7);
         const N: usize = 200_000;
         let mut xs = [0f32; N];
-        for x in xs.iter_mut() {
-            *x = z.sample(&mut rng);
+        for (i, x) in xs.chunks_mut(2).enumerate() {
+            if i % 3 == 0 {
+                x[0] = z.sample(&mut rng);
+                x[1] = z.sample(&mut rng);
+            } else {
+                (x[0], x[1]) = z.sample_pair(&mut rng);
+            }
         }
         let mean = xs.iter().map(|&x| f64::from(x)).sum::<f64>() / N as f64;
-        let var = xs.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / (N - 1) as f64;
-        let kurt = xs.iter().map(|&x| (f64::from(x) - mean).powi(4)).sum::<f64>() / N as f64 / (var * var);
+        let var = xs
+            .iter()
+            .map(|&x| (f64::from(x) - mean).powi(2))
+            .sum::<f64>()
+            / (N - 1) as f64;
+        let kurt = xs
+            .iter()
+            .map(|&x| (f64::from(x) - mean).powi(4))
+            .sum::<f64>()
+            / N as f64
+            / (var * var);
         // Standard errors: mean 1/√N ≈ 0.0022, var √(2/N) ≈ 0.0032, kurtosis √(24/N) ≈ 0.011.
         assert!(mean.abs() < 0.011, "mean {mean}");
         assert!((var - 1.0).abs() < 0.016, "var {var}");
@@ -127,7 +161,9 @@ mod tests {
         let mut dmax = 0.0f64;
         for (i, &x) in xs.iter().enumerate() {
             let f = phi(f64::from(x));
-            dmax = dmax.max((f - i as f64 / N as f64).abs()).max((f - (i + 1) as f64 / N as f64).abs());
+            dmax = dmax
+                .max((f - i as f64 / N as f64).abs())
+                .max((f - (i + 1) as f64 / N as f64).abs());
         }
         // KS critical value at α = 0.001 is 1.95/√N ≈ 0.0044.
         assert!(dmax < 1.95 / (N as f64).sqrt(), "KS distance {dmax}");

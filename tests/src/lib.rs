@@ -42,7 +42,10 @@ impl Case {
     /// The robot position at distance `rho` from `μ` in direction `phi`, rounded to `f32`.
     pub fn robot(&self, phi: f64, rho: f64) -> P2 {
         let r = |v: f64| f64::from(v as f32);
-        (r(self.mu.0 + rho * phi.cos()), r(self.mu.1 + rho * phi.sin()))
+        (
+            r(self.mu.0 + rho * phi.cos()),
+            r(self.mu.1 + rho * phi.sin()),
+        )
     }
 
     /// Cholesky factor `L` (lower) of `Σ`, `(l11, l21, l22)`.
@@ -148,8 +151,13 @@ pub enum Family {
 }
 
 /// All families, in a fixed order.
-pub const FAMILIES: [Family; 5] =
-    [Family::Gaussian, Family::Bimodal, Family::StudentT, Family::CantelliAtoms, Family::MarkovAtoms];
+pub const FAMILIES: [Family; 5] = [
+    Family::Gaussian,
+    Family::Bimodal,
+    Family::StudentT,
+    Family::CantelliAtoms,
+    Family::MarkovAtoms,
+];
 
 fn inside(c: &Case, p: P2, x: P2) -> bool {
     let (dx, dy) = (x.0 - p.0, x.1 - p.1);
@@ -194,7 +202,10 @@ pub fn atoms(c: &Case, p: P2, family: Family) -> Option<Vec<(P2, f64)>> {
     for &(y, my) in &ys {
         for &(zv, mz) in &zs {
             let l = cc * y + zv;
-            out.push(((c.mu.0 + y * n.0 + l * t.0, c.mu.1 + y * n.1 + l * t.1), my * mz));
+            out.push((
+                (c.mu.0 + y * n.0 + l * t.0, c.mu.1 + y * n.1 + l * t.1),
+                my * mz,
+            ));
         }
     }
     Some(out)
@@ -226,12 +237,25 @@ pub fn draw<G: Rng>(c: &Case, family: Family, rng: &mut G) -> P2 {
             let (xx, xy, yy) = c.cov;
             let h = 0.5 * (xx - yy);
             let lmax = 0.5 * (xx + yy) + (h * h + xy * xy).sqrt();
-            let u = if xy.abs() > 1e-300 { (lmax - yy, xy) } else if xx >= yy { (1.0, 0.0) } else { (0.0, 1.0) };
+            let u = if xy.abs() > 1e-300 {
+                (lmax - yy, xy)
+            } else if xx >= yy {
+                (1.0, 0.0)
+            } else {
+                (0.0, 1.0)
+            };
             let un = (u.0 * u.0 + u.1 * u.1).sqrt();
             let u = (u.0 / un, u.1 / un);
             let a2 = 0.9 * lmax;
             let a = a2.sqrt();
-            let within = Case { cov: (xx - a2 * u.0 * u.0, xy - a2 * u.0 * u.1, yy - a2 * u.1 * u.1), ..*c };
+            let within = Case {
+                cov: (
+                    xx - a2 * u.0 * u.0,
+                    xy - a2 * u.0 * u.1,
+                    yy - a2 * u.1 * u.1,
+                ),
+                ..*c
+            };
             let (m11, m21, m22) = within.cholesky();
             let z = normal_pair(rng);
             let sgn = if rng.next_u32() & 1 == 0 { 1.0 } else { -1.0 };
@@ -274,15 +298,29 @@ pub fn verdicts<G: Rng>(c: &Case, p: P2, rng: &mut G) -> Vec<Verdict> {
         match family {
             Family::CantelliAtoms | Family::MarkovAtoms => {
                 if let Some(at) = atoms(c, p, family) {
-                    let prob: f64 = at.iter().filter(|(x, _)| inside(c, p, *x)).map(|(_, m)| m).sum();
-                    out.push(Verdict { family, probability: prob, limit: c.eps + 1e-9 });
+                    let prob: f64 = at
+                        .iter()
+                        .filter(|(x, _)| inside(c, p, *x))
+                        .map(|(_, m)| m)
+                        .sum();
+                    out.push(Verdict {
+                        family,
+                        probability: prob,
+                        limit: c.eps + 1e-9,
+                    });
                 }
             }
             _ => {
-                let hits = (0..MC_SAMPLES).filter(|_| inside(c, p, draw(c, family, rng))).count();
+                let hits = (0..MC_SAMPLES)
+                    .filter(|_| inside(c, p, draw(c, family, rng)))
+                    .count();
                 let n = MC_SAMPLES as f64;
                 let margin = 5.0 * (c.eps * (1.0 - c.eps) / n).sqrt() + 1.0 / n;
-                out.push(Verdict { family, probability: hits as f64 / n, limit: c.eps + margin });
+                out.push(Verdict {
+                    family,
+                    probability: hits as f64 / n,
+                    limit: c.eps + margin,
+                });
             }
         }
     }
@@ -292,5 +330,9 @@ pub fn verdicts<G: Rng>(c: &Case, p: P2, rng: &mut G) -> Vec<Verdict> {
 /// A covariance from eigenvalues and angle: `R(θ) diag(λ₁, λ₂) R(θ)ᵀ`.
 pub fn covariance(l1: f64, l2: f64, theta: f64) -> (f64, f64, f64) {
     let (s, c) = theta.sin_cos();
-    (l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c)
+    (
+        l1 * c * c + l2 * s * s,
+        (l1 - l2) * c * s,
+        l1 * s * s + l2 * c * c,
+    )
 }

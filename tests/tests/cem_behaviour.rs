@@ -7,7 +7,10 @@ use drcc_tests::{Case, paper_value};
 use rand_core::{Rng, SeedableRng};
 
 fn standing(mean: Vec2, var: f32) -> [Moments; 40] {
-    [Moments { mean, cov: Sym2::isotropic(var) }; 40]
+    [Moments {
+        mean,
+        cov: Sym2::isotropic(var),
+    }; 40]
 }
 
 /// A pedestrian stands on the straight line to the goal: the robot goes around it, every plan
@@ -18,7 +21,13 @@ fn goes_around_a_pedestrian_on_the_straight_line() {
     let mut preds = PaperPredictions::new();
     let ped = Vec2::new(0.0, 0.0);
     preds.push(1, &standing(ped, 0.05)).unwrap();
-    let case = Case { mu: (0.0, 0.0), cov: (f64::from(0.05f32), 0.0, f64::from(0.05f32)), rc: 0.4, eps: 0.05 }.rounded();
+    let case = Case {
+        mu: (0.0, 0.0),
+        cov: (f64::from(0.05f32), 0.0, f64::from(0.05f32)),
+        rc: 0.4,
+        eps: 0.05,
+    }
+    .rounded();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(3);
     let (mut robot, goal) = (Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.0));
     let mut max_lateral = 0.0f32;
@@ -32,13 +41,16 @@ fn goes_around_a_pedestrian_on_the_straight_line() {
             assert!(v <= 1e-4, "planned position {p:?} has oracle risk {v}");
         }
         assert!(plan.control.norm() <= 2.0 + 1e-5);
-        robot = robot + plan.control * 0.1;
+        robot += plan.control * 0.1;
         max_lateral = max_lateral.max(robot.y.abs());
         min_dist = min_dist.min((robot - ped).norm());
     }
     // The boundary of the constraint: nᵀΣn/d² ≤ ε → d ≥ √(0.05/0.05) = 1 m, so ρ ≥ 1.4 m.
     assert!(min_dist >= 1.39, "closest approach {min_dist}");
-    assert!(max_lateral > 1.0, "the robot must leave the straight line, lateral {max_lateral}");
+    assert!(
+        max_lateral > 1.0,
+        "the robot must leave the straight line, lateral {max_lateral}"
+    );
     assert!((robot - goal).norm() < 0.3, "robot ends at {robot:?}");
 }
 
@@ -52,7 +64,7 @@ fn no_pedestrians_straight_line() {
     for i in 0..40 {
         let plan = ctl.step(robot, goal, &preds, &mut rng).unwrap();
         assert_eq!(plan.status, Status::Feasible);
-        robot = robot + plan.control * 0.1;
+        robot += plan.control * 0.1;
         // Distance from the diagonal y = x: the first plans carry sampling noise, later ones
         // (warm-started) settle on the line.
         let off = (robot.x - robot.y).abs() / core::f32::consts::SQRT_2;
@@ -95,6 +107,9 @@ fn all_infeasible_reports_and_returns_least_risky() {
         for v in u.iter_mut() {
             *v = plant.bound.apply(Vec2::new(uni(), uni()));
         }
-        assert!(plan.risk_score <= score(&u), "a random plan is less risky than the CEM's");
+        assert!(
+            plan.risk_score <= score(&u),
+            "a random plan is less risky than the CEM's"
+        );
     }
 }

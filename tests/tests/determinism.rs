@@ -4,8 +4,16 @@ use drcc_core::{ControllerConfig, Moments, PaperController, PaperPredictions, Pl
 use rand_core::SeedableRng;
 
 fn bits(p: &Plan<40>) -> Vec<u32> {
-    let mut v = vec![p.control.x.to_bits(), p.control.y.to_bits(), p.cost.to_bits()];
-    v.extend([p.max_risk.to_bits(), p.risk_score.to_bits(), p.feasible_candidates]);
+    let mut v = vec![
+        p.control.x.to_bits(),
+        p.control.y.to_bits(),
+        p.cost.to_bits(),
+    ];
+    v.extend([
+        p.max_risk.to_bits(),
+        p.risk_score.to_bits(),
+        p.feasible_candidates,
+    ]);
     for (u, q) in p.inputs.iter().zip(p.positions.iter()) {
         v.extend([u.x.to_bits(), u.y.to_bits(), q.x.to_bits(), q.y.to_bits()]);
     }
@@ -26,13 +34,16 @@ fn episode(seed: u64) -> Vec<Vec<u32>> {
                 let tau = (t + k + 1) as f32 * 0.1;
                 let base = Vec2::new(-2.0 + i as f32, if i % 2 == 0 { -2.0 } else { 2.0 });
                 let v = Vec2::new(0.1, if i % 2 == 0 { 0.8 } else { -0.8 });
-                *m = Moments { mean: base + v * tau, cov: Sym2::new(0.02 * tau, 0.01 * tau, 0.03 * tau) };
+                *m = Moments {
+                    mean: base + v * tau,
+                    cov: Sym2::new(0.02 * tau, 0.01 * tau, 0.03 * tau),
+                };
             }
             preds.push(i, &steps).unwrap();
         }
         let plan = ctl.step(robot, goal, &preds, &mut rng).unwrap();
         out.push(bits(plan));
-        robot = robot + plan.control * 0.1;
+        robot += plan.control * 0.1;
     }
     out
 }

@@ -24,7 +24,14 @@ fn core_value(model: RiskModel, c: &Case, p: P2) -> f32 {
         mean: Vec2::new(c.mu.0 as f32, c.mu.1 as f32),
         cov: Sym2::new(c.cov.0 as f32, c.cov.1 as f32, c.cov.2 as f32),
     };
-    risk::evaluate(model, Vec2::new(p.0 as f32, p.1 as f32), &m, c.rc as f32, c.eps as f32).value
+    risk::evaluate(
+        model,
+        Vec2::new(p.0 as f32, p.1 as f32),
+        &m,
+        c.rc as f32,
+        c.eps as f32,
+    )
+    .value
 }
 
 /// Case, direction and relative slack beyond the boundary.
@@ -52,7 +59,13 @@ fn cases() -> impl Strategy<Value = (Case, f64, f64)> {
         .prop_map(|(mu, log_l1, log_aniso, theta, phi_off, rc, eps, slack)| {
             let l1 = 10f64.powf(log_l1);
             let l2 = l1 / 10f64.powf(log_aniso);
-            let case = Case { mu, cov: covariance(l1, l2, theta), rc, eps }.rounded();
+            let case = Case {
+                mu,
+                cov: covariance(l1, l2, theta),
+                rc,
+                eps,
+            }
+            .rounded();
             (case, theta + phi_off, slack)
         })
 }
@@ -63,7 +76,12 @@ fn seed_of(c: &Case, phi: f64) -> u64 {
 }
 
 fn config() -> Config {
-    Config { cases: 192, rng_seed: RngSeed::Fixed(0x5afe), failure_persistence: None, ..Config::default() }
+    Config {
+        cases: 192,
+        rng_seed: RngSeed::Fixed(0x5afe),
+        failure_persistence: None,
+        ..Config::default()
+    }
 }
 
 /// Places the robot on the boundary of `bound` (times `1 + slack`), and returns the position if
@@ -135,7 +153,9 @@ fn find_counterexample(
         if correlated_only && c.cov.1.abs() < 0.3 * (c.cov.0 * c.cov.2).sqrt() {
             continue;
         }
-        let Some(rho) = boundary_distance(&c, phi, bound) else { continue };
+        let Some(rho) = boundary_distance(&c, phi, bound) else {
+            continue;
+        };
         let p = c.robot(phi, rho * (1.0 + slack.min(1e-3)));
         if bound(&c, p) > 0.0 {
             continue;
@@ -152,7 +172,10 @@ fn find_counterexample(
 fn harness_rejects_the_bound_without_one_over_epsilon() {
     let (found, tried) = find_counterexample(&wrong_without_epsilon, false);
     let (c, p, family, prob) = found.expect("the harness must find a counterexample");
-    eprintln!("without 1/ε: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3} at {c:?}, robot {p:?}", c.eps);
+    eprintln!(
+        "without 1/ε: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3} at {c:?}, robot {p:?}",
+        c.eps
+    );
     assert!(prob > c.eps);
 }
 
@@ -160,7 +183,10 @@ fn harness_rejects_the_bound_without_one_over_epsilon() {
 fn harness_rejects_the_reference_reflected_ellipse() {
     let (found, tried) = find_counterexample(&wrong_reflected, true);
     let (c, p, family, prob) = found.expect("the harness must find a counterexample");
-    eprintln!("reflected ellipse: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3} at {c:?}, robot {p:?}", c.eps);
+    eprintln!(
+        "reflected ellipse: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3} at {c:?}, robot {p:?}",
+        c.eps
+    );
     assert!(prob > c.eps);
     // The correct ellipse rejects that very position.
     assert!(paper_value(&c, p) > 0.0);
@@ -169,9 +195,20 @@ fn harness_rejects_the_reference_reflected_ellipse() {
 /// Sensitivity: the tight form with ε inflated by only 10 % is caught by the Cantelli atoms.
 #[test]
 fn harness_rejects_a_tight_bound_ten_percent_too_loose() {
-    let loose = |c: &Case, p: P2| tight_value(&Case { eps: c.eps * 1.1, ..*c }, p);
+    let loose = |c: &Case, p: P2| {
+        tight_value(
+            &Case {
+                eps: c.eps * 1.1,
+                ..*c
+            },
+            p,
+        )
+    };
     let (found, tried) = find_counterexample(&loose, false);
     let (c, _p, family, prob) = found.expect("the harness must find a counterexample");
-    eprintln!("tight ×1.1: after {tried} cases, {family:?} gives P = {prob:.5} > ε = {:.4}", c.eps);
+    eprintln!(
+        "tight ×1.1: after {tried} cases, {family:?} gives P = {prob:.5} > ε = {:.4}",
+        c.eps
+    );
     assert!(prob > c.eps);
 }

@@ -1,0 +1,54 @@
+//! Zero heap allocations per control step on the host path, counted by a global allocator.
+#![allow(unsafe_code)] // a counting GlobalAlloc needs `unsafe impl`; the core itself has none.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use drcc_core::{ControllerConfig, Moments, PaperController, PaperPredictions, Sym2, Vec2};
+use rand_core::SeedableRng;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator unchanged and only counts calls.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn control_step_allocates_nothing() {
+    let mut ctl = Box::new(PaperController::new(ControllerConfig::default()).unwrap());
+    let mut preds = Box::new(PaperPredictions::new());
+    for i in 0..16u32 {
+        let m = Moments {
+            mean: Vec2::new(i as f32 * 0.5 - 4.0, 1.0),
+            cov: Sym2::isotropic(0.05),
+        };
+        preds.push(i, &[m; 40]).unwrap();
+    }
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let mut robot = Vec2::new(-4.0, -1.0);
+    for _ in 0..5 {
+        let plan = ctl
+            .step(robot, Vec2::new(4.0, 3.0), &preds, &mut rng)
+            .unwrap();
+        robot += plan.control * 0.1;
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "control steps allocated");
+    // The counter works (the assertion above is not vacuous).
+    let v: Vec<u8> = std::hint::black_box(vec![1u8; 10]);
+    assert!(ALLOCS.load(Ordering::SeqCst) > after && v.capacity() >= 10);
+}

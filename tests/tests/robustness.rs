@@ -1,0 +1,156 @@
+//! Hostile inputs never panic: every step gives either an error value or a finite control
+//! within the input bound. And the optimizer's feasibility shortcut never changes an answer.
+
+use drcc_core::cem::{self, RiskContext};
+use drcc_core::controller::RiskConfig;
+use drcc_core::dynamics::{InputBound, SingleIntegrator};
+use drcc_core::risk::{self, RiskAllocation, RiskModel};
+use drcc_core::{Controller, ControllerConfig, InputError, Moments, Predictions, Sym2, Vec2};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+use rand_core::SeedableRng;
+
+/// Floats that include NaN, ±∞, huge, tiny and ordinary values.
+fn nasty() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        4 => -5.0f32..5.0,
+        1 => Just(f32::NAN),
+        1 => Just(f32::INFINITY),
+        1 => Just(f32::NEG_INFINITY),
+        1 => Just(f32::MAX),
+        1 => Just(-1.0e7f32),
+        1 => Just(1.0e-38f32),
+        1 => Just(0.0f32),
+        1 => any::<f32>(),
+    ]
+}
+
+fn moments() -> impl Strategy<Value = Moments> {
+    (nasty(), nasty(), nasty(), nasty(), nasty()).prop_map(|(x, y, a, b, c)| Moments {
+        mean: Vec2::new(x, y),
+        cov: Sym2::new(a, b, c),
+    })
+}
+
+fn config() -> impl Strategy<Value = ControllerConfig> {
+    (
+        prop_oneof![3 => Just(0.1f32), 1 => nasty()],
+        prop_oneof![3 => Just(2.0f32), 1 => nasty()],
+        any::<bool>(),
+        prop_oneof![3 => Just(0.05f32), 1 => nasty()],
+        prop_oneof![3 => Just(0.4f32), 1 => nasty()],
+        prop_oneof![
+            Just(RiskModel::Paper),
+            Just(RiskModel::Tight),
+            Just(RiskModel::ReferenceCompat)
+        ],
+        any::<bool>(),
+        prop_oneof![3 => Just(0.99f32), 1 => nasty()],
+        0usize..4,
+    )
+        .prop_map(|(dt, umax, boxed, eps, rc, model, joint, gamma, iters)| {
+            let mut c = ControllerConfig {
+                plant: SingleIntegrator {
+                    dt,
+                    bound: if boxed {
+                        InputBound::Box(umax)
+                    } else {
+                        InputBound::Norm(umax)
+                    },
+                },
+                risk: RiskConfig {
+                    model,
+                    allocation: if joint {
+                        RiskAllocation::Joint
+                    } else {
+                        RiskAllocation::PerStep
+                    },
+                    epsilon: eps,
+                    collision_radius: rc,
+                },
+                ..ControllerConfig::default()
+            };
+            c.cost.discount = gamma;
+            c.cem.iterations = iters;
+            c
+        })
+}
+
+type Small = Controller<6, 24, 4, 3>;
+
+fn cfg() -> Config {
+    Config {
+        cases: 512,
+        rng_seed: RngSeed::Fixed(0xbad),
+        failure_persistence: None,
+        ..Config::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(cfg())]
+
+    #[test]
+    fn garbage_never_panics(
+        config in config(),
+        robot in (nasty(), nasty()),
+        goal in (nasty(), nasty()),
+        peds in proptest::collection::vec(proptest::collection::vec(moments(), 6), 0..6),
+        seed in any::<u64>(),
+    ) {
+        let Ok(mut ctl) = Small::new(config) else {
+            // Rejected configuration: fine, as long as it is an error value.
+            return Ok(());
+        };
+        let mut preds = Predictions::<3, 6>::new();
+        for (i, p) in peds.iter().enumerate() {
+            let mut steps = [Moments::default(); 6];
+            steps.copy_from_slice(p);
+            match preds.push(i as u32, &steps) {
+                Ok(()) => prop_assert!(i < 3),
+                Err(InputError::CapacityExceeded { capacity, .. }) => prop_assert_eq!(capacity, 3),
+                Err(_) => {}
+            }
+        }
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+        if let Ok(plan) = ctl.step(Vec2::new(robot.0, robot.1), Vec2::new(goal.0, goal.1), &preds, &mut rng) {
+            let u_max = config.plant.bound.u_max();
+            prop_assert!(plan.control.is_finite());
+            let limit = match config.plant.bound {
+                InputBound::Norm(_) => plan.control.norm(),
+                InputBound::Box(_) => plan.control.max_abs(),
+            };
+            prop_assert!(limit <= u_max * (1.0 + 1e-6), "control {:?} exceeds {}", plan.control, u_max);
+            prop_assert!(plan.max_risk.is_finite() && plan.cost.is_finite() && plan.risk_score.is_finite());
+        }
+    }
+
+    /// `is_feasible` (early exit + distance shortcut) agrees with the full evaluation.
+    #[test]
+    fn feasibility_shortcut_agrees_with_full_evaluation(
+        model in prop_oneof![Just(RiskModel::Paper), Just(RiskModel::Tight), Just(RiskModel::ReferenceCompat)],
+        eps in 0.001f32..0.5,
+        rc in 0.1f32..1.0,
+        path in proptest::collection::vec((-4.0f32..4.0, -4.0f32..4.0), 8),
+        peds in proptest::collection::vec(((-4.0f32..4.0, -4.0f32..4.0), (-4.0f32..0.5, 0.0f32..3.0, 0.0f32..3.2)), 0..5),
+    ) {
+        let ctx = RiskContext { model, collision_radius: rc, epsilon: eps, discount: 0.99 };
+        let mut pos = [Vec2::ZERO; 8];
+        for (p, q) in pos.iter_mut().zip(path.iter()) {
+            *p = Vec2::new(q.0, q.1);
+        }
+        let mut pr: Vec<[Moments; 8]> = Vec::new();
+        let mut safe: Vec<[f32; 8]> = Vec::new();
+        for ((mx, my), (ll, la, th)) in &peds {
+            let l1 = 10f32.powf(*ll);
+            let l2 = l1 / 10f32.powf(*la);
+            let (s, c) = th.sin_cos();
+            let cov = Sym2::new(l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c);
+            let m = Moments { mean: Vec2::new(*mx, *my), cov };
+            pr.push([m; 8]);
+            safe.push([risk::safe_distance_squared(model, cov, rc, eps); 8]);
+        }
+        let full = cem::risk_summary(&ctx, &pos, &pr).max_risk <= 0.0;
+        prop_assert_eq!(cem::is_feasible(&ctx, &pos, &pr, &safe), full);
+    }
+}
