@@ -118,22 +118,64 @@ pub fn risk_summary<const K: usize>(
     RiskSummary { max_risk, score }
 }
 
-/// Feasibility only (`max_risk ≤ 0`), with early exit and the conservative distance shortcut of
-/// [`risk::safe_distance_squared`] (`safe_r2[i][k]`); gives the same answer as
-/// [`risk_summary`]`.max_risk <= 0`, faster.
-pub fn is_feasible<const K: usize>(
+/// One pedestrian at one step, as the feasibility screen needs it: the mean and the squared
+/// distance beyond which the pair is certainly feasible ([`risk::safe_distance_squared`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Screen {
+    /// Mean position, first coordinate.
+    pub x: f32,
+    /// Mean position, second coordinate.
+    pub y: f32,
+    /// Safe squared distance.
+    pub safe_r2: f32,
+}
+
+/// Fills `screen[k][i]` for every pedestrian `i` of `predictions` (step-major, so that one step's
+/// pedestrians are contiguous in memory).
+pub fn build_screen<const K: usize, const P: usize>(
+    ctx: &RiskContext,
+    predictions: &[[Moments; K]],
+    screen: &mut [[Screen; P]; K],
+) {
+    for (i, ped) in predictions.iter().take(P).enumerate() {
+        for (row, m) in screen.iter_mut().zip(ped.iter()) {
+            row[i] = Screen {
+                x: m.mean.x,
+                y: m.mean.y,
+                safe_r2: risk::safe_distance_squared(
+                    ctx.model,
+                    m.cov,
+                    ctx.collision_radius,
+                    ctx.epsilon,
+                ),
+            };
+        }
+    }
+}
+
+/// Feasibility only (`max_risk ≤ 0`), with early exit and the conservative distance screen of
+/// [`build_screen`]; gives the same answer as [`risk_summary`]`.max_risk <= 0`, faster.
+pub fn is_feasible<const K: usize, const P: usize>(
     ctx: &RiskContext,
     positions: &[Vec2; K],
     predictions: &[[Moments; K]],
-    safe_r2: &[[f32; K]],
+    screen: &[[Screen; P]; K],
 ) -> bool {
-    for (k, p) in positions.iter().enumerate() {
-        for (ped, safe) in predictions.iter().zip(safe_r2.iter()) {
-            let m = &ped[k];
-            if (*p - m.mean).norm_squared() >= safe[k] {
+    let n = predictions.len().min(P);
+    for (k, (p, row)) in positions.iter().zip(screen.iter()).enumerate() {
+        for (i, s) in row[..n].iter().enumerate() {
+            let (dx, dy) = (p.x - s.x, p.y - s.y);
+            if dx * dx + dy * dy >= s.safe_r2 {
                 continue;
             }
-            let v = risk::evaluate(ctx.model, *p, m, ctx.collision_radius, ctx.epsilon).value;
+            let v = risk::evaluate(
+                ctx.model,
+                *p,
+                &predictions[i][k],
+                ctx.collision_radius,
+                ctx.epsilon,
+            )
+            .value;
             if !(v <= 0.0) {
                 return false;
             }

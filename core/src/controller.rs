@@ -149,7 +149,7 @@ pub struct Controller<const K: usize, const N: usize, const E: usize, const P: u
     mean: [Vec2; K],
     std: [Vec2; K],
     elites: EliteSet<E, K>,
-    safe_r2: [[f32; K]; P],
+    screen: [[cem::Screen; P]; K],
     candidate: [Vec2; K],
     positions: [Vec2; K],
     plan: Plan<K>,
@@ -183,7 +183,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             mean: [Vec2::ZERO; K],
             std: [Vec2::ZERO; K],
             elites: EliteSet::new(),
-            safe_r2: [[0.0; K]; P],
+            screen: [[cem::Screen::default(); P]; K],
             candidate: [Vec2::ZERO; K],
             positions: [Vec2::ZERO; K],
             plan: Plan::EMPTY,
@@ -247,17 +247,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         let ctx = self.risk_context(predictions.len());
         let peds = predictions.steps();
 
-        for (safe, ped) in self.safe_r2.iter_mut().zip(peds.iter()) {
-            for (s, m) in safe.iter_mut().zip(ped.iter()) {
-                *s = risk::safe_distance_squared(
-                    ctx.model,
-                    m.cov,
-                    ctx.collision_radius,
-                    ctx.epsilon,
-                );
-            }
-        }
-        let npeds = peds.len();
+        cem::build_screen(&ctx, peds, &mut self.screen);
 
         // Initial sampling distribution.
         for k in 0..K {
@@ -297,7 +287,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                     if !self.elites.accepts(cost) {
                         continue;
                     }
-                    if cem::is_feasible(&ctx, &self.positions, peds, &self.safe_r2[..npeds]) {
+                    if cem::is_feasible(&ctx, &self.positions, peds, &self.screen) {
                         feasible_count = feasible_count.saturating_add(1);
                         self.elites.offer(cost, index, &self.candidate);
                     }

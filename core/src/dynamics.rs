@@ -21,16 +21,27 @@ impl InputBound {
     }
 
     /// Projects `u` onto the admissible set: radial scaling for [`InputBound::Norm`], clamping
-    /// each axis for [`InputBound::Box`]. The result is always finite for finite `u`.
+    /// each axis for [`InputBound::Box`]. For finite `u` the result is finite and satisfies the
+    /// bound exactly as evaluated in `f32` (`u.norm() <= u_max`, resp. `|u_x|, |u_y| <= u_max`).
     pub fn apply(self, u: Vec2) -> Vec2 {
         match self {
             Self::Norm(m) => {
+                // `n2 ≤ fl(m²)` implies `sqrtf(n2) ≤ m` (sqrtf is correctly rounded and
+                // `sqrtf(fl(m²)) = m`), so this fast path is exact.
                 let n2 = u.norm_squared();
-                if n2 > m * m {
-                    u * (m / libm::sqrtf(n2))
-                } else {
-                    u
+                if n2 <= m * m {
+                    return u;
                 }
+                // Radial scaling can round up by an ulp; shrink until `|u| ≤ u_max` holds in
+                // `f32` (at most a few rounds; bounded so a step never loops).
+                let mut s = u * (m / libm::sqrtf(n2));
+                for _ in 0..4 {
+                    if s.norm() <= m {
+                        break;
+                    }
+                    s = s * (1.0 - f32::EPSILON);
+                }
+                s
             }
             Self::Box(m) => Vec2::new(
                 libm::fmaxf(-m, libm::fminf(m, u.x)),
@@ -95,6 +106,17 @@ mod tests {
         let b = InputBound::Box(2.0);
         assert_eq!(b.apply(Vec2::new(3.0, -4.0)), Vec2::new(2.0, -2.0));
         assert_eq!(b.apply(Vec2::new(1.5, -0.5)), Vec2::new(1.5, -0.5));
+        // Exhaustive-ish sweep: the projected norm never exceeds the bound, even by an ulp.
+        let mut seed = 0x1234_5678u32;
+        for _ in 0..200_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            let a = (seed as f32 / u32::MAX as f32) * core::f32::consts::TAU;
+            let r = 2.0 + (seed >> 8) as f32 * 1e-5;
+            let v = n.apply(Vec2::new(r * libm::cosf(a), r * libm::sinf(a)));
+            assert!(v.norm() <= 2.0, "{v:?} has norm {}", v.norm());
+        }
         let plant = SingleIntegrator::default();
         assert_eq!(
             plant.step(Vec2::new(1.0, 1.0), Vec2::new(2.0, -1.0)),

@@ -137,18 +137,27 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
 /// can skip the square root and division (used only to decide feasibility, never to report a
 /// value).
 ///
-/// With `λ = λ_max(Σ)`: paper `tr(ΣE) ≤ λ(1/d² + 1/R²) ≤ 2λ/d²`, tight `(1−ε)σ²/d² ≤ (1−ε)λ/d²`,
-/// so `d ≥ sqrt(cλ/ε)` (`c = 2` resp. `1−ε`) implies `value ≤ 0`. The returned
-/// `(r_c + 1.001·sqrt(cλ/ε) + 1e-4)²` has a margin far above `f32` rounding, so the shortcut never
-/// changes a feasibility decision. [`RiskModel::ReferenceCompat`] gets `+∞` (no shortcut).
+/// With `λ = λ_max(Σ)`: paper `tr(ΣE) ≤ λ/d² + λ/R² ≤ λ/d² + λ/R_min²`, so `d² ≥ λ/(ε −
+/// λ/R_min²)` suffices when `ε > 2λ/R_min²` (else `1/R² ≤ 1/d²` gives `d² ≥ 2λ/ε`); tight
+/// `(1−ε)σ²/d² ≤ (1−ε)λ/d²`, so `d² ≥ (1−ε)λ/ε`. The returned `(r_c + 1.001·d_safe + 1e-4)²`
+/// has a margin far above `f32` rounding, so the shortcut never changes a feasibility decision
+/// (tested against the full evaluation). [`RiskModel::ReferenceCompat`] gets `+∞` (no
+/// shortcut).
 pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32) -> f32 {
-    let c = match model {
-        RiskModel::Paper => 2.0,
-        RiskModel::Tight => 1.0 - epsilon,
+    let lambda = libm::fmaxf(cov.max_eigenvalue(), 0.0);
+    let d2 = match model {
+        RiskModel::Paper => {
+            let across = lambda / (R_MIN * R_MIN);
+            if epsilon > 2.0 * across {
+                lambda / (epsilon - across)
+            } else {
+                2.0 * lambda / epsilon
+            }
+        }
+        RiskModel::Tight => (1.0 - epsilon) * lambda / epsilon,
         RiskModel::ReferenceCompat => return f32::INFINITY,
     };
-    let lambda = libm::fmaxf(cov.max_eigenvalue(), 0.0);
-    let s = r_c + 1.001 * libm::sqrtf(c * lambda / epsilon) + 1.0e-4;
+    let s = r_c + 1.001 * libm::sqrtf(d2) + 1.0e-4;
     s * s
 }
 

@@ -4,7 +4,7 @@
 use drcc_core::cem::{self, RiskContext};
 use drcc_core::controller::RiskConfig;
 use drcc_core::dynamics::{InputBound, SingleIntegrator};
-use drcc_core::risk::{self, RiskAllocation, RiskModel};
+use drcc_core::risk::{RiskAllocation, RiskModel};
 use drcc_core::{Controller, ControllerConfig, InputError, Moments, Predictions, Sym2, Vec2};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
@@ -120,7 +120,7 @@ proptest! {
                 InputBound::Norm(_) => plan.control.norm(),
                 InputBound::Box(_) => plan.control.max_abs(),
             };
-            prop_assert!(limit <= u_max * (1.0 + 1e-6), "control {:?} exceeds {}", plan.control, u_max);
+            prop_assert!(limit <= u_max, "control {:?} exceeds {}", plan.control, u_max);
             prop_assert!(plan.max_risk.is_finite() && plan.cost.is_finite() && plan.risk_score.is_finite());
         }
     }
@@ -140,7 +140,6 @@ proptest! {
             *p = Vec2::new(q.0, q.1);
         }
         let mut pr: Vec<[Moments; 8]> = Vec::new();
-        let mut safe: Vec<[f32; 8]> = Vec::new();
         for ((mx, my), (ll, la, th)) in &peds {
             let l1 = 10f32.powf(*ll);
             let l2 = l1 / 10f32.powf(*la);
@@ -148,9 +147,10 @@ proptest! {
             let cov = Sym2::new(l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c);
             let m = Moments { mean: Vec2::new(*mx, *my), cov };
             pr.push([m; 8]);
-            safe.push([risk::safe_distance_squared(model, cov, rc, eps); 8]);
         }
         let full = cem::risk_summary(&ctx, &pos, &pr).max_risk <= 0.0;
-        prop_assert_eq!(cem::is_feasible(&ctx, &pos, &pr, &safe), full);
+        let mut screen = [[cem::Screen::default(); 5]; 8];
+        cem::build_screen(&ctx, &pr, &mut screen);
+        prop_assert_eq!(cem::is_feasible(&ctx, &pos, &pr, &screen), full);
     }
 }
