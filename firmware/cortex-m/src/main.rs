@@ -1,0 +1,210 @@
+//! One DRCC-MPC control step (paper configuration, `drcc-scenario`'s crowd) as Cortex-M4F
+//! firmware for QEMU's `mps2-an386` board. Prints the report via semihosting and exits with
+//! success when the checks pass, failure otherwise (panics and HardFaults exit with failure too,
+//! so QEMU never hangs).
+//!
+//! Also reports SysTick ticks for construction and for the step (exact and reproducible only
+//! under `qemu -icount shift=0`, where they convert to executed instructions through a
+//! calibration loop of known length), per-call instruction costs of a few `libm` functions, and
+//! the program's peak stack (painted-stack high-water mark).
+#![no_std]
+#![no_main]
+
+use core::fmt::Write;
+use core::hint::black_box;
+use core::sync::atomic::{AtomicU32, Ordering};
+
+use cortex_m as _; // critical-section implementation (single core)
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m::peripheral::{SCB, SYST};
+use cortex_m_rt::{ExceptionFrame, entry, exception};
+use cortex_m_semihosting::{debug, hio, hprintln};
+use drcc_scenario::{PaperPredictions, fill_predictions, paper_controller, step};
+
+const RELOAD: u32 = 0x00FF_FFFF;
+static WRAPS: AtomicU32 = AtomicU32::new(0);
+const PAINT: u32 = 0xDEAD_BEEF;
+/// Iterations of the calibration loop (2 instructions each: `subs` + `bne`).
+const CAL_LOOPS: u32 = 1_000_000;
+/// Calls per libm micro-measurement.
+const MICRO_CALLS: u32 = 1000;
+
+#[exception]
+fn SysTick() {
+    WRAPS.fetch_add(1, Ordering::Relaxed);
+}
+
+/// SysTick ticks since it was started (24-bit down-counter extended by the wrap count).
+fn ticks() -> u64 {
+    cortex_m::interrupt::free(|_| {
+        let mut wraps = WRAPS.load(Ordering::Relaxed);
+        let cvr = SYST::get_current();
+        // A wrap whose interrupt is still pending has reloaded the counter (high value).
+        if SCB::is_pendst_pending() && cvr > RELOAD / 2 {
+            wraps += 1;
+        }
+        u64::from(wraps) * (u64::from(RELOAD) + 1) + u64::from(RELOAD - cvr)
+    })
+}
+
+/// Ticks that `f` takes.
+fn time<T>(f: impl FnOnce() -> T) -> (T, u64) {
+    let t0 = ticks();
+    let r = f();
+    (r, ticks() - t0)
+}
+
+fn calibration_loop(n: u32) {
+    // SAFETY: a pure register countdown loop.
+    unsafe {
+        core::arch::asm!("1:", "subs {0}, {0}, #1", "bne 1b", inout(reg) n => _, options(nomem, nostack));
+    }
+}
+
+unsafe extern "C" {
+    static mut __sheap: u32;
+    static mut _stack_start: u32;
+}
+
+/// Fills the free RAM between the heap start and (current SP − 256) with `PAINT`; returns the
+/// painted range.
+fn paint_stack() -> (usize, usize) {
+    let lo = (&raw mut __sheap) as usize;
+    let sp = cortex_m::register::msp::read() as usize;
+    let hi = (sp - 256) & !3;
+    let mut p = lo;
+    while p < hi {
+        // SAFETY: [lo, hi) is unused RAM below the live stack.
+        unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
+        p += 4;
+    }
+    (lo, hi)
+}
+
+/// Lowest address in the painted range that was overwritten.
+fn stack_low_water((lo, hi): (usize, usize)) -> usize {
+    let mut p = lo;
+    // SAFETY: reads of the range painted above.
+    while p < hi && unsafe { core::ptr::read_volatile(p as *const u32) } == PAINT {
+        p += 4;
+    }
+    p
+}
+
+/// Ticks per call of `f` over `MICRO_CALLS` varied inputs in [0.5, 2.5), loop overhead included.
+fn micro(f: fn(f32) -> f32) -> u64 {
+    let (_, t) = time(|| {
+        let mut acc = 0.0f32;
+        for i in 0..MICRO_CALLS {
+            acc += f(black_box(0.5 + i as f32 * (2.0 / MICRO_CALLS as f32)));
+        }
+        black_box(acc)
+    });
+    t
+}
+
+/// Executed just before and just after the step, so that an execution trace
+/// (`qemu -d exec,nochain`) can attribute instructions to the step alone.
+#[inline(never)]
+#[unsafe(no_mangle)]
+pub extern "C" fn trace_marker() {
+    cortex_m::asm::nop();
+}
+
+#[entry]
+fn main() -> ! {
+    let mut cp = cortex_m::Peripherals::take().unwrap();
+    let syst = &mut cp.SYST;
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(RELOAD);
+    syst.clear_current();
+    syst.enable_interrupt();
+    syst.enable_counter();
+    // The counter reads 0 until its first reload.
+    while SYST::get_current() == 0 {}
+
+    let ((), cal_ticks) = time(|| calibration_loop(CAL_LOOPS));
+    let ((), empty_ticks) = time(|| calibration_loop(1));
+    let cal_instr = 2 * u64::from(CAL_LOOPS);
+    // Instructions per tick (40 on mps2-an386 with -icount shift=0: 25 MHz SysTick, 1 ns/insn).
+    let per_tick = cal_instr as f64 / (cal_ticks - empty_ticks).max(1) as f64;
+    let instr = |t: u64| libm::round(t as f64 * per_tick) as u64;
+
+    let painted = paint_stack();
+    let (controller, new_ticks) = time(paper_controller);
+    let mut preds = PaperPredictions::new();
+    let (filled, fill_ticks) = time(|| fill_predictions(&mut preds));
+    let (result, step_ticks) = match (controller, filled) {
+        (Ok(mut c), Ok(())) => time(|| {
+            trace_marker();
+            let r = step(&mut c, &preds);
+            trace_marker();
+            r
+        }),
+        (Err(e), _) | (_, Err(e)) => (Err(e), 0),
+    };
+    let low = stack_low_water(painted);
+    let stack_top = (&raw mut _stack_start) as usize;
+
+    let sqrt_t = micro(libm::sqrtf);
+    let exp_t = micro(|x| libm::expf(-x));
+    let ln_t = micro(libm::logf);
+    let base_t = micro(|x| x);
+
+    let pass = match result {
+        Ok(outcome) => {
+            if let Ok(mut out) = hio::hstdout() {
+                let _ = outcome.write_report(&mut out, "thumbv7em-none-eabihf (Cortex-M4F, QEMU mps2-an386)");
+                let _ = writeln!(
+                    out,
+                    "systick_per_instruction_calibration = {} ticks for {} instructions",
+                    cal_ticks, cal_instr
+                );
+                let _ = writeln!(out, "ticks construct = {new_ticks} predictions = {fill_ticks} step = {step_ticks}");
+                let _ = writeln!(
+                    out,
+                    "instructions (valid under -icount shift=0): construct = {} predictions = {} step = {}",
+                    instr(new_ticks),
+                    instr(fill_ticks),
+                    instr(step_ticks)
+                );
+                let per_call = |t: u64| (t.saturating_sub(base_t)) as f64 * per_tick / f64::from(MICRO_CALLS);
+                let _ = writeln!(
+                    out,
+                    "libm instructions per call (-icount): sqrtf = {:.1} expf = {:.1} logf = {:.1}",
+                    per_call(sqrt_t),
+                    per_call(exp_t),
+                    per_call(ln_t)
+                );
+                let _ = writeln!(out, "peak_stack = {} bytes", stack_top - low);
+            }
+            outcome.pass
+        }
+        Err(e) => {
+            hprintln!("error = {:?}", e);
+            false
+        }
+    };
+    debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+#[exception]
+unsafe fn HardFault(ef: &ExceptionFrame) -> ! {
+    hprintln!("HardFault: {:?}", ef);
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+#[panic_handler]
+fn panic(info: &core::panic::PanicInfo<'_>) -> ! {
+    hprintln!("panic: {}", info);
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}

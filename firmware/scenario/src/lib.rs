@@ -1,0 +1,209 @@
+//! The fixed scenario that both no_std checks run (x86-64 Linux without std, and the Cortex-M4F
+//! firmware under QEMU), so that their outputs can be compared bit for bit.
+//!
+//! One control step of the paper configuration ([`PaperController`], default
+//! [`ControllerConfig`]) from the robot at (−4, 0) towards the goal (4, 0), against three
+//! pedestrians walking at constant velocity with isotropic uncertainty growing linearly in time
+//! (the first step of `core/examples/crowd.rs`), drawing randomness from [`SplitMix64`] seeded
+//! with [`SEED`].
+#![no_std]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+use core::convert::Infallible;
+use core::fmt;
+
+pub use drcc_core::{
+    ControllerConfig, InputError, Moments, PaperController, PaperPredictions, Plan, Status, Sym2, Vec2,
+};
+use rand_core::TryRng;
+
+/// Seed of the scenario's generator.
+pub const SEED: u64 = 42;
+/// Robot start position.
+pub const ROBOT: Vec2 = Vec2::new(-4.0, 0.0);
+/// Goal.
+pub const GOAL: Vec2 = Vec2::new(4.0, 0.0);
+/// Pedestrians: (position at t = 0, velocity).
+pub const CROWD: [(Vec2, Vec2); 3] = [
+    (Vec2::new(0.0, 0.05), Vec2::new(0.0, 0.0)),
+    (Vec2::new(2.0, 2.0), Vec2::new(0.0, -0.8)),
+    (Vec2::new(-1.0, -2.5), Vec2::new(0.3, 1.0)),
+];
+/// Bound on `|control|` that the check accepts: exactly the paper's `u_max = 2 m/s` (the core's
+/// projection guarantees `|u| ≤ u_max` as evaluated in `f32`, with no ulp of overshoot).
+pub const CONTROL_NORM_LIMIT: f32 = 2.0;
+
+/// SplitMix64 (Steele, Lea & Flood 2014; Vigna's constants): a tiny deterministic generator,
+/// identical on every target. Not for cryptography.
+#[derive(Clone, Debug)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    /// A generator seeded with `seed`.
+    pub const fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+
+    fn next(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+}
+
+/// `TryRng<Error = Infallible>` gives `rand_core::Rng` through its blanket impl.
+impl TryRng for SplitMix64 {
+    type Error = Infallible;
+
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        Ok((self.next() >> 32) as u32)
+    }
+
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(self.next())
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(8) {
+            let bytes = self.next().to_le_bytes();
+            chunk.copy_from_slice(&bytes[..chunk.len()]);
+        }
+        Ok(())
+    }
+}
+
+/// Fills `preds` with the scenario's forecasts on the controller grid (40 steps of 0.1 s).
+pub fn fill_predictions(preds: &mut PaperPredictions) -> Result<(), InputError> {
+    preds.clear();
+    for (i, (p, v)) in CROWD.iter().enumerate() {
+        let mut steps = [Moments::default(); 40];
+        for (k, m) in steps.iter_mut().enumerate() {
+            let tau = (k + 1) as f32 * 0.1;
+            *m = Moments { mean: *p + *v * tau, cov: Sym2::isotropic(0.02 * tau) };
+        }
+        preds.push(i as u32, &steps)?;
+    }
+    Ok(())
+}
+
+/// What one scenario step produced, and whether it passes.
+#[derive(Clone, Copy, Debug)]
+pub struct Outcome {
+    /// The plan's first input.
+    pub control: Vec2,
+    /// Feasible or not.
+    pub status: Status,
+    /// Plan cost.
+    pub cost: f32,
+    /// Largest constraint value (≤ 0 iff feasible).
+    pub max_risk: f32,
+    /// Risk score.
+    pub risk_score: f32,
+    /// Feasible candidates seen.
+    pub feasible_candidates: u32,
+    /// FNV-1a (64-bit) over the bits of every planned input and position, in order.
+    pub plan_hash: u64,
+    /// `|control|`.
+    pub control_norm: f32,
+    /// Status Feasible, `|control| ≤ CONTROL_NORM_LIMIT`, `max_risk ≤ 0`, all finite.
+    pub pass: bool,
+}
+
+fn fnv1a(hash: u64, word: u32) -> u64 {
+    let mut h = hash;
+    for b in word.to_le_bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    h
+}
+
+impl Outcome {
+    /// Summarizes and checks a plan.
+    pub fn from_plan(plan: &Plan<40>) -> Self {
+        let mut h = 0xCBF2_9CE4_8422_2325u64;
+        for (u, p) in plan.inputs.iter().zip(plan.positions.iter()) {
+            for v in [u.x, u.y, p.x, p.y] {
+                h = fnv1a(h, v.to_bits());
+            }
+        }
+        let control_norm = plan.control.norm();
+        let pass = plan.status == Status::Feasible
+            && plan.control.is_finite()
+            && control_norm <= CONTROL_NORM_LIMIT
+            && plan.max_risk <= 0.0
+            && plan.cost.is_finite();
+        Self {
+            control: plan.control,
+            status: plan.status,
+            cost: plan.cost,
+            max_risk: plan.max_risk,
+            risk_score: plan.risk_score,
+            feasible_candidates: plan.feasible_candidates,
+            plan_hash: h,
+            control_norm,
+            pass,
+        }
+    }
+
+    /// Writes the report. The lines from `control_bits` to `plan_hash` must be identical on every
+    /// target; `scripts/check-nostd.sh` compares them.
+    pub fn write_report<W: fmt::Write>(&self, w: &mut W, target: &str) -> fmt::Result {
+        writeln!(w, "target = {target}")?;
+        writeln!(w, "size_of::<PaperController>() = {}", core::mem::size_of::<PaperController>())?;
+        writeln!(w, "size_of::<PaperPredictions>() = {}", core::mem::size_of::<PaperPredictions>())?;
+        writeln!(
+            w,
+            "control = ({:.6}, {:.6}) |control| = {:.6} ({:#010x})",
+            self.control.x,
+            self.control.y,
+            self.control_norm,
+            self.control_norm.to_bits()
+        )?;
+        // The core's radial projection can round one ulp above u_max; the check tolerates
+        // CONTROL_NORM_LIMIT, this line says whether the strict bound held.
+        writeln!(w, "control_norm_strictly_within_u_max = {}", self.control_norm <= 2.0)?;
+        writeln!(w, "status = {:?}", self.status)?;
+        writeln!(
+            w,
+            "cost = {:.6} max_risk = {:.6} risk_score = {:.6} feasible_candidates = {}",
+            self.cost, self.max_risk, self.risk_score, self.feasible_candidates
+        )?;
+        writeln!(w, "control_bits = {:#010x} {:#010x}", self.control.x.to_bits(), self.control.y.to_bits())?;
+        writeln!(
+            w,
+            "scalar_bits = {:#010x} {:#010x} {:#010x}",
+            self.cost.to_bits(),
+            self.max_risk.to_bits(),
+            self.risk_score.to_bits()
+        )?;
+        writeln!(w, "plan_hash = {:#018x}", self.plan_hash)?;
+        writeln!(w, "result = {}", if self.pass { "PASS" } else { "FAIL" })
+    }
+}
+
+/// The scenario's control step on `controller` against `preds` (filled by
+/// [`fill_predictions`]): resets the controller (no warm start) and draws from a fresh
+/// [`SplitMix64`] seeded with [`SEED`].
+pub fn step(controller: &mut PaperController, preds: &PaperPredictions) -> Result<Outcome, InputError> {
+    let mut rng = SplitMix64::new(SEED);
+    controller.reset();
+    let plan = controller.step(ROBOT, GOAL, preds, &mut rng)?;
+    Ok(Outcome::from_plan(plan))
+}
+
+/// [`fill_predictions`], then [`step`].
+pub fn run(controller: &mut PaperController, preds: &mut PaperPredictions) -> Result<Outcome, InputError> {
+    fill_predictions(preds)?;
+    step(controller, preds)
+}
+
+/// A controller with the paper's default configuration.
+pub fn paper_controller() -> Result<PaperController, InputError> {
+    PaperController::new(ControllerConfig::default())
+}
