@@ -118,6 +118,17 @@ pub fn risk_summary<const K: usize>(
     RiskSummary { max_risk, score }
 }
 
+/// The numbers the CEM needs of one candidate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Cost `J` (DESIGN §1.6).
+    pub cost: f32,
+    /// Largest constraint value over steps and pedestrians (feasible iff `≤ 0`).
+    pub max_risk: f32,
+    /// Risk score (paper eq. 11).
+    pub score: f32,
+}
+
 /// One pedestrian at one step, as the feasibility screen needs it: the mean and the squared
 /// distance beyond which the pair is certainly feasible ([`risk::safe_distance_squared`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

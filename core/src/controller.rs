@@ -2,13 +2,13 @@
 
 use rand_core::Rng;
 
-use crate::cem::{self, CemConfig, EliteSet, RiskContext};
+use crate::cem::{self, CemConfig, EliteSet, Evaluation, RiskContext};
 use crate::cost::CostWeights;
 use crate::dynamics::{InputBound, SingleIntegrator};
 use crate::error::{InputError, MAX_MAGNITUDE, check_point};
 use crate::geom::Vec2;
 use crate::moments::Predictions;
-use crate::risk::{self, RiskAllocation, RiskModel};
+use crate::risk::{RiskAllocation, RiskModel};
 use crate::rng::Normal;
 
 /// The risk constraint's settings.
@@ -227,8 +227,12 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// Algorithm (DESIGN §1.7): for `I` iterations draw `N` input sequences
     /// `u = bound(m + s ⊙ ξ)`, `ξ ~ N(0, I)` (candidate 0 is `bound(m)` itself), roll out, and
     /// keep the `E` lowest-cost feasible candidates, or — while none is feasible — the `E`
-    /// lowest risk scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, s_elite)`. The returned plan is the best over all iterations: the lowest-cost feasible
-    /// candidate, else the lowest risk score ([`Status::NoFeasibleSample`]).
+    /// lowest risk scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, s_elite)`. The
+    /// returned plan is the best over all iterations: the lowest-cost feasible candidate, else
+    /// the lowest risk score ([`Status::NoFeasibleSample`]).
+    ///
+    /// Candidates are evaluated one at a time as they are drawn (streaming), with early exits:
+    /// a candidate that cannot enter a full feasible elite set on cost is not risk-checked.
     ///
     /// Errors: non-finite or out-of-range `robot` or `goal`. The same inputs, state and
     /// generator state give bit-identical outputs on every target.
@@ -239,46 +243,15 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         predictions: &Predictions<P, K>,
         rng: &mut G,
     ) -> Result<&Plan<K>, InputError> {
-        check_point(robot, "robot")?;
-        check_point(goal, "goal")?;
+        let ctx = self.begin(robot, goal, predictions)?;
         let cfg = self.config;
-        let bound = cfg.plant.bound;
-        let u_max = bound.u_max();
-        let ctx = self.risk_context(predictions.len());
         let peds = predictions.steps();
-
-        cem::build_screen(&ctx, peds, &mut self.screen);
-
-        // Initial sampling distribution.
-        for k in 0..K {
-            self.mean[k] = if cfg.cem.warm_start && self.has_plan {
-                self.plan.inputs[if k + 1 < K { k + 1 } else { K - 1 }]
-            } else {
-                Vec2::ZERO
-            };
-            self.std[k] = Vec2::new(u_max, u_max);
-        }
-
-        let mut best_feasible = false;
-        let mut best_key = f32::INFINITY;
-        let mut have_best = false;
-        let mut feasible_count: u32 = 0;
-        let mut best_inputs = [Vec2::ZERO; K];
-
+        let mut best = Best::new();
         for _ in 0..cfg.cem.iterations {
             self.elites.clear();
             let mut feasible_mode = false;
             for c in 0..N {
-                for k in 0..K {
-                    let m = self.mean[k];
-                    self.candidate[k] = if c == 0 {
-                        bound.apply(m)
-                    } else {
-                        let s = self.std[k];
-                        let (xi_x, xi_y) = self.normal.sample_pair(rng);
-                        bound.apply(Vec2::new(m.x + s.x * xi_x, m.y + s.y * xi_y))
-                    };
-                }
+                self.draw_candidate(c, rng);
                 cem::rollout(&cfg.plant, robot, &self.candidate, &mut self.positions);
                 let cost =
                     cem::trajectory_cost(&cfg.cost, robot, goal, &self.candidate, &self.positions);
@@ -288,57 +261,169 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                         continue;
                     }
                     if cem::is_feasible(&ctx, &self.positions, peds, &self.screen) {
-                        feasible_count = feasible_count.saturating_add(1);
+                        best.feasible_count = best.feasible_count.saturating_add(1);
                         self.elites.offer(cost, index, &self.candidate);
                     }
                 } else {
                     let summary = cem::risk_summary(&ctx, &self.positions, peds);
-                    if summary.max_risk <= 0.0 {
-                        feasible_count = feasible_count.saturating_add(1);
-                        feasible_mode = true;
-                        self.elites.clear();
-                        self.elites.offer(cost, index, &self.candidate);
-                    } else {
-                        self.elites.offer(summary.score, index, &self.candidate);
-                    }
+                    let ev = cem::Evaluation {
+                        cost,
+                        max_risk: summary.max_risk,
+                        score: summary.score,
+                    };
+                    select(
+                        &mut self.elites,
+                        &mut feasible_mode,
+                        &mut best,
+                        index,
+                        &self.candidate,
+                        ev,
+                    );
                 }
             }
-
-            if let Some((key, inputs)) = self.elites.best() {
-                let better = match (feasible_mode, best_feasible) {
-                    (true, false) => true,
-                    (false, true) => false,
-                    _ => !have_best || key < best_key,
-                };
-                if better {
-                    best_feasible = feasible_mode;
-                    best_key = key;
-                    best_inputs = *inputs;
-                    have_best = true;
-                }
-            }
-            self.refit(cfg.cem, bound);
+            self.end_iteration(feasible_mode, &mut best);
         }
+        Ok(self.finish(robot, goal, &ctx, predictions, &best))
+    }
 
-        // Evaluate the chosen plan fully, for the figures the caller logs.
-        cem::rollout(&cfg.plant, robot, &best_inputs, &mut self.positions);
-        let summary = cem::risk_summary(&ctx, &self.positions, peds);
+    /// The same control step as [`Self::step`], with the candidates of each iteration evaluated
+    /// as one batch by `backend` (for example a GPU).
+    ///
+    /// The candidates are drawn exactly as in [`Self::step`] (same generator calls, same order)
+    /// and handed to [`BatchEvaluator::push`]; [`BatchEvaluator::evaluate`] reports each
+    /// candidate's cost, maximum risk and risk score, and selection then follows the same rules.
+    /// A backend that evaluates like the core therefore gives a bit-identical plan; the
+    /// `feasible_candidates` count may differ (the streaming path skips some checks).
+    pub fn step_batched<G: Rng + ?Sized, B: BatchEvaluator<K, P>>(
+        &mut self,
+        robot: Vec2,
+        goal: Vec2,
+        predictions: &Predictions<P, K>,
+        rng: &mut G,
+        backend: &mut B,
+    ) -> Result<&Plan<K>, StepError<B::Error>> {
+        let ctx = self
+            .begin(robot, goal, predictions)
+            .map_err(StepError::Input)?;
+        let cfg = self.config;
+        let problem = Problem {
+            robot,
+            goal,
+            predictions,
+            risk: ctx,
+            plant: cfg.plant,
+            cost: cfg.cost,
+            candidates: N,
+        };
+        backend.begin(&problem).map_err(StepError::Backend)?;
+        let mut best = Best::new();
+        for _ in 0..cfg.cem.iterations {
+            for c in 0..N {
+                self.draw_candidate(c, rng);
+                backend.push(c as u32, &self.candidate);
+            }
+            self.elites.clear();
+            let mut feasible_mode = false;
+            let elites = &mut self.elites;
+            let best_ref = &mut best;
+            backend
+                .evaluate(&mut |index, inputs, ev| {
+                    select(elites, &mut feasible_mode, best_ref, index, inputs, ev);
+                })
+                .map_err(StepError::Backend)?;
+            self.end_iteration(feasible_mode, &mut best);
+        }
+        Ok(self.finish(robot, goal, &ctx, predictions, &best))
+    }
+
+    /// Validates the inputs, builds the feasibility screen and the initial sampling
+    /// distribution (warm start: the previous plan shifted by one step, its last input
+    /// repeated; else zero; standard deviation `u_max`).
+    fn begin(
+        &mut self,
+        robot: Vec2,
+        goal: Vec2,
+        predictions: &Predictions<P, K>,
+    ) -> Result<RiskContext, InputError> {
+        check_point(robot, "robot")?;
+        check_point(goal, "goal")?;
+        let ctx = self.risk_context(predictions.len());
+        cem::build_screen(&ctx, predictions.steps(), &mut self.screen);
+        let u_max = self.config.plant.bound.u_max();
+        let warm = self.config.cem.warm_start && self.has_plan;
+        for k in 0..K {
+            self.mean[k] = if warm {
+                self.plan.inputs[if k + 1 < K { k + 1 } else { K - 1 }]
+            } else {
+                Vec2::ZERO
+            };
+            self.std[k] = Vec2::new(u_max, u_max);
+        }
+        Ok(ctx)
+    }
+
+    /// Draws candidate `c` into `self.candidate`: `bound(m)` for `c = 0`, else
+    /// `bound(m + s ⊙ ξ)` with `ξ` from two standard normals per step.
+    fn draw_candidate<G: Rng + ?Sized>(&mut self, c: usize, rng: &mut G) {
+        let bound = self.config.plant.bound;
+        for k in 0..K {
+            let m = self.mean[k];
+            self.candidate[k] = if c == 0 {
+                bound.apply(m)
+            } else {
+                let s = self.std[k];
+                let (xi_x, xi_y) = self.normal.sample_pair(rng);
+                bound.apply(Vec2::new(m.x + s.x * xi_x, m.y + s.y * xi_y))
+            };
+        }
+    }
+
+    /// Keeps the iteration's best elite if it beats the best so far, then refits.
+    fn end_iteration(&mut self, feasible_mode: bool, best: &mut Best<K>) {
+        if let Some((key, inputs)) = self.elites.best() {
+            let better = match (feasible_mode, best.feasible) {
+                (true, false) => true,
+                (false, true) => false,
+                _ => !best.have || key < best.key,
+            };
+            if better {
+                best.feasible = feasible_mode;
+                best.key = key;
+                best.inputs = *inputs;
+                best.have = true;
+            }
+        }
+        self.refit(self.config.cem, self.config.plant.bound);
+    }
+
+    /// Evaluates the chosen plan fully, for the figures the caller logs, and stores it.
+    fn finish(
+        &mut self,
+        robot: Vec2,
+        goal: Vec2,
+        ctx: &RiskContext,
+        predictions: &Predictions<P, K>,
+        best: &Best<K>,
+    ) -> &Plan<K> {
+        let cfg = self.config;
+        cem::rollout(&cfg.plant, robot, &best.inputs, &mut self.positions);
+        let summary = cem::risk_summary(ctx, &self.positions, predictions.steps());
         self.plan = Plan {
-            control: best_inputs[0],
-            inputs: best_inputs,
+            control: best.inputs[0],
+            inputs: best.inputs,
             positions: self.positions,
-            status: if best_feasible {
+            status: if best.feasible {
                 Status::Feasible
             } else {
                 Status::NoFeasibleSample
             },
-            cost: cem::trajectory_cost(&cfg.cost, robot, goal, &best_inputs, &self.positions),
+            cost: cem::trajectory_cost(&cfg.cost, robot, goal, &best.inputs, &self.positions),
             max_risk: summary.max_risk,
             risk_score: summary.score,
-            feasible_candidates: feasible_count,
+            feasible_candidates: best.feasible_count,
         };
         self.has_plan = true;
-        Ok(&self.plan)
+        &self.plan
     }
 
     /// Refits the sampling distribution to the elites (DESIGN §1.7 step 4).
@@ -379,3 +464,126 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         }
     }
 }
+
+/// The best plan over the iterations of one step.
+struct Best<const K: usize> {
+    feasible: bool,
+    key: f32,
+    have: bool,
+    inputs: [Vec2; K],
+    feasible_count: u32,
+}
+
+impl<const K: usize> Best<K> {
+    fn new() -> Self {
+        Self {
+            feasible: false,
+            key: f32::INFINITY,
+            have: false,
+            inputs: [Vec2::ZERO; K],
+            feasible_count: 0,
+        }
+    }
+}
+
+/// The selection rule of DESIGN §1.7 step 3 for one fully evaluated candidate, in index order:
+/// until the first feasible candidate, elites are ranked by risk score; at the first feasible
+/// one the set is cleared and from then on only feasible candidates enter, ranked by cost.
+/// Streaming this way gives the same elites as selecting over the whole batch.
+fn select<const E: usize, const K: usize>(
+    elites: &mut EliteSet<E, K>,
+    feasible_mode: &mut bool,
+    best: &mut Best<K>,
+    index: u32,
+    inputs: &[Vec2; K],
+    ev: Evaluation,
+) {
+    let feasible = ev.max_risk <= 0.0;
+    if feasible {
+        best.feasible_count = best.feasible_count.saturating_add(1);
+        if !*feasible_mode {
+            *feasible_mode = true;
+            elites.clear();
+        }
+        elites.offer(ev.cost, index, inputs);
+    } else if !*feasible_mode {
+        elites.offer(ev.score, index, inputs);
+    }
+}
+
+/// One control step's problem, as a [`BatchEvaluator`] needs it.
+#[derive(Clone, Copy, Debug)]
+pub struct Problem<'a, const K: usize, const P: usize> {
+    /// Robot position `p[0]`.
+    pub robot: Vec2,
+    /// Goal `g`.
+    pub goal: Vec2,
+    /// Pedestrian moments on the controller grid.
+    pub predictions: &'a Predictions<P, K>,
+    /// Risk model, radius, per-pair `ε` and discount.
+    pub risk: RiskContext,
+    /// The plant.
+    pub plant: SingleIntegrator,
+    /// Cost weights.
+    pub cost: CostWeights,
+    /// Candidates per iteration (`N`).
+    pub candidates: usize,
+}
+
+impl<const K: usize, const P: usize> Problem<'_, K, P> {
+    /// Full evaluation of one candidate: rollout, cost (DESIGN §1.6) and risk summary
+    /// ([`cem::risk_summary`]). This is the reference a batch backend must reproduce;
+    /// `positions` receives `p[1..=K]`.
+    pub fn evaluate(&self, inputs: &[Vec2; K], positions: &mut [Vec2; K]) -> Evaluation {
+        cem::rollout(&self.plant, self.robot, inputs, positions);
+        let cost = cem::trajectory_cost(&self.cost, self.robot, self.goal, inputs, positions);
+        let s = cem::risk_summary(&self.risk, positions, self.predictions.steps());
+        Evaluation {
+            cost,
+            max_risk: s.max_risk,
+            score: s.score,
+        }
+    }
+}
+
+/// A backend that evaluates whole batches of candidates (for example on a GPU).
+///
+/// Per control step: [`Self::begin`] once, then for each CEM iteration [`Self::push`] for
+/// candidates `0..N` in order and one [`Self::evaluate`]. An exact backend reports, for every
+/// candidate, the numbers of [`Problem::evaluate`] (cost of DESIGN §1.6, the maximum risk and risk
+/// score of [`cem::risk_summary`]). A backend may skip candidates that cannot be elite (for a
+/// GPU-side reduction), but must visit the others in increasing index order.
+pub trait BatchEvaluator<const K: usize, const P: usize> {
+    /// The backend's error.
+    type Error;
+    /// Starts a control step with its problem data.
+    fn begin(&mut self, problem: &Problem<'_, K, P>) -> Result<(), Self::Error>;
+    /// Stores candidate `index`'s inputs `u[0..K]`.
+    fn push(&mut self, index: u32, inputs: &[Vec2; K]);
+    /// Evaluates the pushed candidates and calls `visit(index, inputs, evaluation)` for them in
+    /// increasing index order.
+    fn evaluate(
+        &mut self,
+        visit: &mut dyn FnMut(u32, &[Vec2; K], Evaluation),
+    ) -> Result<(), Self::Error>;
+}
+
+/// Why a batched step failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepError<B> {
+    /// Invalid input.
+    Input(InputError),
+    /// The backend failed.
+    Backend(B),
+}
+
+impl<B: core::fmt::Display> core::fmt::Display for StepError<B> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Input(e) => write!(f, "{e}"),
+            Self::Backend(e) => write!(f, "backend: {e}"),
+        }
+    }
+}
+
+impl<B: core::fmt::Debug + core::fmt::Display> core::error::Error for StepError<B> {}

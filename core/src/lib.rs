@@ -14,7 +14,8 @@ pub mod risk;
 pub mod rng;
 
 pub use controller::{
-    Controller, ControllerConfig, PaperController, PaperPredictions, Plan, RiskConfig, Status,
+    BatchEvaluator, Controller, ControllerConfig, PaperController, PaperPredictions, Plan, Problem,
+    RiskConfig, Status, StepError,
 };
 pub use error::InputError;
 pub use geom::{Sym2, Vec2};
