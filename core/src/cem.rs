@@ -179,15 +179,16 @@ pub fn is_feasible<const K: usize, const P: usize>(
             if dx * dx + dy * dy >= s.safe_r2 {
                 continue;
             }
-            let v = risk::evaluate(
-                ctx.model,
-                *p,
-                &predictions[i][k],
-                ctx.collision_radius,
-                ctx.epsilon,
-            )
-            .value;
-            if !(v <= 0.0) {
+            let m = &predictions[i][k];
+            let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
+            // Exact: the tight form decides every pair it can (it is never less conservative);
+            // only the rest pay for the root solve.
+            if ctx.model == RiskModel::Exact
+                && risk::evaluate(RiskModel::Tight, *p, m, rc, eps).value <= 0.0
+            {
+                continue;
+            }
+            if !(risk::evaluate(ctx.model, *p, m, rc, eps).value <= 0.0) {
                 return false;
             }
         }

@@ -8,6 +8,7 @@ pub mod controller;
 pub mod cost;
 pub mod dynamics;
 pub mod error;
+pub mod exact;
 pub mod geom;
 pub mod moments;
 pub mod risk;

@@ -42,6 +42,10 @@ pub enum RiskModel {
     Paper,
     /// Cantelli's tight half-plane bound `−1 + (1−ε)nᵀΣn/(ε d²)` (DESIGN §1.4).
     Tight,
+    /// The exact worst case for the collision disk (DESIGN §1.4b, [`crate::exact`]):
+    /// `1/(1+δ²) ≤ ε` ⇔ `−1 + (1−ε)/(ε δ²) ≤ 0`, `δ²` the Mahalanobis distance from the mean
+    /// to the disk. Never more conservative than [`RiskModel::Tight`].
+    Exact,
     /// The reference code's reflected, over-scaled ellipse with `R = ∞`:
     /// `−1 + (Σ₁₁r_x² − 2Σ₁₂r_x r_y + Σ₂₂r_y²)/(ε d⁴)` (reference §2.2). **Not safe** for
     /// correlated `Σ`; offered only to reproduce the reference's numbers.
@@ -78,8 +82,8 @@ impl RiskAllocation {
 pub struct RiskEval {
     /// Clearance of the mean `d = |p − μ| − r_c` (m).
     pub clearance: f32,
-    /// The bound on the collision probability: `tr(ΣE)` (paper), `σ²/(σ²+d²)` (tight), or the
-    /// reference's trace; `1` when `d ≤ 0`.
+    /// The bound on the collision probability: `tr(ΣE)` (paper), `σ²/(σ²+d²)` (tight),
+    /// `1/(1+δ²)` (exact), or the reference's trace; `1` when `d ≤ 0`.
     pub bound: f32,
     /// The constraint value (`≤ 0` is safe), capped at [`PENETRATION_RISK`] when `d > 0`.
     pub value: f32,
@@ -118,6 +122,19 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
             let d2 = d * d;
             (s2 / (s2 + d2), -1.0 + (1.0 - epsilon) * s2 / (epsilon * d2))
         }
+        RiskModel::Exact => {
+            let delta2 = crate::exact::mahalanobis_to_disk(m.cov, r, r_c);
+            let e = f64::from(epsilon);
+            let v = if delta2 > 0.0 {
+                -1.0 + (1.0 - e) / (e * delta2)
+            } else {
+                f64::INFINITY
+            };
+            (
+                (1.0 / (1.0 + delta2)) as f32,
+                v.min(f64::from(f32::MAX)) as f32,
+            )
+        }
         RiskModel::ReferenceCompat => {
             // Reflected direction [r_x, −r_y], scaled by 1/d twice (reference §2.2, §2.4).
             let reflected = Sym2::new(m.cov.xx, -m.cov.xy, m.cov.yy).quad(r);
@@ -154,7 +171,8 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
                 2.0 * lambda / epsilon
             }
         }
-        RiskModel::Tight => (1.0 - epsilon) * lambda / epsilon,
+        // The exact bound is never more conservative than the tight one.
+        RiskModel::Tight | RiskModel::Exact => (1.0 - epsilon) * lambda / epsilon,
         RiskModel::ReferenceCompat => return f32::INFINITY,
     };
     let s = r_c + 1.001 * libm::sqrtf(d2) + 1.0e-4;

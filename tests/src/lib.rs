@@ -112,7 +112,7 @@ pub fn boundary_distance(c: &Case, phi: f64, value: &dyn Fn(&Case, P2) -> f64) -
     if at(hi) > 0.0 {
         return None;
     }
-    for _ in 0..200 {
+    for _ in 0..80 {
         let mid = 0.5 * (lo + hi);
         if at(mid) > 0.0 {
             lo = mid;
@@ -335,4 +335,90 @@ pub fn covariance(l1: f64, l2: f64, theta: f64) -> (f64, f64, f64) {
         (l1 - l2) * c * s,
         l1 * s * s + l2 * c * c,
     )
+}
+
+/// `f64` oracle of the exact bound's `δ²` (DESIGN §1.4b) by dense search over the disk boundary
+/// with the explicit inverse `Σ⁻¹`, refined by golden-section search around the best angle.
+/// Returns `(δ², θ*)`, the closest boundary point being `p + r_c(cos θ*, sin θ*)`; `(0, 0)` when
+/// the mean is inside the disk.
+pub fn exact_delta2(c: &Case, p: P2) -> (f64, f64) {
+    let a = (p.0 - c.mu.0, p.1 - c.mu.1);
+    if (a.0 * a.0 + a.1 * a.1).sqrt() <= c.rc {
+        return (0.0, 0.0);
+    }
+    let (xx, xy, yy) = c.cov;
+    let det = xx * yy - xy * xy;
+    let q = |t: f64| {
+        let (x, y) = (a.0 + c.rc * t.cos(), a.1 + c.rc * t.sin());
+        (yy * x * x - 2.0 * xy * x * y + xx * y * y) / det
+    };
+    let n = 4_000;
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 0..n {
+        let t = std::f64::consts::TAU * i as f64 / n as f64;
+        let v = q(t);
+        if v < best.0 {
+            best = (v, t);
+        }
+    }
+    let h = std::f64::consts::TAU / n as f64;
+    let (mut lo, mut hi) = (best.1 - h, best.1 + h);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..100 {
+        let (m1, m2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+        if q(m1) < q(m2) {
+            hi = m2;
+        } else {
+            lo = m1;
+        }
+    }
+    let t = 0.5 * (lo + hi);
+    if q(t) < best.0 { (q(t), t) } else { best }
+}
+
+/// `f64` oracle of the exact model's value `−1 + (1−ε)/(ε δ²)`.
+pub fn exact_value(c: &Case, p: P2) -> f64 {
+    let (d2, _) = exact_delta2(c, p);
+    if d2 <= 0.0 {
+        f64::INFINITY
+    } else {
+        -1.0 + (1.0 - c.eps) / (c.eps * d2)
+    }
+}
+
+/// The Marshall–Olkin worst-case distribution for robot `p`: an atom of mass
+/// `q = 1/(1 + δ_a²)` at a point just inside the disk next to the Mahalanobis-closest point
+/// (`δ_a²` its squared Mahalanobis distance), and the rest a Gaussian with mean `−q y/(1−q)` and
+/// covariance `(Σ − y yᵀ/δ_a²)/(1−q)`, so that the mixture has mean `μ` and covariance `Σ`
+/// exactly. Returns `(atom, q, rest)` with `rest` a [`Case`] holding the Gaussian's moments.
+pub fn worst_case(c: &Case, p: P2) -> (P2, f64, Case) {
+    let (_, t) = exact_delta2(c, p);
+    let r = c.rc * (1.0 - 1e-6);
+    let atom = (p.0 + r * t.cos(), p.1 + r * t.sin());
+    let y = (atom.0 - c.mu.0, atom.1 - c.mu.1);
+    let (xx, xy, yy) = c.cov;
+    let det = xx * yy - xy * xy;
+    let d2 = (yy * y.0 * y.0 - 2.0 * xy * y.0 * y.1 + xx * y.1 * y.1) / det;
+    let q = 1.0 / (1.0 + d2);
+    let k = 1.0 / d2;
+    let m = (-q * y.0 / (1.0 - q), -q * y.1 / (1.0 - q));
+    let cov = (
+        (xx - k * y.0 * y.0) / (1.0 - q),
+        (xy - k * y.0 * y.1) / (1.0 - q),
+        (yy - k * y.1 * y.1) / (1.0 - q),
+    );
+    (
+        atom,
+        q,
+        Case {
+            mu: (c.mu.0 + m.0, c.mu.1 + m.1),
+            cov,
+            ..*c
+        },
+    )
+}
+
+/// `true` when `x` is strictly inside the collision disk around `p`.
+pub fn collides(c: &Case, p: P2, x: P2) -> bool {
+    inside(c, p, x)
 }

@@ -40,10 +40,12 @@ fn cases() -> impl Strategy<Value = (Case, f64, f64)> {
         2 => (0u8..4).prop_map(|k| f64::from(k) * std::f64::consts::FRAC_PI_2),
         3 => 0.0..std::f64::consts::TAU,
     ];
+    // Relative offset from the oracle's boundary: both sides, mostly very close, so the core's
+    // own decision (not the oracle's) is what the property tests.
     let slack = prop_oneof![
         3 => Just(0.0),
-        3 => 0.0..1e-3,
-        2 => 0.0..0.05,
+        3 => -1e-3..1e-3,
+        2 => -0.05..0.05,
         1 => 0.0..1.0,
     ];
     (
