@@ -1,5 +1,9 @@
-//! Runs many paper-configuration control steps with 16 pedestrians (for profilers).
-use drcc_core::{ControllerConfig, Moments, PaperController, PaperPredictions, Sym2, Vec2};
+//! Runs many paper-configuration control steps with 16 pedestrians, for profilers and for a
+//! quick side-by-side timing of the risk models:
+//! `cargo run --release -p drcc-core --example profile_step -- paper|tight|exact`
+use drcc_core::{
+    ControllerConfig, Moments, PaperController, PaperPredictions, RiskModel, Sym2, Vec2,
+};
 use rand_core::SeedableRng;
 
 fn main() {
@@ -16,23 +20,25 @@ fn main() {
                 cov: Sym2::new(0.05 * t, 0.01 * t, 0.05 * t),
             };
         }
-        preds.push(i as u32, &steps).unwrap();
+        preds.push(i as u32, &steps).expect("valid crowd");
     }
-    let mut ctl = PaperController::new(ControllerConfig::default()).unwrap();
+    let model = match std::env::args().nth(1).as_deref() {
+        Some("exact") => RiskModel::Exact,
+        Some("tight") => RiskModel::Tight,
+        _ => RiskModel::Paper,
+    };
+    let mut config = ControllerConfig::default();
+    config.risk.model = model;
+    let mut ctl = PaperController::new(config).expect("valid config");
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
-    let n = 500;
+    let n = 300;
     let t = std::time::Instant::now();
     let mut acc = 0.0f32;
     for _ in 0..n {
         ctl.reset();
-        acc += ctl
-            .step(Vec2::new(-5.0, 0.0), Vec2::new(5.0, 0.0), &preds, &mut rng)
-            .unwrap()
-            .control
-            .x;
+        let plan = ctl.step(Vec2::new(-5.0, 0.0), Vec2::new(5.0, 0.0), &preds, &mut rng);
+        acc += plan.expect("valid input").control.x;
     }
-    println!(
-        "{:.3} ms/step ({acc})",
-        t.elapsed().as_secs_f64() * 1e3 / n as f64
-    );
+    let ms = t.elapsed().as_secs_f64() * 1e3 / n as f64;
+    println!("{model:?}: {ms:.3} ms/step (checksum {acc})");
 }

@@ -107,15 +107,58 @@ pub fn risk_summary<const K: usize>(
     let mut g = 1.0f32;
     for (k, p) in positions.iter().enumerate() {
         g *= ctx.discount;
-        let mut step_max = -1.0f32;
-        for ped in predictions {
-            let v = risk::evaluate(ctx.model, *p, &ped[k], ctx.collision_radius, ctx.epsilon).value;
-            step_max = libm::fmaxf(step_max, v);
-        }
+        let step_max = step_max_risk(ctx, *p, predictions, k);
         max_risk = libm::fmaxf(max_risk, step_max);
         score += g * step_max;
     }
     RiskSummary { max_risk, score }
+}
+
+/// `max_i` of the constraint value at step `k` (`−1` without pedestrians).
+///
+/// For [`RiskModel::Exact`] the root solve is paid only where it can matter: the exact value
+/// never exceeds the tight one, so the pedestrian with the largest tight value is solved first
+/// and any other whose tight value does not exceed the running maximum is skipped.
+fn step_max_risk<const K: usize>(
+    ctx: &RiskContext,
+    p: Vec2,
+    predictions: &[[Moments; K]],
+    k: usize,
+) -> f32 {
+    let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
+    let mut step_max = -1.0f32;
+    if ctx.model != RiskModel::Exact {
+        for ped in predictions {
+            step_max = libm::fmaxf(
+                step_max,
+                risk::evaluate(ctx.model, p, &ped[k], rc, eps).value,
+            );
+        }
+        return step_max;
+    }
+    let tight = |ped: &[Moments; K]| risk::evaluate(RiskModel::Tight, p, &ped[k], rc, eps).value;
+    let mut first: Option<usize> = None;
+    let mut t_first = f32::NEG_INFINITY;
+    for (i, ped) in predictions.iter().enumerate() {
+        let t = tight(ped);
+        if t > t_first {
+            (first, t_first) = (Some(i), t);
+        }
+    }
+    let Some(first) = first else { return step_max };
+    step_max = libm::fmaxf(
+        step_max,
+        risk::evaluate(RiskModel::Exact, p, &predictions[first][k], rc, eps).value,
+    );
+    for (i, ped) in predictions.iter().enumerate() {
+        if i != first && tight(ped) > step_max {
+            step_max = libm::fmaxf(
+                step_max,
+                risk::evaluate(RiskModel::Exact, p, &ped[k], rc, eps).value,
+            );
+        }
+    }
+    step_max
 }
 
 /// The numbers the CEM needs of one candidate.
@@ -182,10 +225,14 @@ pub fn is_feasible<const K: usize, const P: usize>(
             let m = &predictions[i][k];
             let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
             // Exact: the tight form decides every pair it can (it is never less conservative);
-            // only the rest pay for the root solve.
-            if ctx.model == RiskModel::Exact
-                && risk::evaluate(RiskModel::Tight, *p, m, rc, eps).value <= 0.0
-            {
+            // only the rest pay for the root solve, which stops once its bracket decides.
+            if ctx.model == RiskModel::Exact {
+                if risk::evaluate(RiskModel::Tight, *p, m, rc, eps).value <= 0.0 {
+                    continue;
+                }
+                if !crate::exact::is_safe(m.cov, *p - m.mean, rc, eps) {
+                    return false;
+                }
                 continue;
             }
             if !(risk::evaluate(ctx.model, *p, m, rc, eps).value <= 0.0) {

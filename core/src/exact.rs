@@ -36,7 +36,7 @@ use crate::geom::{Sym2, Vec2};
 /// Iteration cap of the secular-equation solve.
 pub const MAX_ITERATIONS: usize = 60;
 
-/// Relative width of the root bracket at which the solve stops.
+/// Relative width of the root bracket, or relative Newton step, at which the solve stops.
 const TOLERANCE: f64 = 1.0e-12;
 
 /// Eigen-decomposition of a symmetric 2×2 matrix in `f64`: eigenvalues `(w1 ≥ w2)` and the unit
@@ -57,57 +57,142 @@ fn eigen(cov: Sym2) -> (f64, f64, f64, f64) {
     }
 }
 
+/// The secular equation of one (covariance, disk) pair in the eigenbasis of `Σ`, with its root
+/// bracket `[lo, hi]`: `ȳ(lo)` lies outside (or on) the disk and `ȳ(hi)` inside (or on) it, so
+/// `g(lo) ≤ δ² ≤ g(hi)` with `g(λ) = λ² Σ_i w_i ā_i²/(1 + λ w_i)²` the squared Mahalanobis
+/// norm of `ȳ(λ)`.
+struct Secular {
+    w1: f64,
+    w2: f64,
+    b1s: f64,
+    b2s: f64,
+    rc2: f64,
+    lo: f64,
+    hi: f64,
+    l: f64,
+    done: bool,
+}
+
+impl Secular {
+    /// `None` when the mean is inside the disk (`δ² = 0`).
+    fn new(cov: Sym2, a: Vec2, r_c: f32) -> Option<Self> {
+        let rc = f64::from(r_c);
+        let (ax, ay) = (f64::from(a.x), f64::from(a.y));
+        let rho = libm::sqrt(ax * ax + ay * ay);
+        if !(rho > rc) {
+            return None;
+        }
+        let (w1, w2, c, s) = eigen(cov);
+        let floor = 1.0e-9 * w1.max(0.0) + 1.0e-12;
+        let (w1, w2) = (w1.max(floor), w2.max(floor));
+        let (b1, b2) = (c * ax + s * ay, -s * ax + c * ay);
+        let ratio = rho / rc - 1.0;
+        let (lo, hi) = (ratio / w1, ratio / w2);
+        Some(Self {
+            w1,
+            w2,
+            b1s: b1 * b1,
+            b2s: b2 * b2,
+            rc2: rc * rc,
+            lo,
+            hi,
+            l: lo,
+            done: false,
+        })
+    }
+
+    /// `g(λ)`, the squared Mahalanobis norm of `ȳ(λ)`.
+    fn g(&self, l: f64) -> f64 {
+        let (d1, d2) = (1.0 + l * self.w1, 1.0 + l * self.w2);
+        l * l * (self.w1 * self.b1s / (d1 * d1) + self.w2 * self.b2s / (d2 * d2))
+    }
+
+    /// One guarded Newton step on `φ(λ) = f(λ)^{-1/2} − 1/r_c` (bisection when the step leaves
+    /// the bracket); sets `done` once the bracket or the step is negligible.
+    fn step(&mut self) {
+        let l = self.l;
+        let (d1, d2) = (1.0 + l * self.w1, 1.0 + l * self.w2);
+        let fl = self.b1s / (d1 * d1) + self.b2s / (d2 * d2);
+        if fl >= self.rc2 {
+            self.lo = l;
+        } else {
+            self.hi = l;
+        }
+        if self.hi - self.lo <= TOLERANCE * self.hi {
+            self.done = true;
+            return;
+        }
+        let fp = -2.0 * (self.b1s * self.w1 / (d1 * d1 * d1) + self.b2s * self.w2 / (d2 * d2 * d2));
+        let sq = libm::sqrt(fl);
+        let phi = 1.0 / sq - 1.0 / libm::sqrt(self.rc2);
+        let dphi = -0.5 * fp / (fl * sq);
+        let next = if dphi > 0.0 { l - phi / dphi } else { f64::NAN };
+        // Converged when the Newton step is negligible at a point outside the disk (`lo`).
+        if l == self.lo && libm::fabs(next - l) <= TOLERANCE * l {
+            self.done = true;
+            return;
+        }
+        self.l = if next > self.lo && next < self.hi {
+            next
+        } else {
+            0.5 * (self.lo + self.hi)
+        };
+    }
+}
+
 /// Squared Mahalanobis distance `δ²` from the mean to the closed disk of radius `r_c` around the
 /// robot, where `a = p − μ` is the robot position relative to the mean (see the module docs).
 ///
 /// Returns `0` when the mean is inside the disk (`|a| ≤ r_c`), and a lower bound of the true
 /// `δ²` that is exact to about `1e-12` relative otherwise.
 pub fn mahalanobis_to_disk(cov: Sym2, a: Vec2, r_c: f32) -> f64 {
-    let rc = f64::from(r_c);
-    let (ax, ay) = (f64::from(a.x), f64::from(a.y));
-    let rho = libm::sqrt(ax * ax + ay * ay);
-    if !(rho > rc) {
+    let Some(mut eq) = Secular::new(cov, a, r_c) else {
         return 0.0;
-    }
-    let (w1, w2, c, s) = eigen(cov);
-    let floor = 1.0e-9 * w1.max(0.0) + 1.0e-12;
-    let (w1, w2) = (w1.max(floor), w2.max(floor));
-    // Coordinates of a in the eigenbasis.
-    let (b1, b2) = (c * ax + s * ay, -s * ax + c * ay);
-    let (b1s, b2s) = (b1 * b1, b2 * b2);
-    let f = |l: f64| {
-        let (d1, d2) = (1.0 + l * w1, 1.0 + l * w2);
-        b1s / (d1 * d1) + b2s / (d2 * d2)
     };
-    let ratio = rho / rc - 1.0;
-    let (mut lo, mut hi) = (ratio / w1, ratio / w2);
-    let mut l = lo;
     for _ in 0..MAX_ITERATIONS {
-        let fl = f(l);
-        if fl >= rc * rc {
-            lo = l;
-        } else {
-            hi = l;
-        }
-        if hi - lo <= TOLERANCE * hi {
+        eq.step();
+        if eq.done {
             break;
         }
-        // Newton on φ(λ) = f^{-1/2} − 1/r_c: φ' = −½ f^{-3/2} f'.
-        let (d1, d2) = (1.0 + l * w1, 1.0 + l * w2);
-        let fp = -2.0 * (b1s * w1 / (d1 * d1 * d1) + b2s * w2 / (d2 * d2 * d2));
-        let sq = libm::sqrt(fl);
-        let phi = 1.0 / sq - 1.0 / rc;
-        let dphi = -0.5 * fp / (fl * sq);
-        let next = if dphi > 0.0 { l - phi / dphi } else { f64::NAN };
-        l = if next > lo && next < hi {
-            next
-        } else {
-            0.5 * (lo + hi)
-        };
     }
-    let l = lo;
-    let (d1, d2) = (1.0 + l * w1, 1.0 + l * w2);
-    l * l * (w1 * b1s / (d1 * d1) + w2 * b2s / (d2 * d2))
+    eq.g(eq.lo)
+}
+
+/// The exact model's constraint value `−1 + (1 − ε)/(ε δ²)` (`≤ 0` iff `1/(1+δ²) ≤ ε`), capped
+/// at `f32::MAX`; `+∞`-like (`f32::MAX`) when `δ² = 0`.
+pub fn constraint_value(delta2: f64, epsilon: f32) -> f32 {
+    let e = f64::from(epsilon);
+    let v = if delta2 > 0.0 {
+        -1.0 + (1.0 - e) / (e * delta2)
+    } else {
+        f64::INFINITY
+    };
+    v.min(f64::from(f32::MAX)) as f32
+}
+
+/// `constraint_value(mahalanobis_to_disk(cov, a, r_c), ε) <= 0`, decided early where the bracket
+/// already separates the threshold `δ² = (1−ε)/ε` by a relative margin of `1e-6` (then the full
+/// value is at least `1e-7` away from zero, so the answer is the same); otherwise by the full
+/// value.
+pub fn is_safe(cov: Sym2, a: Vec2, r_c: f32, epsilon: f32) -> bool {
+    let Some(mut eq) = Secular::new(cov, a, r_c) else {
+        return false;
+    };
+    let e = f64::from(epsilon);
+    let threshold = (1.0 - e) / e;
+    for _ in 0..MAX_ITERATIONS {
+        if eq.g(eq.lo) >= threshold * (1.0 + 1.0e-6) {
+            return true;
+        }
+        if eq.g(eq.hi) <= threshold * (1.0 - 1.0e-6) {
+            return false;
+        }
+        eq.step();
+        if eq.done {
+            break;
+        }
+    }
+    constraint_value(eq.g(eq.lo), epsilon) <= 0.0
 }
 
 /// The exact worst-case collision probability `1/(1 + δ²)` (DESIGN §1.4b).

@@ -124,15 +124,9 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
         }
         RiskModel::Exact => {
             let delta2 = crate::exact::mahalanobis_to_disk(m.cov, r, r_c);
-            let e = f64::from(epsilon);
-            let v = if delta2 > 0.0 {
-                -1.0 + (1.0 - e) / (e * delta2)
-            } else {
-                f64::INFINITY
-            };
             (
                 (1.0 / (1.0 + delta2)) as f32,
-                v.min(f64::from(f32::MAX)) as f32,
+                crate::exact::constraint_value(delta2, epsilon),
             )
         }
         RiskModel::ReferenceCompat => {

@@ -128,7 +128,12 @@ proptest! {
     /// `is_feasible` (early exit + distance shortcut) agrees with the full evaluation.
     #[test]
     fn feasibility_shortcut_agrees_with_full_evaluation(
-        model in prop_oneof![Just(RiskModel::Paper), Just(RiskModel::Tight), Just(RiskModel::ReferenceCompat)],
+        model in prop_oneof![
+            Just(RiskModel::Paper),
+            Just(RiskModel::Tight),
+            Just(RiskModel::Exact),
+            Just(RiskModel::ReferenceCompat)
+        ],
         eps in 0.001f32..0.5,
         rc in 0.1f32..1.0,
         path in proptest::collection::vec((-4.0f32..4.0, -4.0f32..4.0), 8),
@@ -152,5 +157,21 @@ proptest! {
         let mut screen = [[cem::Screen::default(); 5]; 8];
         cem::build_screen(&ctx, &pr, &mut screen);
         prop_assert_eq!(cem::is_feasible(&ctx, &pos, &pr, &screen), full);
+        // The summary's screened maximum equals the brute-force maximum of every pair.
+        let mut brute = -1.0f32;
+        let mut score = 0.0f32;
+        let mut g = 1.0f32;
+        for (k, p) in pos.iter().enumerate() {
+            g *= 0.99;
+            let mut step = -1.0f32;
+            for ped in &pr {
+                step = step.max(drcc_core::risk::evaluate(model, *p, &ped[k], rc, eps).value);
+            }
+            brute = brute.max(step);
+            score += g * step;
+        }
+        let summary = cem::risk_summary(&ctx, &pos, &pr);
+        prop_assert_eq!(summary.max_risk, brute);
+        prop_assert_eq!(summary.score, score);
     }
 }
