@@ -42,6 +42,7 @@ fn config() -> impl Strategy<Value = ControllerConfig> {
         prop_oneof![
             Just(RiskModel::Paper),
             Just(RiskModel::Tight),
+            Just(RiskModel::Exact),
             Just(RiskModel::ReferenceCompat)
         ],
         any::<bool>(),
