@@ -1,4 +1,23 @@
 //! The DRCC-MPC controller: one constrained-CEM solve per control step (DESIGN §1.7).
+//!
+//! # Worst-case work per step
+//!
+//! The work of [`Controller::step`] is bounded by the capacities alone (`K` horizon, `N`
+//! samples, `E` elites, `P` pedestrians, `I` iterations), never by the data:
+//!
+//! | part | count per step |
+//! |---|---|
+//! | normal pairs drawn (one 64-bit draw each; ≈3 % take the Ziggurat's slow path) | `I·(N−1)·K` |
+//! | rollouts of `K` steps, with their cost | `I·N + 1` |
+//! | risk pair evaluations (square root, divisions) | at most `(I·N + 1)·K·P` |
+//! | exact model only: secular-equation iterations per pair | at most 60 |
+//! | elite offers (each `O(E)`) | at most `I·N` |
+//! | refits | `I·E·K` |
+//!
+//! Early exits only lower the risk count: a candidate that cannot enter a full feasible elite
+//! set is not risk-checked, a feasibility check stops at the first violated pair, and pairs
+//! beyond the conservative distance of [`crate::risk::safe_distance_squared`] cost one
+//! comparison. `tests/tests/work_bound.rs` counts rollouts and draws.
 
 use rand_core::Rng;
 
