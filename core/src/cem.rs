@@ -350,6 +350,23 @@ impl<const E: usize, const K: usize> EliteSet<E, K> {
     pub fn inputs(&self) -> &[[Vec2; K]] {
         &self.inputs[..self.len]
     }
+
+    /// Storage slots sorted by increasing candidate index (the first [`Self::len`] entries are
+    /// valid): an order that does not depend on the order of the offers. Insertion sort, `O(E²)`.
+    pub fn index_order(&self) -> [usize; E] {
+        let mut order = [0usize; E];
+        for (i, o) in order.iter_mut().enumerate() {
+            *o = i;
+        }
+        for i in 1..self.len {
+            let mut j = i;
+            while j > 0 && self.index[order[j - 1]] > self.index[order[j]] {
+                order.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        order
+    }
 }
 
 #[cfg(test)]
@@ -393,5 +410,9 @@ mod tests {
             Some((all[0].0, all[0].1))
         );
         assert!(!set.accepts(all[15].0) && set.accepts(all[15].0 - 0.5));
+        // index_order lists the kept candidates by increasing index.
+        let order = set.index_order();
+        let by_order: [u32; 16] = core::array::from_fn(|i| set.inputs()[order[i]][0].x as u32);
+        assert_eq!(by_order, want);
     }
 }

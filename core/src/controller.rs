@@ -446,23 +446,29 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     }
 
     /// Refits the sampling distribution to the elites (DESIGN §1.7 step 4).
+    ///
+    /// The elites are summed in increasing candidate index, so the result depends only on
+    /// which candidates are elite, not on the order they were offered in (a backend that skips
+    /// candidates which cannot be elite gives the same bits).
     fn refit(&mut self, cem_cfg: CemConfig, bound: InputBound) {
-        let elites = self.elites.inputs();
-        let n = elites.len();
+        let order = self.elites.index_order();
+        let all = self.elites.inputs();
+        let n = all.len();
         if n == 0 {
             return;
         }
+        let elites = || order[..n].iter().filter_map(|&s| all.get(s));
         let a = cem_cfg.smoothing;
         let inv_n = 1.0 / n as f32;
         for k in 0..K {
             let mut sum = Vec2::ZERO;
-            for e in elites {
+            for e in elites() {
                 sum += e[k];
             }
             let me = sum * inv_n;
             let (mut vx, mut vy) = (0.0f32, 0.0f32);
             if n > 1 {
-                for e in elites {
+                for e in elites() {
                     let d = e[k] - me;
                     vx += d.x * d.x;
                     vy += d.y * d.y;
