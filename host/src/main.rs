@@ -1,2 +1,582 @@
-//! The `drcc` command-line tool.
-fn main() {}
+//! The `drcc` command-line tool: `eval`, `merge`, `demo`, `sweep`, `risk`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand};
+use drcc_core::{Moments, Sym2, Vec2};
+use drcc_host::data::{DataDir, SceneName};
+use drcc_host::eval::{self, EvalOptions, PredictorChoice};
+use drcc_host::predict::ForecastSpec;
+use drcc_host::replay::{Clock, Interpolation};
+use drcc_host::{demo, plot, sim};
+
+#[derive(Parser)]
+#[command(
+    name = "drcc",
+    version,
+    about = "DRCC-MPC: distributionally robust chance-constrained MPC among pedestrians"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The paper's evaluation (Table I): ETH and Hotel, 300 runs, ε ∈ {0.05, 0.1, 0.15}.
+    Eval(EvalArgs),
+    /// Combines shard JSON files into one table.
+    Merge {
+        /// Shard files written by `eval --shard`.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+    },
+    /// One run with a picture: Hotel run 1 on real data, else a synthetic crowd.
+    Demo(DemoArgs),
+    /// ε sensitivity sweep (like the paper's Fig. 4): min distance and positional cost vs ε.
+    Sweep(EvalArgs),
+    /// Evaluates the DR-CVaR constraint for one robot position and one pedestrian's moments.
+    Risk(RiskArgs),
+}
+
+#[derive(Args, Clone)]
+struct Common {
+    /// Data folder (holding eth-ucy/ and drcc-protocol/). Default: env DRCC_DATA, else
+    /// ../shared/data, else the workspace's ../shared/data.
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Risk model: paper | tight | exact | reference.
+    #[arg(long, default_value = "paper")]
+    model: String,
+    /// Risk allocation: per-step | joint.
+    #[arg(long, default_value = "per-step")]
+    allocation: String,
+    /// Forecaster: cv | oracle | file:PATH (`{scene}` in PATH is replaced by the scene name).
+    #[arg(long, default_value = "cv")]
+    predictor: String,
+    /// Pedestrians between 0.4 s rows: linear | zoh.
+    #[arg(long, default_value = "linear")]
+    interp: String,
+    /// ETH clock: paper (0.4 s per row, time-compressed) | physical (0.667 s per row), or a
+    /// time-scale factor.
+    #[arg(long, default_value = "paper")]
+    eth_clock: String,
+    /// Forecast samples M.
+    #[arg(long, default_value_t = 30)]
+    samples: usize,
+    /// Multiply the CV forecaster's calibrated standard deviations by this factor.
+    #[arg(long, default_value_t = 1.0)]
+    cv_scale: f64,
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+}
+
+#[derive(Args, Clone)]
+struct EvalArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Runs: A..B (inclusive), N (= 1..N) or a list 3,7,9.
+    #[arg(long)]
+    runs: Option<String>,
+    /// Scenes (eth, hotel, univ, zara1, zara2).
+    #[arg(long)]
+    scenes: Option<String>,
+    /// Risk levels.
+    #[arg(long)]
+    eps: Option<String>,
+    /// Only the runs with index ≡ I (mod N); writes eval-shard-I-of-N.{json,csv,md}.
+    #[arg(long)]
+    shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Start index on the 0.4 s grid for every scene (default: the paper's, ETH 905 / Hotel 401).
+    #[arg(long)]
+    start_index: Option<i64>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args, Clone)]
+struct DemoArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Scene for the real-data demo.
+    #[arg(long, default_value = "hotel")]
+    scene: String,
+    /// Run index (row of start_positions.csv).
+    #[arg(long, default_value_t = 1)]
+    run: usize,
+    /// Risk level.
+    #[arg(long, default_value_t = 0.05)]
+    eps: f64,
+    /// Use the synthetic crowd even when data is available.
+    #[arg(long)]
+    synthetic: bool,
+    /// Times (s) at which forecasts and ellipses are drawn.
+    #[arg(long, default_value = "0,2.4,4.8,7.2")]
+    at: String,
+}
+
+#[derive(Args, Clone)]
+struct RiskArgs {
+    /// Pedestrian mean `x,y`.
+    #[arg(long, allow_hyphen_values = true)]
+    mean: String,
+    /// Covariance `xx,xy,yy`.
+    #[arg(long, allow_hyphen_values = true)]
+    cov: String,
+    /// Robot position `x,y`.
+    #[arg(long, allow_hyphen_values = true)]
+    robot: String,
+    /// Risk level ε.
+    #[arg(long, default_value_t = 0.05)]
+    eps: f32,
+    /// paper | tight | exact | reference.
+    #[arg(long, default_value = "paper")]
+    model: String,
+    /// Collision radius (m).
+    #[arg(long, default_value_t = 0.4)]
+    radius: f32,
+}
+
+fn floats(s: &str, n: usize, what: &str) -> Result<Vec<f32>, String> {
+    let v: Result<Vec<f32>, _> = s.split(',').map(|x| x.trim().parse::<f32>()).collect();
+    match v {
+        Ok(v) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v),
+        _ => Err(format!(
+            "--{what}: expected {n} comma-separated finite numbers, got {s:?}"
+        )),
+    }
+}
+
+fn parse_eps_list(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|x| match x.trim().parse::<f64>() {
+            Ok(e) if e > 0.0 && e < 1.0 => Ok(e),
+            _ => Err(format!("--eps: {x:?} is not in (0, 1)")),
+        })
+        .collect()
+}
+
+fn parse_scenes(s: &str) -> Result<Vec<SceneName>, String> {
+    s.split(',')
+        .map(|x| SceneName::parse(x).ok_or_else(|| format!("unknown scene {x:?}")))
+        .collect()
+}
+
+fn eth_scale(s: &str) -> Result<f64, String> {
+    match s {
+        "paper" => Ok(1.0),
+        "physical" => Ok(Clock::ETH_PHYSICAL_SCALE),
+        x => x
+            .parse::<f64>()
+            .ok()
+            .filter(|v| *v > 0.0 && v.is_finite())
+            .ok_or_else(|| format!("bad --eth-clock {x:?}")),
+    }
+}
+
+fn interp(s: &str) -> Result<Interpolation, String> {
+    match s {
+        "linear" => Ok(Interpolation::Linear),
+        "zoh" => Ok(Interpolation::ZeroOrderHold),
+        x => Err(format!("bad --interp {x:?} (linear, zoh)")),
+    }
+}
+
+fn data_dir(c: &Common) -> Result<DataDir, String> {
+    DataDir::locate(c.data.as_deref()).ok_or_else(|| {
+        "no data folder: pass --data DIR or set DRCC_DATA (the folder holding eth-ucy/ and drcc-protocol/)".to_string()
+    })
+}
+
+fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, String> {
+    let c = &a.common;
+    Ok(EvalOptions {
+        runs: match &a.runs {
+            Some(r) => eval::parse_runs(r)?,
+            None => defaults.runs,
+        },
+        scenes: match &a.scenes {
+            Some(s) => parse_scenes(s)?,
+            None => defaults.scenes,
+        },
+        epsilons: match &a.eps {
+            Some(e) => parse_eps_list(e)?,
+            None => defaults.epsilons,
+        },
+        predictor: PredictorChoice::parse(&c.predictor)?,
+        model: eval::parse_model(&c.model)?,
+        allocation: eval::parse_allocation(&c.allocation)?,
+        interpolation: interp(&c.interp)?,
+        eth_time_scale: eth_scale(&c.eth_clock)?,
+        samples: c.samples,
+        shard: a.shard.as_deref().map(eval::parse_shard).transpose()?,
+        progress: !a.quiet,
+        start_index: a.start_index,
+        cv_scale: if c.cv_scale > 0.0 && c.cv_scale.is_finite() {
+            c.cv_scale
+        } else {
+            return Err("--cv-scale must be positive".into());
+        },
+    })
+}
+
+fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<T, String> {
+    match threads {
+        Some(n) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| e.to_string())?;
+            Ok(pool.install(f))
+        }
+        None => Ok(f()),
+    }
+}
+
+fn meta(opts: &EvalOptions, data: &DataDir, wall_s: f64) -> serde_json::Value {
+    serde_json::json!({
+        "tool": concat!("drcc ", env!("CARGO_PKG_VERSION")),
+        "method": opts.method(),
+        "scenes": opts.scenes.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        "epsilons": opts.epsilons,
+        "runs": opts.runs.len(),
+        "shard": opts.shard.map(|(i, n)| format!("{i}/{n}")),
+        "samples": opts.samples,
+        "data": data.root.display().to_string(),
+        "threads": rayon::current_num_threads(),
+        "wall_s": wall_s,
+        "capacity": sim::CAPACITY,
+    })
+}
+
+fn cmd_eval(a: &EvalArgs) -> Result<(), String> {
+    if a.common.samples < 2 {
+        return Err("--samples must be at least 2".into());
+    }
+    let opts = eval_options(a, EvalOptions::default())?;
+    let data = data_dir(&a.common)?;
+    let t0 = Instant::now();
+    let (records, threads) = with_threads(a.threads, || {
+        (eval::evaluate(&data, &opts), rayon::current_num_threads())
+    })?;
+    let records = records?;
+    let wall = t0.elapsed().as_secs_f64();
+    let stem = match opts.shard {
+        Some((i, n)) => format!("eval-shard-{i}-of-{n}"),
+        None => "eval".to_string(),
+    };
+    let mut m = meta(&opts, &data, wall);
+    m["threads"] = serde_json::json!(threads);
+    let header = format!(
+        "## DRCC-MPC evaluation ({} runs × {} scenes × {} ε, {} threads, wall {:.1} s)",
+        records.len() / (opts.scenes.len() * opts.epsilons.len()).max(1),
+        opts.scenes.len(),
+        opts.epsilons.len(),
+        threads,
+        wall
+    );
+    let (md, paths) = eval::write_reports(&a.common.out, &stem, &records, m, &header)?;
+    println!("{md}");
+    for p in paths {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn cmd_merge(files: &[PathBuf], out: &Path) -> Result<(), String> {
+    let records = eval::merge(files)?;
+    let header = format!("## DRCC-MPC evaluation (merged from {} files)", files.len());
+    let (md, paths) = eval::write_reports(
+        out,
+        "merged",
+        &records,
+        serde_json::json!({"merged_from": files}),
+        &header,
+    )?;
+    println!("{md}");
+    for p in paths {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
+    let c = &a.common;
+    let spec = ForecastSpec {
+        samples: c.samples.max(2),
+        ..ForecastSpec::default()
+    };
+    let model = eval::parse_model(&c.model)?;
+    let allocation = eval::parse_allocation(&c.allocation)?;
+    if !(a.eps > 0.0 && a.eps < 1.0) {
+        return Err("--eps must be in (0, 1)".into());
+    }
+    let config = eval::controller_config(model, allocation, a.eps);
+    let data = DataDir::locate(c.data.as_deref());
+    let real = !a.synthetic && demo::data_available(data.as_ref());
+    let (crowd, predictor, start, label): (
+        _,
+        Box<dyn drcc_host::predict::Predictor>,
+        [f64; 2],
+        String,
+    ) = if real {
+        let data = data.as_ref().ok_or("no data")?;
+        let scene =
+            SceneName::parse(&a.scene).ok_or_else(|| format!("unknown scene {:?}", a.scene))?;
+        let scale = if scene == SceneName::Eth {
+            eth_scale(&c.eth_clock)?
+        } else {
+            1.0
+        };
+        let sc = eval::load_scene(
+            data,
+            scene,
+            None,
+            Clock {
+                time_scale: scale,
+                ..Clock::default()
+            },
+            interp(&c.interp)?,
+        )?;
+        let pr = eval::build_predictor(data, &PredictorChoice::parse(&c.predictor)?, &sc, &spec)?;
+        let starts = drcc_host::data::load_start_positions(&data.start_positions())
+            .map_err(|e| e.to_string())?;
+        let start = *starts
+            .get(a.run.wrapping_sub(1))
+            .ok_or_else(|| format!("run {} out of range", a.run))?;
+        let label = format!(
+            "{} run {} (start index {}), ε = {}, {}",
+            scene,
+            a.run,
+            sc.crowd.start,
+            a.eps,
+            pr.name()
+        );
+        (sc.crowd, pr, start, label)
+    } else {
+        eprintln!("demo: using the synthetic crowd (no data folder found, or --synthetic)");
+        (
+            demo::synthetic_crowd(),
+            Box::new(demo::synthetic_predictor(&spec)),
+            [-5.0, -1.0],
+            format!("synthetic crowd, ε = {}, cv", a.eps),
+        )
+    };
+    let goal = [-start[0], -start[1]];
+    let seed = sim::run_seed(if real { &a.scene } else { "synthetic" }, a.run, a.eps);
+    let setup = sim::RunSetup {
+        start,
+        goal,
+        duration: 10.0,
+        config,
+        spec,
+        seed,
+        trace: true,
+    };
+    let excluded = sim::starts_in_collision(&crowd, start, f64::from(config.risk.collision_radius));
+    let out = sim::run(&crowd, predictor.as_ref(), &setup)?;
+    let stats = eval::TimeStats::of(&out.comp_ms);
+    let m = &out.metrics;
+    println!("DRCC-MPC demo: {label}");
+    println!(
+        "  start ({:.3}, {:.3}) -> goal ({:.3}, {:.3}){}",
+        start[0],
+        start[1],
+        goal[0],
+        goal[1],
+        if excluded {
+            "  [start within r_c of a pedestrian: excluded in eval]"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "  collisions (step, pedestrian pairs < 0.4 m): {}",
+        m.collisions
+    );
+    println!(
+        "  minimum distance: {}",
+        m.min_distance
+            .map(|d| format!("{d:.4} m"))
+            .unwrap_or_else(|| "n/a (no pedestrian)".into())
+    );
+    println!("  success: {}", m.success);
+    println!("  positional cost: {:.2}", m.positional_cost);
+    println!("  final distance to goal: {:.3} m", m.final_goal_distance);
+    println!(
+        "  control updates: {} (infeasible: {}), max visible pedestrians: {}",
+        stats.n, out.infeasible_steps, out.max_visible
+    );
+    println!(
+        "  comp time per update: mean {:.2} ± {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        stats.mean, stats.std, stats.p99, stats.max
+    );
+    let trace = out.trace.as_ref().ok_or("no trace")?;
+    let moments_at: Vec<usize> = floats(&a.at, a.at.split(',').count(), "at")?
+        .iter()
+        .map(|t| (f64::from(*t) / 0.1).round().max(0.0) as usize)
+        .collect();
+    let tracks = crowd.sampled_tracks(0.0, 10.0, 0.1);
+    let fig = plot::DemoFigure {
+        title: format!("DRCC-MPC: {label}"),
+        trace,
+        tracks: &tracks,
+        start,
+        goal,
+        collision_radius: f64::from(config.risk.collision_radius),
+        moments_at,
+        forecast_radius: 4.0,
+    };
+    let mut csv = String::from(
+        "t,robot_x,robot_y,u_x,u_y,feasible,max_risk,pedestrians,nearest_id,nearest_distance\n",
+    );
+    for s in &trace.snapshots {
+        let near = s
+            .pedestrians
+            .iter()
+            .map(|p| {
+                (
+                    p.id,
+                    ((p.position[0] - s.robot[0]).powi(2) + (p.position[1] - s.robot[1]).powi(2))
+                        .sqrt(),
+                )
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        csv.push_str(&format!(
+            "{:.1},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}\n",
+            s.time,
+            s.robot[0],
+            s.robot[1],
+            s.control[0],
+            s.control[1],
+            s.feasible,
+            s.max_risk,
+            s.pedestrians.len(),
+            near.map(|n| n.0.to_string()).unwrap_or_default(),
+            near.map(|n| format!("{:.4}", n.1)).unwrap_or_default()
+        ));
+    }
+    let csv_path = c.out.join("demo.csv");
+    eval::write_atomic(&csv_path, csv.as_bytes())
+        .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    println!("  per-step trace: {}", csv_path.display());
+    let svg = plot::demo_svg(&fig)?;
+    let path = c.out.join("demo.svg");
+    eval::write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    println!("  figure: {}", path.display());
+    Ok(())
+}
+
+fn cmd_sweep(a: &EvalArgs) -> Result<(), String> {
+    let defaults = EvalOptions {
+        runs: (1..=50).collect(),
+        scenes: vec![SceneName::Hotel],
+        epsilons: vec![0.01, 0.05, 0.1, 0.15, 0.2, 0.3],
+        ..EvalOptions::default()
+    };
+    let opts = eval_options(a, defaults)?;
+    let data = data_dir(&a.common)?;
+    let t0 = Instant::now();
+    let records = with_threads(a.threads, || eval::evaluate(&data, &opts))??;
+    let wall = t0.elapsed().as_secs_f64();
+    let summaries = eval::summarize(&records);
+    let mut lines = Vec::new();
+    for sc in &opts.scenes {
+        let s: Vec<&eval::Summary> = summaries
+            .iter()
+            .filter(|s| s.scene == sc.as_str())
+            .collect();
+        lines.push(plot::SweepLine {
+            label: format!("{} ({} runs)", sc, s.first().map(|x| x.runs).unwrap_or(0)),
+            min_distance: s
+                .iter()
+                .map(|x| (x.epsilon, x.min_distance.0, x.min_distance.1))
+                .collect(),
+            positional_cost: s
+                .iter()
+                .map(|x| (x.epsilon, x.positional_cost.0, x.positional_cost.1))
+                .collect(),
+        });
+    }
+    let svg = plot::sweep_svg(&format!("ε sensitivity: {}", opts.method()), &lines)?;
+    let path = a.common.out.join("sweep.svg");
+    eval::write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    let header = format!("## ε sweep ({:.1} s wall)", wall);
+    let (md, paths) = eval::write_reports(
+        &a.common.out,
+        "sweep",
+        &records,
+        meta(&opts, &data, wall),
+        &header,
+    )?;
+    println!("{md}");
+    eprintln!("wrote {}", path.display());
+    for p in paths {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn cmd_risk(a: &RiskArgs) -> Result<(), String> {
+    let mean = floats(&a.mean, 2, "mean")?;
+    let cov = floats(&a.cov, 3, "cov")?;
+    let robot = floats(&a.robot, 2, "robot")?;
+    let model = eval::parse_model(&a.model)?;
+    if !(a.eps > 0.0 && a.eps < 1.0) {
+        return Err("--eps must be in (0, 1)".into());
+    }
+    if !(a.radius > 0.0 && a.radius.is_finite()) {
+        return Err("--radius must be positive".into());
+    }
+    let m = Moments {
+        mean: Vec2::new(mean[0], mean[1]),
+        cov: Sym2::new(cov[0], cov[1], cov[2]),
+    };
+    let m = drcc_core::moments::check_moments(&m, 0, 0).map_err(|e| e.to_string())?;
+    let r = drcc_core::risk::evaluate(model, Vec2::new(robot[0], robot[1]), &m, a.radius, a.eps);
+    let out = serde_json::json!({
+        "model": eval::model_name(model),
+        "epsilon": a.eps,
+        "radius": a.radius,
+        "clearance": r.clearance,
+        "dr_cvar": r.value,
+        "bound": r.bound,
+        "feasible": r.value <= 0.0,
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match &cli.command {
+        Command::Eval(a) => cmd_eval(a),
+        Command::Merge { files, out } => cmd_merge(files, out),
+        Command::Demo(a) => cmd_demo(a),
+        Command::Sweep(a) => cmd_sweep(a),
+        Command::Risk(a) => cmd_risk(a),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("drcc: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

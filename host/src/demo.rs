@@ -1,0 +1,60 @@
+//! The demo run (real data when available, else a synthetic crowd) and the ε sweep.
+
+use crate::data::{DataDir, Track};
+use crate::predict::{ConstantVelocity, CvNoise, ForecastSpec};
+use crate::replay::{Clock, Crowd, Interpolation};
+
+/// A synthetic crowd that needs no files: six pedestrians on straight lines at 1.0–1.4 m/s
+/// crossing the square `[−6, 6]²` on a 0.4 s grid (40 rows = 16 s), some of them across the
+/// robot's straight line from `(−5, −1)` to `(5, 1)`.
+pub fn synthetic_crowd() -> Crowd {
+    // (id, start, velocity, first row, rows)
+    type Ped = (u32, [f64; 2], [f64; 2], i64, usize);
+    let peds: [Ped; 6] = [
+        (1, [6.0, 0.5], [-1.2, 0.0], 0, 26),
+        (2, [0.0, -6.0], [0.1, 1.3], 0, 26),
+        (3, [-3.0, 5.0], [0.6, -1.1], 2, 24),
+        (4, [4.0, -5.0], [-0.7, 1.0], 0, 26),
+        (5, [2.0, 6.0], [0.0, -1.4], 4, 22),
+        (6, [-6.0, 3.0], [1.2, -0.3], 0, 26),
+    ];
+    let tracks = peds
+        .iter()
+        .map(|&(id, p, v, first, n)| Track {
+            id,
+            first,
+            points: (0..n)
+                .map(|j| [p[0] + v[0] * 0.4 * j as f64, p[1] + v[1] * 0.4 * j as f64])
+                .collect(),
+        })
+        .collect();
+    Crowd::new(tracks, 0, Clock::default(), Interpolation::Linear)
+}
+
+/// The CV noise used without data (no train split to fit on): isotropic, standard deviation
+/// `0.06 m · h` at forecast step `h`, the same for every regime.
+pub fn default_cv_noise(spec: &ForecastSpec) -> CvNoise {
+    let c: Vec<[f64; 3]> = (1..=spec.steps)
+        .map(|h| {
+            let s = 0.06 * h as f64;
+            [s * s, 0.0, s * s]
+        })
+        .collect();
+    CvNoise {
+        moving: c.clone(),
+        slow: c.clone(),
+        fresh: c,
+        speed_threshold: 0.2,
+        counts: [0; 3],
+    }
+}
+
+/// The synthetic forecaster: CV with [`default_cv_noise`].
+pub fn synthetic_predictor(spec: &ForecastSpec) -> ConstantVelocity {
+    ConstantVelocity::new(default_cv_noise(spec))
+}
+
+/// Whether the shared data folder is usable.
+pub fn data_available(data: Option<&DataDir>) -> bool {
+    data.is_some_and(|d| d.all_data("biwi_hotel").is_file() && d.start_positions().is_file())
+}

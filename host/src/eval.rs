@@ -1,0 +1,878 @@
+//! The paper's evaluation protocol (DESIGN §4): scenes, runs, parallel execution, summaries,
+//! and the Markdown / CSV / JSON reports.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::data::{self, DataDir, SceneName};
+use crate::predict::{ConstantVelocity, CvNoise, FileForecasts, ForecastSpec, Oracle, Predictor};
+use crate::replay::{Clock, Crowd, Interpolation};
+use crate::sim::{self, Metrics, RunSetup};
+
+/// Which forecaster to use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PredictorChoice {
+    /// Constant velocity with noise calibrated on the scene's train split.
+    Cv,
+    /// Recorded future.
+    Oracle,
+    /// Samples from a CSV file; `{scene}` in the path is replaced by the scene name.
+    File(String),
+}
+
+impl PredictorChoice {
+    /// Parses `cv`, `oracle` or `file:PATH`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "cv" => Ok(Self::Cv),
+            "oracle" => Ok(Self::Oracle),
+            _ => s
+                .strip_prefix("file:")
+                .filter(|p| !p.is_empty())
+                .map(|p| Self::File(p.to_string()))
+                .ok_or_else(|| format!("unknown predictor {s:?} (cv, oracle, file:PATH)")),
+        }
+    }
+
+    /// Short label.
+    pub fn label(&self) -> String {
+        match self {
+            Self::Cv => "cv".into(),
+            Self::Oracle => "oracle".into(),
+            Self::File(p) => format!("file:{p}"),
+        }
+    }
+}
+
+/// Name of a risk model as used on the command line.
+pub fn model_name(m: RiskModel) -> &'static str {
+    match m {
+        RiskModel::Paper => "paper",
+        RiskModel::Tight => "tight",
+        RiskModel::Exact => "exact",
+        RiskModel::ReferenceCompat => "reference",
+    }
+}
+
+/// Parses `paper`, `tight`, `exact` or `reference`.
+pub fn parse_model(s: &str) -> Result<RiskModel, String> {
+    match s {
+        "paper" => Ok(RiskModel::Paper),
+        "tight" => Ok(RiskModel::Tight),
+        "exact" => Ok(RiskModel::Exact),
+        "reference" => Ok(RiskModel::ReferenceCompat),
+        _ => Err(format!(
+            "unknown risk model {s:?} (paper, tight, exact, reference)"
+        )),
+    }
+}
+
+/// Name of a risk allocation.
+pub fn allocation_name(a: RiskAllocation) -> &'static str {
+    match a {
+        RiskAllocation::PerStep => "per-step",
+        RiskAllocation::Joint => "joint",
+    }
+}
+
+/// Parses `per-step` or `joint`.
+pub fn parse_allocation(s: &str) -> Result<RiskAllocation, String> {
+    match s {
+        "per-step" | "perstep" => Ok(RiskAllocation::PerStep),
+        "joint" => Ok(RiskAllocation::Joint),
+        _ => Err(format!("unknown allocation {s:?} (per-step, joint)")),
+    }
+}
+
+/// Parses `--runs`: `A..B` (inclusive, 1-based), `N` (= `1..N`) or a comma list.
+pub fn parse_runs(s: &str) -> Result<Vec<usize>, String> {
+    let bad = || format!("bad --runs {s:?} (e.g. 1..300, 50, or 3,7,9)");
+    if let Some((a, b)) = s.split_once("..") {
+        let a: usize = a.trim().parse().map_err(|_| bad())?;
+        let b: usize = b
+            .trim()
+            .trim_start_matches('=')
+            .parse()
+            .map_err(|_| bad())?;
+        if a == 0 || b < a {
+            return Err(bad());
+        }
+        return Ok((a..=b).collect());
+    }
+    if s.contains(',') {
+        let v: Result<Vec<usize>, _> = s.split(',').map(|x| x.trim().parse::<usize>()).collect();
+        let v = v.map_err(|_| bad())?;
+        if v.contains(&0) {
+            return Err(bad());
+        }
+        return Ok(v);
+    }
+    let n: usize = s.trim().parse().map_err(|_| bad())?;
+    if n == 0 {
+        return Err(bad());
+    }
+    Ok((1..=n).collect())
+}
+
+/// Parses `--shard I/N` (`0 ≤ I < N`).
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("bad --shard {s:?} (I/N with 0 <= I < N)");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+/// Options of an evaluation.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// Run indices (1-based rows of `start_positions.csv`).
+    pub runs: Vec<usize>,
+    /// Scenes.
+    pub scenes: Vec<SceneName>,
+    /// Risk levels.
+    pub epsilons: Vec<f64>,
+    /// Forecaster.
+    pub predictor: PredictorChoice,
+    /// Risk model.
+    pub model: RiskModel,
+    /// Risk allocation.
+    pub allocation: RiskAllocation,
+    /// Pedestrian interpolation between rows.
+    pub interpolation: Interpolation,
+    /// Time-scale factor of the ETH clock (1 = paper, 5/3 = physical).
+    pub eth_time_scale: f64,
+    /// Forecast samples `M`.
+    pub samples: usize,
+    /// `Some((i, n))`: only runs with index `≡ i (mod n)`.
+    pub shard: Option<(usize, usize)>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// Override the start index of every scene (on the 0.4 s grid).
+    pub start_index: Option<i64>,
+    /// Factor on the CV forecaster's calibrated standard deviations (1 = as fitted).
+    pub cv_scale: f64,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        Self {
+            runs: (1..=300).collect(),
+            scenes: vec![SceneName::Eth, SceneName::Hotel],
+            epsilons: vec![0.05, 0.1, 0.15],
+            predictor: PredictorChoice::Cv,
+            model: RiskModel::Paper,
+            allocation: RiskAllocation::PerStep,
+            interpolation: Interpolation::Linear,
+            eth_time_scale: 1.0,
+            samples: 30,
+            shard: None,
+            progress: true,
+            start_index: None,
+            cv_scale: 1.0,
+        }
+    }
+}
+
+impl EvalOptions {
+    /// Method label for reports, e.g. `DRCC-MPC cv/paper/per-step`.
+    pub fn method(&self) -> String {
+        let mut m = format!(
+            "DRCC-MPC {}/{}/{}",
+            self.predictor.label(),
+            model_name(self.model),
+            allocation_name(self.allocation)
+        );
+        if self.interpolation == Interpolation::ZeroOrderHold {
+            m.push_str("/zoh");
+        }
+        if (self.cv_scale - 1.0).abs() > 1e-12 {
+            m.push_str(&format!("/cv-scale×{}", self.cv_scale));
+        }
+        if (self.eth_time_scale - 1.0).abs() > 1e-12 {
+            m.push_str(&format!("/eth-clock×{:.3}", self.eth_time_scale));
+        }
+        m
+    }
+}
+
+/// A loaded scene: the crowd, ready for replay.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    /// Which scene.
+    pub name: SceneName,
+    /// The crowd (t = 0 at the start index).
+    pub crowd: Crowd,
+    /// Mean of the file, subtracted from every position.
+    pub origin: [f64; 2],
+}
+
+/// Loads a scene's (first) test file, centred on its mean, starting at `start` (default: the
+/// paper's start index, else 0).
+pub fn load_scene(
+    data: &DataDir,
+    scene: SceneName,
+    start: Option<i64>,
+    clock: Clock,
+    interpolation: Interpolation,
+) -> Result<LoadedScene, String> {
+    let path = data.all_data(scene.test_sequences()[0]);
+    let rec = data::load_trajectron(&path).map_err(|e| e.to_string())?;
+    let origin = rec.mean();
+    let start = start.or(scene.paper_start_index()).unwrap_or(0);
+    Ok(LoadedScene {
+        name: scene,
+        crowd: Crowd::new(rec.tracks(origin), start, clock, interpolation),
+        origin,
+    })
+}
+
+/// Fits the CV noise on `scene`'s leave-one-out train split (0.4 s rows, 10 steps).
+pub fn fit_cv_noise(
+    data: &DataDir,
+    scene: SceneName,
+    spec: &ForecastSpec,
+) -> Result<CvNoise, String> {
+    let mut sets = Vec::new();
+    for seq in scene.train_sequences() {
+        let rec = data::load_trajectron(&data.train(seq)).map_err(|e| e.to_string())?;
+        sets.push(rec.tracks(rec.mean()));
+    }
+    Ok(CvNoise::fit(&sets, spec.dt, spec.steps, 0.2))
+}
+
+/// Builds the forecaster for a scene.
+pub fn build_predictor(
+    data: &DataDir,
+    choice: &PredictorChoice,
+    scene: &LoadedScene,
+    spec: &ForecastSpec,
+) -> Result<Box<dyn Predictor>, String> {
+    Ok(match choice {
+        PredictorChoice::Cv => {
+            Box::new(ConstantVelocity::new(fit_cv_noise(data, scene.name, spec)?))
+        }
+        PredictorChoice::Oracle => Box::new(Oracle::new(scene.crowd.clone())),
+        PredictorChoice::File(p) => {
+            let path = PathBuf::from(p.replace("{scene}", scene.name.as_str()));
+            Box::new(FileForecasts::load(&path).map_err(|e| e.to_string())?)
+        }
+    })
+}
+
+/// Summary of a set of timings (ms).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TimeStats {
+    /// Number of control updates.
+    pub n: usize,
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation (population).
+    pub std: f64,
+    /// 99th percentile (nearest rank).
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl TimeStats {
+    /// Stats of `v`.
+    pub fn of(v: &[f64]) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        let (mean, std) = mean_std(v);
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        let rank = ((0.99 * s.len() as f64).ceil() as usize).clamp(1, s.len());
+        Self {
+            n: v.len(),
+            mean,
+            std,
+            p99: s[rank - 1],
+            max: s[s.len() - 1],
+        }
+    }
+}
+
+/// Mean and population standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    (m, var.sqrt())
+}
+
+/// The result of one run, as written to CSV / JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// Scene.
+    pub scene: String,
+    /// Run index (1-based).
+    pub run: usize,
+    /// ε.
+    pub epsilon: f64,
+    /// Method label (see [`EvalOptions::method`]).
+    pub method: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Start position.
+    pub start: [f64; 2],
+    /// Excluded because the start is within `r_c` of a pedestrian at t = 0 (not simulated).
+    pub excluded: bool,
+    /// Error message, if the run failed.
+    pub error: Option<String>,
+    /// Metrics (absent when excluded or failed).
+    pub metrics: Option<Metrics>,
+    /// Control-update timing of this run.
+    pub comp: TimeStats,
+    /// Every control update's wall time (ms).
+    pub comp_ms: Vec<f64>,
+    /// Control steps without a feasible sample.
+    pub infeasible_steps: u32,
+    /// Control steps with more than `CAPACITY` visible pedestrians.
+    pub capped_steps: u32,
+    /// Most pedestrians visible at one control step.
+    pub max_visible: usize,
+    /// Forecasts held past their end.
+    pub held_forecasts: u32,
+    /// Every (check, pedestrian) pair closer than `r_c`.
+    #[serde(default)]
+    pub collision_events: Vec<sim::CollisionEvent>,
+}
+
+/// The file written by `eval` (and read by `merge`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EvalFile {
+    /// Free-form description of how it was made.
+    pub meta: serde_json::Value,
+    /// Per-run results.
+    pub runs: Vec<RunRecord>,
+}
+
+struct Job {
+    scene: usize,
+    run: usize,
+    epsilon: f64,
+}
+
+/// Runs the evaluation. Deterministic per run seed whatever the number of threads (timings
+/// aside).
+pub fn evaluate(data: &DataDir, opts: &EvalOptions) -> Result<Vec<RunRecord>, String> {
+    let spec = ForecastSpec {
+        samples: opts.samples,
+        ..ForecastSpec::default()
+    };
+    let starts = data::load_start_positions(&data.start_positions()).map_err(|e| e.to_string())?;
+    let mut scenes = Vec::new();
+    for &s in &opts.scenes {
+        let scale = if s == SceneName::Eth {
+            opts.eth_time_scale
+        } else {
+            1.0
+        };
+        let clock = Clock {
+            time_scale: scale,
+            ..Clock::default()
+        };
+        let sc = load_scene(data, s, opts.start_index, clock, opts.interpolation)?;
+        let pr: Box<dyn Predictor> = match opts.predictor {
+            PredictorChoice::Cv => Box::new(ConstantVelocity::new(
+                fit_cv_noise(data, sc.name, &spec)?.scaled(opts.cv_scale),
+            )),
+            _ => build_predictor(data, &opts.predictor, &sc, &spec)?,
+        };
+        scenes.push((sc, pr));
+    }
+    let runs: Vec<usize> = match opts.shard {
+        Some((i, n)) => opts.runs.iter().copied().filter(|r| r % n == i).collect(),
+        None => opts.runs.clone(),
+    };
+    for &r in &runs {
+        if r == 0 || r > starts.len() {
+            return Err(format!("run {r} out of range 1..={}", starts.len()));
+        }
+    }
+    let mut jobs = Vec::new();
+    for si in 0..scenes.len() {
+        for &epsilon in &opts.epsilons {
+            for &run in &runs {
+                jobs.push(Job {
+                    scene: si,
+                    run,
+                    epsilon,
+                });
+            }
+        }
+    }
+    let pb = if opts.progress {
+        let pb = indicatif::ProgressBar::new(jobs.len() as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} runs ({eta} left) {msg}",
+        ) {
+            pb.set_style(style.progress_chars("=> "));
+        }
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let method = opts.method();
+    let records: Vec<RunRecord> = jobs
+        .par_iter()
+        .map(|job| {
+            let (sc, pr) = &scenes[job.scene];
+            let start = starts[job.run - 1];
+            let rec = run_one(
+                sc,
+                pr.as_ref(),
+                opts,
+                &spec,
+                job.run,
+                start,
+                job.epsilon,
+                &method,
+            );
+            pb.inc(1);
+            rec
+        })
+        .collect();
+    pb.finish_and_clear();
+    Ok(records)
+}
+
+/// The controller configuration of the evaluation: the paper's, with the chosen risk settings.
+pub fn controller_config(
+    model: RiskModel,
+    allocation: RiskAllocation,
+    epsilon: f64,
+) -> ControllerConfig {
+    let mut cfg = ControllerConfig::default();
+    cfg.risk.model = model;
+    cfg.risk.allocation = allocation;
+    cfg.risk.epsilon = epsilon as f32;
+    cfg
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_one(
+    sc: &LoadedScene,
+    predictor: &dyn Predictor,
+    opts: &EvalOptions,
+    spec: &ForecastSpec,
+    run: usize,
+    start: [f64; 2],
+    epsilon: f64,
+    method: &str,
+) -> RunRecord {
+    let seed = sim::run_seed(sc.name.as_str(), run, epsilon);
+    let config = controller_config(opts.model, opts.allocation, epsilon);
+    let r_c = f64::from(config.risk.collision_radius);
+    let mut rec = RunRecord {
+        scene: sc.name.as_str().to_string(),
+        run,
+        epsilon,
+        method: method.to_string(),
+        seed,
+        start,
+        excluded: sim::starts_in_collision(&sc.crowd, start, r_c),
+        error: None,
+        metrics: None,
+        comp: TimeStats::default(),
+        comp_ms: Vec::new(),
+        infeasible_steps: 0,
+        capped_steps: 0,
+        max_visible: 0,
+        held_forecasts: 0,
+        collision_events: Vec::new(),
+    };
+    if rec.excluded {
+        return rec;
+    }
+    let setup = RunSetup {
+        start,
+        goal: [-start[0], -start[1]],
+        duration: 10.0,
+        config,
+        spec: *spec,
+        seed,
+        trace: false,
+    };
+    match sim::run(&sc.crowd, predictor, &setup) {
+        Ok(out) => {
+            rec.metrics = Some(out.metrics);
+            rec.comp = TimeStats::of(&out.comp_ms);
+            rec.comp_ms = out.comp_ms;
+            rec.infeasible_steps = out.infeasible_steps;
+            rec.capped_steps = out.capped_steps;
+            rec.max_visible = out.max_visible;
+            rec.held_forecasts = out.held_forecasts;
+            rec.collision_events = out.collision_events;
+        }
+        Err(e) => rec.error = Some(e),
+    }
+    rec
+}
+
+/// Aggregate of one (method, scene, ε) group.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// Method label.
+    pub method: String,
+    /// Scene.
+    pub scene: String,
+    /// ε.
+    pub epsilon: f64,
+    /// Runs simulated (not excluded, not failed).
+    pub runs: usize,
+    /// Runs excluded (start within `r_c`), with their indices.
+    pub excluded: Vec<usize>,
+    /// Failed runs, with their indices.
+    pub failed: Vec<usize>,
+    /// Collisions (mean, std).
+    pub collision: (f64, f64),
+    /// Minimum distance (mean, std) over runs that saw a pedestrian.
+    pub min_distance: (f64, f64),
+    /// Success rate (%).
+    pub success_pct: f64,
+    /// Positional cost (mean, std).
+    pub positional_cost: (f64, f64),
+    /// Control-update timing over every update of every run.
+    pub comp: TimeStats,
+    /// Fraction of control steps without a feasible sample.
+    pub infeasible_fraction: f64,
+    /// Runs with at least one step where more than `CAPACITY` pedestrians were visible.
+    pub capped_runs: usize,
+    /// Runs with a collision, with their indices.
+    pub colliding_runs: Vec<usize>,
+}
+
+/// Groups records by (method, scene, ε), in first-seen order of methods, then scene, then ε.
+pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
+    let mut keys: Vec<(String, String, f64)> = Vec::new();
+    for r in records {
+        let k = (r.method.clone(), r.scene.clone(), r.epsilon);
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    keys.iter()
+        .map(|(m, s, e)| {
+            let g: Vec<&RunRecord> = records
+                .iter()
+                .filter(|r| &r.method == m && &r.scene == s && r.epsilon == *e)
+                .collect();
+            let ok: Vec<&RunRecord> = g.iter().copied().filter(|r| r.metrics.is_some()).collect();
+            let mets: Vec<&Metrics> = ok.iter().filter_map(|r| r.metrics.as_ref()).collect();
+            let col: Vec<f64> = mets.iter().map(|m| f64::from(m.collisions)).collect();
+            let md: Vec<f64> = mets.iter().filter_map(|m| m.min_distance).collect();
+            let pc: Vec<f64> = mets.iter().map(|m| m.positional_cost).collect();
+            let all_ms: Vec<f64> = ok.iter().flat_map(|r| r.comp_ms.iter().copied()).collect();
+            let steps: usize = ok.iter().map(|r| r.comp_ms.len()).sum();
+            let inf: u64 = ok.iter().map(|r| u64::from(r.infeasible_steps)).sum();
+            Summary {
+                method: m.clone(),
+                scene: s.clone(),
+                epsilon: *e,
+                runs: ok.len(),
+                excluded: g.iter().filter(|r| r.excluded).map(|r| r.run).collect(),
+                failed: g
+                    .iter()
+                    .filter(|r| r.error.is_some())
+                    .map(|r| r.run)
+                    .collect(),
+                collision: mean_std(&col),
+                min_distance: mean_std(&md),
+                success_pct: if mets.is_empty() {
+                    f64::NAN
+                } else {
+                    100.0 * mets.iter().filter(|m| m.success).count() as f64 / mets.len() as f64
+                },
+                positional_cost: mean_std(&pc),
+                comp: TimeStats::of(&all_ms),
+                infeasible_fraction: if steps == 0 {
+                    0.0
+                } else {
+                    inf as f64 / steps as f64
+                },
+                capped_runs: ok.iter().filter(|r| r.capped_steps > 0).count(),
+                colliding_runs: ok
+                    .iter()
+                    .filter(|r| r.metrics.as_ref().is_some_and(|m| !m.success))
+                    .map(|r| r.run)
+                    .collect(),
+            }
+        })
+        .collect()
+}
+
+fn pm(v: (f64, f64), digits: usize) -> String {
+    if v.0.is_nan() {
+        "n/a".into()
+    } else {
+        format!("{:.d$} ± {:.d$}", v.0, v.1, d = digits)
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map(|x| format!("{x:.digits$}"))
+        .unwrap_or_else(|| "n/a".into())
+}
+
+/// The Markdown report: the paper's layout (rows: method/ε; per scene: Collision, Min dist,
+/// Success %, Positional cost, Comp time ms — mean ± std), the paper's published rows next to
+/// ours, then a diagnostics table.
+pub fn markdown(summaries: &[Summary], header: &str) -> String {
+    let mut scenes: Vec<String> = Vec::new();
+    let mut rows: Vec<(String, f64)> = Vec::new();
+    for s in summaries {
+        if !scenes.contains(&s.scene) {
+            scenes.push(s.scene.clone());
+        }
+        if !rows.iter().any(|(m, e)| m == &s.method && *e == s.epsilon) {
+            rows.push((s.method.clone(), s.epsilon));
+        }
+    }
+    let mut out = String::new();
+    out.push_str(header);
+    out.push_str("\n\n| Method | ε |");
+    for sc in &scenes {
+        for c in [
+            "Collision",
+            "Min dist (m)",
+            "Success %",
+            "Pos. cost",
+            "Comp (ms)",
+        ] {
+            out.push_str(&format!(" {} {c} |", title(sc)));
+        }
+    }
+    out.push_str("\n|---|---|");
+    for _ in &scenes {
+        out.push_str("---:|---:|---:|---:|---:|");
+    }
+    out.push('\n');
+    let mut eps_seen: Vec<f64> = Vec::new();
+    for (m, e) in &rows {
+        out.push_str(&format!("| {m} | {e} |"));
+        for sc in &scenes {
+            match summaries
+                .iter()
+                .find(|s| &s.method == m && s.epsilon == *e && &s.scene == sc)
+            {
+                Some(s) => out.push_str(&format!(
+                    " {} | {} | {} | {} | {} |",
+                    pm(s.collision, 4),
+                    pm(s.min_distance, 4),
+                    opt(Some(s.success_pct).filter(|v| v.is_finite()), 1),
+                    pm(s.positional_cost, 2),
+                    pm((s.comp.mean, s.comp.std), 2)
+                )),
+                None => out.push_str(" | | | | |"),
+            }
+        }
+        out.push('\n');
+        if !eps_seen.contains(e) {
+            eps_seen.push(*e);
+        }
+    }
+    for e in &eps_seen {
+        if scenes
+            .iter()
+            .any(|sc| crate::paper::lookup(sc, *e).is_some())
+        {
+            out.push_str(&format!(
+                "| DRCC-MPC, paper (Trajectron++, RTX 3060) | {e} |"
+            ));
+            for sc in &scenes {
+                match crate::paper::lookup(sc, *e) {
+                    Some(p) => out.push_str(&format!(
+                        " {} | {} | {} | {} | {} |",
+                        opt(p.collision, 4),
+                        opt(p.min_distance, 4),
+                        opt(p.success_pct, 1),
+                        opt(p.positional_cost, 2),
+                        opt(p.comp_ms, 2)
+                    )),
+                    None => out.push_str(" n/a | n/a | n/a | n/a | n/a |"),
+                }
+            }
+            out.push('\n');
+        }
+    }
+    out.push_str("\nPaper rows: means only, as quoted in DESIGN §4; cells marked n/a are not available to this project.\n");
+    out.push_str("\n### Diagnostics\n\n| Method | Scene | ε | runs | excluded | failed | colliding runs | infeasible steps | comp p99 / max (ms) | runs over capacity |\n|---|---|---|---:|---|---|---|---:|---:|---:|\n");
+    for s in summaries {
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} {:?} | {} | {} {:?} | {:.2} % | {:.2} / {:.2} | {} |\n",
+            s.method,
+            s.scene,
+            s.epsilon,
+            s.runs,
+            s.excluded.len(),
+            s.excluded,
+            s.failed.len(),
+            s.colliding_runs.len(),
+            s.colliding_runs,
+            100.0 * s.infeasible_fraction,
+            s.comp.p99,
+            s.comp.max,
+            s.capped_runs
+        ));
+    }
+    out
+}
+
+fn title(s: &str) -> String {
+    match s {
+        "eth" => "ETH".into(),
+        "hotel" => "Hotel".into(),
+        other => {
+            let mut c = other.chars();
+            c.next()
+                .map(|f| f.to_uppercase().collect::<String>() + c.as_str())
+                .unwrap_or_default()
+        }
+    }
+}
+
+/// Per-run CSV (no per-step timings).
+pub fn csv(records: &[RunRecord]) -> String {
+    let mut out = String::from(
+        "method,scene,epsilon,run,seed,start_x,start_y,excluded,error,collisions,min_distance,success,positional_cost,final_goal_distance,comp_mean_ms,comp_std_ms,comp_p99_ms,comp_max_ms,infeasible_steps,capped_steps,max_visible,held_forecasts\n",
+    );
+    for r in records {
+        let m = r.metrics.as_ref();
+        let f = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
+        out.push_str(&format!(
+            "\"{}\",{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            r.method.replace('"', "'"),
+            r.scene,
+            r.epsilon,
+            r.run,
+            r.seed,
+            r.start[0],
+            r.start[1],
+            r.excluded,
+            r.error.as_deref().unwrap_or("").replace('"', "'"),
+            m.map(|m| m.collisions.to_string()).unwrap_or_default(),
+            f(m.and_then(|m| m.min_distance)),
+            m.map(|m| m.success.to_string()).unwrap_or_default(),
+            f(m.map(|m| m.positional_cost)),
+            f(m.map(|m| m.final_goal_distance)),
+            r.comp.mean,
+            r.comp.std,
+            r.comp.p99,
+            r.comp.max,
+            r.infeasible_steps,
+            r.capped_steps,
+            r.max_visible,
+            r.held_forecasts
+        ));
+    }
+    out
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// Writes `<dir>/<stem>.{md,csv,json}`; returns the paths written.
+pub fn write_reports(
+    dir: &Path,
+    stem: &str,
+    records: &[RunRecord],
+    meta: serde_json::Value,
+    header: &str,
+) -> Result<(String, Vec<PathBuf>), String> {
+    let summaries = summarize(records);
+    let md = markdown(&summaries, header);
+    let file = EvalFile {
+        meta,
+        runs: records.to_vec(),
+    };
+    let json = serde_json::to_vec(&file).map_err(|e| e.to_string())?;
+    let paths = [
+        dir.join(format!("{stem}.md")),
+        dir.join(format!("{stem}.csv")),
+        dir.join(format!("{stem}.json")),
+    ];
+    write_atomic(&paths[0], md.as_bytes()).map_err(|e| format!("{}: {e}", paths[0].display()))?;
+    write_atomic(&paths[1], csv(records).as_bytes())
+        .map_err(|e| format!("{}: {e}", paths[1].display()))?;
+    write_atomic(&paths[2], &json).map_err(|e| format!("{}: {e}", paths[2].display()))?;
+    Ok((md, paths.to_vec()))
+}
+
+/// Reads shard JSON files and combines their runs (a run present in several files — same
+/// method, scene, ε and run — is kept once, the first seen). Runs are sorted by method order of
+/// appearance, scene, ε and run.
+pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, String> {
+    let mut all: Vec<RunRecord> = Vec::new();
+    let mut seen = std::collections::HashSet::new();
+    for f in files {
+        let text = std::fs::read_to_string(f).map_err(|e| format!("{}: {e}", f.display()))?;
+        let ef: EvalFile =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", f.display()))?;
+        for r in ef.runs {
+            let key = (
+                r.method.clone(),
+                r.scene.clone(),
+                r.epsilon.to_bits(),
+                r.run,
+            );
+            if seen.insert(key) {
+                all.push(r);
+            }
+        }
+    }
+    let mut methods: Vec<String> = Vec::new();
+    for r in &all {
+        if !methods.contains(&r.method) {
+            methods.push(r.method.clone());
+        }
+    }
+    all.sort_by(|a, b| {
+        let ma = methods.iter().position(|m| m == &a.method);
+        let mb = methods.iter().position(|m| m == &b.method);
+        ma.cmp(&mb)
+            .then(scene_order(&a.scene).cmp(&scene_order(&b.scene)))
+            .then(a.epsilon.total_cmp(&b.epsilon))
+            .then(a.run.cmp(&b.run))
+    });
+    Ok(all)
+}
+
+fn scene_order(s: &str) -> usize {
+    SceneName::ALL
+        .iter()
+        .position(|n| n.as_str() == s)
+        .unwrap_or(usize::MAX)
+}

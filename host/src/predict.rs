@@ -1,0 +1,531 @@
+//! Forecasters behind one [`Predictor`] trait.
+//!
+//! A forecast is `M` samples × `H` steps of `Δt_pred` (paper: 30 × 10 × 0.4 s) of one
+//! pedestrian's future positions, made from what has been observed up to the forecast time.
+//!
+//! - [`ConstantVelocity`]: constant velocity from the last two observations plus Gaussian
+//!   noise whose per-step covariance is fitted on the scene's (leave-one-out) train split.
+//! - [`Oracle`]: the recorded future (all samples equal; zero covariance). An upper bound.
+//! - [`FileForecasts`]: samples read from a CSV file, so any offline forecaster (e.g.
+//!   Trajectron++) can be plugged in. Format in [`FileForecasts::load`].
+
+use std::collections::HashMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use drcc_core::rng::Normal;
+use rand_pcg::Pcg64Mcg;
+
+use crate::data::Track;
+use crate::replay::Crowd;
+
+/// What a forecaster is asked for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForecastSpec {
+    /// Samples `M` (paper: 30).
+    pub samples: usize,
+    /// Steps `H` (paper: 10).
+    pub steps: usize,
+    /// Step `Δt_pred` (s) (paper: 0.4).
+    pub dt: f64,
+}
+
+impl Default for ForecastSpec {
+    fn default() -> Self {
+        Self {
+            samples: 30,
+            steps: 10,
+            dt: 0.4,
+        }
+    }
+}
+
+/// One forecast request: pedestrian `id` at simulation time `time`.
+#[derive(Clone, Copy, Debug)]
+pub struct Query<'a> {
+    /// Pedestrian id.
+    pub id: u32,
+    /// Simulation time of the forecast (s).
+    pub time: f64,
+    /// The dataset grid coordinate at that time (an integer with the paper's clock at
+    /// multiples of 0.4 s).
+    pub grid: f64,
+    /// Observed positions at `time − j·Δt_pred`, `j = 0, 1, …` (newest first), as long as the
+    /// pedestrian was present. Never empty.
+    pub history: &'a [[f64; 2]],
+}
+
+/// `samples[m][h]` = sample `m`'s position at `(h+1)·Δt_pred` after the forecast. Every sample has
+/// the same length, which may be less than the requested `H` (a forecast that ends early).
+pub type Samples = Vec<Vec<[f64; 2]>>;
+
+/// Why a forecast failed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PredictError(pub String);
+
+impl fmt::Display for PredictError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for PredictError {}
+
+/// A forecaster. Implementations must be deterministic given the generator they are handed.
+pub trait Predictor: Send + Sync {
+    /// Short name for reports (`cv`, `oracle`, `file:…`).
+    fn name(&self) -> String;
+    /// The forecast for `query`.
+    fn predict(
+        &self,
+        query: &Query<'_>,
+        spec: &ForecastSpec,
+        rng: &mut Pcg64Mcg,
+    ) -> Result<Samples, PredictError>;
+}
+
+/// Symmetric 2×2 in `f64`: `[xx, xy, yy]`.
+pub type Cov = [f64; 3];
+
+/// Per-step error covariances of the constant-velocity forecast, fitted on training tracks.
+///
+/// Three regimes: `moving` (speed ≥ `speed_threshold`; covariance in the heading frame
+/// `(along, across)` of the observed velocity), `slow` (world frame) and `fresh` (only one
+/// observation, so the forecast holds the position; world frame). Each covariance is the
+/// second moment `E[e eᵀ]` of the error `e = actual − forecast` (so a bias is included).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CvNoise {
+    /// Moving pedestrians, heading frame, one per step.
+    pub moving: Vec<Cov>,
+    /// Slow pedestrians, world frame.
+    pub slow: Vec<Cov>,
+    /// Pedestrians with one observation only, world frame.
+    pub fresh: Vec<Cov>,
+    /// Speed (m/s) separating `slow` from `moving`.
+    pub speed_threshold: f64,
+    /// Error samples used per regime at step 1 (moving, slow, fresh).
+    pub counts: [usize; 3],
+}
+
+fn add_outer(acc: &mut [f64; 4], e: [f64; 2]) {
+    acc[0] += e[0] * e[0];
+    acc[1] += e[0] * e[1];
+    acc[2] += e[1] * e[1];
+    acc[3] += 1.0;
+}
+
+fn finish(acc: &[[f64; 4]]) -> Vec<Cov> {
+    acc.iter()
+        .map(|a| {
+            if a[3] > 0.0 {
+                [a[0] / a[3], a[1] / a[3], a[2] / a[3]]
+            } else {
+                [0.0; 3]
+            }
+        })
+        .collect()
+}
+
+impl CvNoise {
+    /// Fits the covariances on tracks sampled every `dt` (0.4 s), for `steps` steps.
+    ///
+    /// For every track point `i ≥ 1` with velocity `v = (p_i − p_{i−1})/dt`, and every `h ≤ steps`
+    /// with `p_{i+h}` recorded: `e_h = p_{i+h} − (p_i + v·h·dt)`. Point `i = 0` of each track
+    /// (no velocity yet) feeds `fresh` with `e_h = p_h − p_0`.
+    pub fn fit(track_sets: &[Vec<Track>], dt: f64, steps: usize, speed_threshold: f64) -> Self {
+        let mut moving = vec![[0.0; 4]; steps];
+        let mut slow = vec![[0.0; 4]; steps];
+        let mut fresh = vec![[0.0; 4]; steps];
+        for tracks in track_sets {
+            for tr in tracks {
+                let p = &tr.points;
+                for i in 0..p.len() {
+                    let v = if i >= 1 {
+                        Some([(p[i][0] - p[i - 1][0]) / dt, (p[i][1] - p[i - 1][1]) / dt])
+                    } else {
+                        None
+                    };
+                    for h in 1..=steps {
+                        if i + h >= p.len() {
+                            break;
+                        }
+                        let actual = p[i + h];
+                        match v {
+                            None => add_outer(
+                                &mut fresh[h - 1],
+                                [actual[0] - p[i][0], actual[1] - p[i][1]],
+                            ),
+                            Some(v) => {
+                                let hd = h as f64 * dt;
+                                let e = [
+                                    actual[0] - (p[i][0] + v[0] * hd),
+                                    actual[1] - (p[i][1] + v[1] * hd),
+                                ];
+                                let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+                                if speed >= speed_threshold {
+                                    let u = [v[0] / speed, v[1] / speed];
+                                    let w = [-u[1], u[0]];
+                                    add_outer(
+                                        &mut moving[h - 1],
+                                        [e[0] * u[0] + e[1] * u[1], e[0] * w[0] + e[1] * w[1]],
+                                    );
+                                } else {
+                                    add_outer(&mut slow[h - 1], e);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let count = |a: &Vec<[f64; 4]>| a.first().map(|x| x[3] as usize).unwrap_or(0);
+        Self {
+            counts: [count(&moving), count(&slow), count(&fresh)],
+            moving: finish(&moving),
+            slow: finish(&slow),
+            fresh: finish(&fresh),
+            speed_threshold,
+        }
+    }
+}
+
+impl CvNoise {
+    /// The same model with every standard deviation multiplied by `s` (covariances by `s²`).
+    pub fn scaled(&self, s: f64) -> Self {
+        let f = |v: &Vec<Cov>| {
+            v.iter()
+                .map(|c| [c[0] * s * s, c[1] * s * s, c[2] * s * s])
+                .collect()
+        };
+        Self {
+            moving: f(&self.moving),
+            slow: f(&self.slow),
+            fresh: f(&self.fresh),
+            ..self.clone()
+        }
+    }
+}
+
+/// Cholesky factor `L` (lower, `[l11, l21, l22]`) of a PSD 2×2; clamps tiny negative pivots.
+pub fn cholesky(c: Cov) -> [f64; 3] {
+    let l11 = c[0].max(0.0).sqrt();
+    let l21 = if l11 > 1e-12 { c[1] / l11 } else { 0.0 };
+    let l22 = (c[2] - l21 * l21).max(0.0).sqrt();
+    [l11, l21, l22]
+}
+
+/// Rotates a heading-frame covariance `S` into the world frame: `R S Rᵀ`, `R = [u w]`.
+pub fn rotate(s: Cov, u: [f64; 2]) -> Cov {
+    let w = [-u[1], u[0]];
+    // Σ = S_aa u uᵀ + S_aw (u wᵀ + w uᵀ) + S_ww w wᵀ
+    let xx = s[0] * u[0] * u[0] + 2.0 * s[1] * u[0] * w[0] + s[2] * w[0] * w[0];
+    let xy = s[0] * u[0] * u[1] + s[1] * (u[0] * w[1] + w[0] * u[1]) + s[2] * w[0] * w[1];
+    let yy = s[0] * u[1] * u[1] + 2.0 * s[1] * u[1] * w[1] + s[2] * w[1] * w[1];
+    [xx, xy, yy]
+}
+
+/// Constant velocity with calibrated Gaussian noise.
+#[derive(Clone, Debug)]
+pub struct ConstantVelocity {
+    /// The fitted noise.
+    pub noise: CvNoise,
+    normal: Normal,
+}
+
+impl ConstantVelocity {
+    /// A forecaster with the given noise model.
+    pub fn new(noise: CvNoise) -> Self {
+        Self {
+            noise,
+            normal: Normal::new(),
+        }
+    }
+
+    /// The forecast mean and world-frame covariance at each step (used by the sampler and tests).
+    pub fn mean_and_cov(&self, history: &[[f64; 2]], spec: &ForecastSpec) -> Vec<([f64; 2], Cov)> {
+        let p0 = history[0];
+        let (v, regime) = if history.len() >= 2 {
+            let v = [
+                (p0[0] - history[1][0]) / spec.dt,
+                (p0[1] - history[1][1]) / spec.dt,
+            ];
+            let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            if speed >= self.noise.speed_threshold {
+                (v, 0)
+            } else {
+                (v, 1)
+            }
+        } else {
+            ([0.0, 0.0], 2)
+        };
+        let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+        (1..=spec.steps)
+            .map(|h| {
+                let hd = h as f64 * spec.dt;
+                let mean = [p0[0] + v[0] * hd, p0[1] + v[1] * hd];
+                let pick =
+                    |set: &Vec<Cov>| set.get(h - 1).or(set.last()).copied().unwrap_or([0.0; 3]);
+                let cov = match regime {
+                    0 => rotate(pick(&self.noise.moving), [v[0] / speed, v[1] / speed]),
+                    1 => pick(&self.noise.slow),
+                    _ => pick(&self.noise.fresh),
+                };
+                (mean, cov)
+            })
+            .collect()
+    }
+}
+
+impl Predictor for ConstantVelocity {
+    fn name(&self) -> String {
+        "cv".into()
+    }
+
+    fn predict(
+        &self,
+        query: &Query<'_>,
+        spec: &ForecastSpec,
+        rng: &mut Pcg64Mcg,
+    ) -> Result<Samples, PredictError> {
+        if query.history.is_empty() {
+            return Err(PredictError(format!(
+                "pedestrian {}: empty history",
+                query.id
+            )));
+        }
+        let steps: Vec<([f64; 2], [f64; 3])> = self
+            .mean_and_cov(query.history, spec)
+            .into_iter()
+            .map(|(m, c)| (m, cholesky(c)))
+            .collect();
+        let mut out = Vec::with_capacity(spec.samples);
+        for _ in 0..spec.samples {
+            let s: Vec<[f64; 2]> = steps
+                .iter()
+                .map(|(m, l)| {
+                    let z1 = f64::from(self.normal.sample(rng));
+                    let z2 = f64::from(self.normal.sample(rng));
+                    [m[0] + l[0] * z1, m[1] + l[1] * z1 + l[2] * z2]
+                })
+                .collect();
+            out.push(s);
+        }
+        Ok(out)
+    }
+}
+
+/// The recorded future (ground truth), replayed with the same crowd as the simulation.
+#[derive(Clone, Debug)]
+pub struct Oracle {
+    crowd: Crowd,
+}
+
+impl Oracle {
+    /// An oracle over `crowd` (a copy of the simulation's crowd).
+    pub fn new(crowd: Crowd) -> Self {
+        Self { crowd }
+    }
+}
+
+impl Predictor for Oracle {
+    fn name(&self) -> String {
+        "oracle".into()
+    }
+
+    fn predict(
+        &self,
+        query: &Query<'_>,
+        spec: &ForecastSpec,
+        _rng: &mut Pcg64Mcg,
+    ) -> Result<Samples, PredictError> {
+        let mut fut = Vec::new();
+        for h in 1..=spec.steps {
+            match self
+                .crowd
+                .position(query.id, query.time + h as f64 * spec.dt)
+            {
+                Some(p) => fut.push(p),
+                None => break,
+            }
+        }
+        if fut.is_empty() {
+            // Leaves before the first step: hold the current position for one step.
+            fut.push(query.history[0]);
+        }
+        Ok(vec![fut; spec.samples.max(2)])
+    }
+}
+
+/// Forecast samples read from a file.
+///
+/// CSV with the header `timestep,ped_id,sample,step,x,y`: `timestep` is the index on the scene
+/// file's 0.4 s grid at which the forecast is made (the same index as the protocol's start index,
+/// e.g. ETH 905), `ped_id` the dataset id, `sample` `0..M`, `step` `1..=H` (position at
+/// `timestep + step`), `x, y` in metres in the **mean-centred** frame of the scene file.
+/// Pedestrians are non-reactive, so one file serves every run. A forecast missing from the file
+/// is an error when it is asked for. Works with the paper's clock only (forecast times must
+/// fall on the grid).
+#[derive(Clone, Debug)]
+pub struct FileForecasts {
+    path: PathBuf,
+    table: HashMap<(i64, u32), Samples>,
+}
+
+impl FileForecasts {
+    /// Loads the CSV described above. Errors name the file, line and column.
+    pub fn load(path: &Path) -> Result<Self, crate::data::DataError> {
+        use crate::data::{DataError, DataErrorKind};
+        let text = std::fs::read_to_string(path).map_err(|e| DataError {
+            path: path.to_path_buf(),
+            line: 0,
+            column: 0,
+            kind: DataErrorKind::Io(e.to_string()),
+        })?;
+        let err = |line: usize, column: usize, kind: DataErrorKind| DataError {
+            path: path.to_path_buf(),
+            line,
+            column,
+            kind,
+        };
+        type Entry = (usize, usize, [f64; 2]);
+        let mut raw: HashMap<(i64, u32), Vec<Entry>> = HashMap::new();
+        let mut seen = false;
+        for (i, l) in text.lines().enumerate() {
+            let line = i + 1;
+            let l = l.trim_end_matches('\r');
+            if l.trim().is_empty() || (i == 0 && l.starts_with("timestep")) {
+                continue;
+            }
+            let toks: Vec<&str> = l.split(',').map(str::trim).collect();
+            if toks.len() != 6 {
+                return Err(err(
+                    line,
+                    toks.len().min(6) + 1,
+                    DataErrorKind::ColumnCount {
+                        found: toks.len(),
+                        expected: 6,
+                    },
+                ));
+            }
+            let mut v = [0.0f64; 6];
+            for (c, t) in toks.iter().enumerate() {
+                v[c] = match t.parse::<f64>() {
+                    Ok(x) if x.is_finite() => x,
+                    _ => {
+                        return Err(err(
+                            line,
+                            c + 1,
+                            DataErrorKind::BadNumber {
+                                token: t.to_string(),
+                            },
+                        ));
+                    }
+                };
+            }
+            for c in 0..4 {
+                if v[c].fract() != 0.0 || v[c] < 0.0 {
+                    return Err(err(
+                        line,
+                        c + 1,
+                        DataErrorKind::NotInteger {
+                            token: toks[c].to_string(),
+                        },
+                    ));
+                }
+            }
+            if v[3] < 1.0 {
+                return Err(err(
+                    line,
+                    4,
+                    DataErrorKind::NotInteger {
+                        token: toks[3].to_string(),
+                    },
+                ));
+            }
+            raw.entry((v[0] as i64, v[1] as u32)).or_default().push((
+                v[2] as usize,
+                v[3] as usize,
+                [v[4], v[5]],
+            ));
+            seen = true;
+        }
+        if !seen {
+            return Err(err(1, 1, DataErrorKind::Empty));
+        }
+        let mut table = HashMap::new();
+        for (key, rows) in raw {
+            let m = rows.iter().map(|r| r.0).max().unwrap_or(0) + 1;
+            let h = rows.iter().map(|r| r.1).max().unwrap_or(1);
+            let mut s = vec![vec![[f64::NAN; 2]; h]; m];
+            for (si, st, p) in rows {
+                s[si][st - 1] = p;
+            }
+            table.insert(key, s);
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            table,
+        })
+    }
+
+    /// Number of (timestep, pedestrian) forecasts held.
+    pub fn len(&self) -> usize {
+        self.table.len()
+    }
+
+    /// `true` when no forecast is held.
+    pub fn is_empty(&self) -> bool {
+        self.table.is_empty()
+    }
+}
+
+impl Predictor for FileForecasts {
+    fn name(&self) -> String {
+        format!("file:{}", self.path.display())
+    }
+
+    fn predict(
+        &self,
+        query: &Query<'_>,
+        spec: &ForecastSpec,
+        _rng: &mut Pcg64Mcg,
+    ) -> Result<Samples, PredictError> {
+        let ts = query.grid.round();
+        if (query.grid - ts).abs() > 1e-6 {
+            return Err(PredictError(format!(
+                "{}: forecast time {} s is not on the 0.4 s grid (use the paper's clock)",
+                self.path.display(),
+                query.time
+            )));
+        }
+        let s = self.table.get(&(ts as i64, query.id)).ok_or_else(|| {
+            PredictError(format!(
+                "{}: no forecast for timestep {} pedestrian {}",
+                self.path.display(),
+                ts,
+                query.id
+            ))
+        })?;
+        if s.len() < 2 {
+            return Err(PredictError(format!(
+                "{}: timestep {ts} pedestrian {}: fewer than 2 samples",
+                self.path.display(),
+                query.id
+            )));
+        }
+        let h = spec.steps.min(s[0].len());
+        let mut out = Vec::with_capacity(s.len());
+        for (m, sample) in s.iter().enumerate() {
+            let row: Vec<[f64; 2]> = sample[..h].to_vec();
+            if row.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
+                return Err(PredictError(format!(
+                    "{}: timestep {ts} pedestrian {} sample {m}: missing steps",
+                    self.path.display(),
+                    query.id
+                )));
+            }
+            out.push(row);
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,456 @@
+//! The closed loop: replayed crowd, forecaster, DRCC-MPC controller, single-integrator robot,
+//! and the metrics of DESIGN §4.
+//!
+//! Schedule (one run, `T = 10 s`, `Δt = 0.1 s`): for `k = 0 … 100`, `t = k·Δt`: record the robot
+//! and the pedestrians present at `t` (the metrics' 101 checks); stop at `k = 100`; otherwise
+//! (timed as one control update) refresh the forecasts every `Δt_pred = 0.4 s` (and forecast at
+//! once any visible pedestrian that has none), interpolate them onto the controller grid with
+//! `age = t − t_forecast`, solve, and apply `p ← p + u·Δt`.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use drcc_core::moments::sample_moments;
+use drcc_core::{Controller, ControllerConfig, Moments, Predictions, Status, Vec2};
+use rand_core::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
+
+use crate::predict::{ForecastSpec, Predictor, Query};
+use crate::replay::{Crowd, Interpolation};
+
+/// Largest number of pedestrians the evaluation controller considers; beyond it the nearest
+/// `CAPACITY` are kept and the run reports it.
+pub const CAPACITY: usize = 32;
+
+/// The evaluation controller: the paper's `K = 40`, `N = 400`, `E = 40`, with room for
+/// [`CAPACITY`] pedestrians (ETH has up to 27 in one frame).
+pub type EvalController = Controller<40, 400, 40, CAPACITY>;
+
+/// Predictions sized for [`EvalController`].
+pub type EvalPredictions = Predictions<CAPACITY, 40>;
+
+/// Observation history length (steps of `Δt_pred`) handed to the forecaster.
+pub const HISTORY: usize = 8;
+
+/// SplitMix64 finalizer: a bijective 64-bit mix.
+pub fn mix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Combines two words into one seed (order matters).
+pub fn combine(a: u64, b: u64) -> u64 {
+    mix64(a ^ mix64(b).rotate_left(17))
+}
+
+/// FNV-1a of a string (stable across platforms and releases).
+pub fn hash_str(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The run seed of DESIGN §4 runs: a function of (run index, scene, ε) only.
+pub fn run_seed(scene: &str, run: usize, epsilon: f64) -> u64 {
+    combine(combine(hash_str(scene), run as u64), epsilon.to_bits())
+}
+
+/// The metrics of one run (DESIGN §4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Number of (check, pedestrian) pairs with centre distance `< r_c`.
+    pub collisions: u32,
+    /// Minimum centre distance over checks and pedestrians; `None` if no pedestrian was ever
+    /// present.
+    pub min_distance: Option<f64>,
+    /// No collision in the run.
+    pub success: bool,
+    /// `Σ_k |p_k − g|² Δt` over the checks `k = 0 … 100`.
+    pub positional_cost: f64,
+    /// Distance to the goal at the end (m).
+    pub final_goal_distance: f64,
+}
+
+impl Metrics {
+    /// Metrics of a robot path `robot[k]` (positions at the checks) against the pedestrians
+    /// present at each check `peds[k]`.
+    pub fn from_path(
+        robot: &[[f64; 2]],
+        peds: &[Vec<[f64; 2]>],
+        goal: [f64; 2],
+        dt: f64,
+        collision_radius: f64,
+    ) -> Self {
+        let mut collisions = 0u32;
+        let mut min_d = f64::INFINITY;
+        let mut cost = 0.0;
+        for (k, p) in robot.iter().enumerate() {
+            let e = [p[0] - goal[0], p[1] - goal[1]];
+            cost += (e[0] * e[0] + e[1] * e[1]) * dt;
+            if let Some(ps) = peds.get(k) {
+                for q in ps {
+                    let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+                    if d < collision_radius {
+                        collisions += 1;
+                    }
+                    min_d = min_d.min(d);
+                }
+            }
+        }
+        let last = robot.last().copied().unwrap_or(goal);
+        Self {
+            collisions,
+            min_distance: min_d.is_finite().then_some(min_d),
+            success: collisions == 0,
+            positional_cost: cost,
+            final_goal_distance: ((last[0] - goal[0]).powi(2) + (last[1] - goal[1]).powi(2)).sqrt(),
+        }
+    }
+}
+
+/// Everything one run needs besides the crowd and the forecaster.
+#[derive(Clone, Copy, Debug)]
+pub struct RunSetup {
+    /// Robot start (m, centred frame).
+    pub start: [f64; 2],
+    /// Goal (m).
+    pub goal: [f64; 2],
+    /// Run length (s) (paper: 10).
+    pub duration: f64,
+    /// Controller configuration (its `plant.dt` is the control step, 0.1 s).
+    pub config: ControllerConfig,
+    /// The forecaster request.
+    pub spec: ForecastSpec,
+    /// Run seed (see [`run_seed`]).
+    pub seed: u64,
+    /// Record a [`Trace`] for plotting.
+    pub trace: bool,
+}
+
+/// One pedestrian's forecast moments, for plotting.
+#[derive(Clone, Debug)]
+pub struct PedSnapshot {
+    /// Pedestrian id.
+    pub id: u32,
+    /// Position at the snapshot time.
+    pub position: [f64; 2],
+    /// The forecast in use: its time, its origin and its moments at `Δt_pred` steps.
+    pub forecast_time: f64,
+    /// Origin of the forecast.
+    pub origin: Vec2,
+    /// Moments at each forecast step.
+    pub moments: Vec<Moments>,
+}
+
+/// The state at one control step, for plotting.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// Time (s).
+    pub time: f64,
+    /// Robot position.
+    pub robot: [f64; 2],
+    /// Planned positions `p[1..=K]`.
+    pub plan: Vec<[f64; 2]>,
+    /// The control applied.
+    pub control: [f64; 2],
+    /// Whether the plan was feasible.
+    pub feasible: bool,
+    /// The plan's largest constraint value.
+    pub max_risk: f32,
+    /// Pedestrians given to the controller.
+    pub pedestrians: Vec<PedSnapshot>,
+}
+
+/// Recorded run, for the demo figure.
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    /// Robot positions at the checks.
+    pub robot: Vec<[f64; 2]>,
+    /// One snapshot per control step.
+    pub snapshots: Vec<Snapshot>,
+}
+
+/// One (check, pedestrian) pair closer than `r_c`, with what the controller knew.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CollisionEvent {
+    /// Check time (s).
+    pub time: f64,
+    /// Pedestrian id.
+    pub id: u32,
+    /// Centre distance (m).
+    pub distance: f64,
+    /// How long (s) the pedestrian had been visible in this run at that time.
+    pub visible_for: f64,
+    /// Whether the control applied just before this check had no feasible sample.
+    pub after_infeasible: bool,
+}
+
+/// The outcome of one closed-loop run.
+#[derive(Clone, Debug)]
+pub struct RunOutcome {
+    /// DESIGN §4 metrics.
+    pub metrics: Metrics,
+    /// Wall time of each control update (prediction + optimization), ms.
+    pub comp_ms: Vec<f64>,
+    /// Control steps whose plan was [`Status::NoFeasibleSample`].
+    pub infeasible_steps: u32,
+    /// Control steps at which more than [`CAPACITY`] pedestrians were visible.
+    pub capped_steps: u32,
+    /// Largest number of pedestrians visible at a control step.
+    pub max_visible: usize,
+    /// Forecasts that ended before the controller horizon and were held.
+    pub held_forecasts: u32,
+    /// Every (check, pedestrian) pair closer than `r_c`.
+    pub collision_events: Vec<CollisionEvent>,
+    /// The trace, when asked for.
+    pub trace: Option<Trace>,
+}
+
+struct Forecast {
+    origin: Vec2,
+    moments: Vec<Moments>,
+    made_at: f64,
+}
+
+fn v2(p: [f64; 2]) -> Vec2 {
+    Vec2::new(p[0] as f32, p[1] as f32)
+}
+
+/// Forecast of pedestrian `id` at simulation time `t` from its observed past (positions at
+/// `t − j·Δt_pred` while present), reduced to per-step moments.
+fn forecast(
+    crowd: &Crowd,
+    predictor: &dyn Predictor,
+    spec: &ForecastSpec,
+    id: u32,
+    now: [f64; 2],
+    t: f64,
+    rng_seed: u64,
+) -> Result<Forecast, String> {
+    let mut history = vec![now];
+    for j in 1..HISTORY {
+        match crowd.position(id, t - j as f64 * spec.dt) {
+            Some(p) => history.push(p),
+            None => break,
+        }
+    }
+    let mut rng = Pcg64Mcg::seed_from_u64(rng_seed);
+    let q = Query {
+        id,
+        time: t,
+        grid: crowd.grid(t),
+        history: &history,
+    };
+    let samples = predictor
+        .predict(&q, spec, &mut rng)
+        .map_err(|e| e.to_string())?;
+    let h = samples.first().map(Vec::len).unwrap_or(0);
+    if samples.iter().any(|s| s.len() != h) {
+        return Err(format!(
+            "pedestrian {id} at t={t}: samples of unequal length"
+        ));
+    }
+    let mut moments = Vec::with_capacity(h);
+    let mut buf = Vec::with_capacity(samples.len());
+    for step in 0..h {
+        buf.clear();
+        buf.extend(samples.iter().map(|s| v2(s[step])));
+        moments.push(sample_moments(&buf).map_err(|e| format!("pedestrian {id} at t={t}: {e}"))?);
+    }
+    Ok(Forecast {
+        origin: v2(now),
+        moments,
+        made_at: t,
+    })
+}
+
+/// Moments on the controller grid for a zero-order-hold world: at `τ = age + (k+1)·Δt` after
+/// the forecast, node `⌊τ/Δt_pred⌋` (node 0 = the observed position with zero covariance,
+/// node `j` = forecast step `j`), held at the last step past its end. This matches a replay
+/// that holds each 0.4 s row until the next (the reference's lagging hold, DESIGN ref. §2.2,
+/// aligned with the forecast time). Returns the moments and whether the forecast was held.
+fn zoh_moments(f: &Forecast, age: f64, dt_pred: f64, dt: f64) -> ([Moments; 40], bool) {
+    let origin = Moments {
+        mean: f.origin,
+        cov: drcc_core::Sym2::ZERO,
+    };
+    let mut out = [origin; 40];
+    let mut held = false;
+    for (k, m) in out.iter_mut().enumerate() {
+        let tau = age + (k + 1) as f64 * dt;
+        let j = (tau / dt_pred + 1e-6).floor() as usize;
+        if j > 0 {
+            held |= j > f.moments.len();
+            if let Some(last) = f.moments.get(j.min(f.moments.len()).wrapping_sub(1)) {
+                *m = *last;
+            }
+        }
+    }
+    (out, held)
+}
+
+/// Runs one closed loop.
+pub fn run(
+    crowd: &Crowd,
+    predictor: &dyn Predictor,
+    setup: &RunSetup,
+) -> Result<RunOutcome, String> {
+    // The plant's `f32` step (0.1f32 = 0.10000000149…) rounded to the microsecond, so that
+    // `k·Δt` lands on the 0.4 s rows exactly instead of drifting past them.
+    let dt = (f64::from(setup.config.plant.dt) * 1e6).round() / 1e6;
+    let r_c = f64::from(setup.config.risk.collision_radius);
+    let steps = (setup.duration / dt).round() as usize;
+    let refresh = ((setup.spec.dt / dt).round() as usize).max(1);
+    let mut controller = Box::new(EvalController::new(setup.config).map_err(|e| e.to_string())?);
+    let mut preds = Box::new(EvalPredictions::new());
+    let mut rng = Pcg64Mcg::seed_from_u64(combine(setup.seed, 0xC047_0011));
+    let goal = setup.goal;
+    let mut robot = setup.start;
+    let mut path = Vec::with_capacity(steps + 1);
+    let mut peds_at = Vec::with_capacity(steps + 1);
+    let mut forecasts: HashMap<u32, Forecast> = HashMap::new();
+    let mut comp_ms = Vec::with_capacity(steps);
+    let (mut infeasible, mut capped, mut max_visible, mut held) = (0u32, 0u32, 0usize, 0u32);
+    let mut trace = setup.trace.then(Trace::default);
+    let mut first_seen: HashMap<u32, f64> = HashMap::new();
+    let mut events = Vec::new();
+    let mut last_infeasible = false;
+
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        let present = crowd.present(t);
+        for (id, p) in &present {
+            let seen = *first_seen.entry(*id).or_insert(t);
+            let d = ((p[0] - robot[0]).powi(2) + (p[1] - robot[1]).powi(2)).sqrt();
+            if d < r_c {
+                events.push(CollisionEvent {
+                    time: t,
+                    id: *id,
+                    distance: d,
+                    visible_for: t - seen,
+                    after_infeasible: k > 0 && last_infeasible,
+                });
+            }
+        }
+        path.push(robot);
+        peds_at.push(present.iter().map(|(_, p)| *p).collect::<Vec<_>>());
+        if k == steps {
+            break;
+        }
+        let timer = Instant::now();
+        if k % refresh == 0 {
+            forecasts.clear();
+        }
+        forecasts.retain(|id, _| present.iter().any(|(i, _)| i == id));
+        for (id, p) in &present {
+            if !forecasts.contains_key(id) {
+                let seed = combine(combine(setup.seed, k as u64), u64::from(*id));
+                let f = forecast(crowd, predictor, &setup.spec, *id, *p, t, seed)?;
+                forecasts.insert(*id, f);
+            }
+        }
+        // Nearest first; keep at most CAPACITY.
+        let mut order: Vec<(f64, u32)> = present
+            .iter()
+            .map(|(id, p)| ((p[0] - robot[0]).powi(2) + (p[1] - robot[1]).powi(2), *id))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        max_visible = max_visible.max(order.len());
+        if order.len() > CAPACITY {
+            capped += 1;
+            order.truncate(CAPACITY);
+        }
+        preds.clear();
+        for (_, id) in &order {
+            let f = &forecasts[id];
+            let age = t - f.made_at;
+            let h = if crowd.interpolation == Interpolation::ZeroOrderHold {
+                let (steps, h) = zoh_moments(f, age, setup.spec.dt, dt);
+                preds.push(*id, &steps).map_err(|e| format!("t={t}: {e}"))?;
+                h
+            } else {
+                preds
+                    .push_forecast(
+                        *id,
+                        f.origin,
+                        &f.moments,
+                        setup.spec.dt as f32,
+                        age as f32,
+                        dt as f32,
+                    )
+                    .map_err(|e| format!("t={t}: {e}"))?
+            };
+            held += u32::from(h);
+        }
+        let plan = controller
+            .step(v2(robot), v2(goal), &preds, &mut rng)
+            .map_err(|e| format!("t={t}: {e}"))?;
+        let u = plan.control;
+        comp_ms.push(timer.elapsed().as_secs_f64() * 1e3);
+        last_infeasible = plan.status == Status::NoFeasibleSample;
+        if last_infeasible {
+            infeasible += 1;
+        }
+        if let Some(tr) = trace.as_mut() {
+            tr.snapshots.push(Snapshot {
+                time: t,
+                robot,
+                plan: plan
+                    .positions
+                    .iter()
+                    .map(|p| [f64::from(p.x), f64::from(p.y)])
+                    .collect(),
+                control: [f64::from(u.x), f64::from(u.y)],
+                feasible: plan.status == Status::Feasible,
+                max_risk: plan.max_risk,
+                pedestrians: order
+                    .iter()
+                    .map(|(_, id)| {
+                        let f = &forecasts[id];
+                        let pos = present
+                            .iter()
+                            .find(|(i, _)| i == id)
+                            .map(|(_, p)| *p)
+                            .unwrap_or([0.0; 2]);
+                        PedSnapshot {
+                            id: *id,
+                            position: pos,
+                            forecast_time: f.made_at,
+                            origin: f.origin,
+                            moments: f.moments.clone(),
+                        }
+                    })
+                    .collect(),
+            });
+        }
+        robot = [
+            robot[0] + f64::from(u.x) * dt,
+            robot[1] + f64::from(u.y) * dt,
+        ];
+    }
+    let metrics = Metrics::from_path(&path, &peds_at, goal, dt, r_c);
+    if let Some(tr) = trace.as_mut() {
+        tr.robot = path;
+    }
+    Ok(RunOutcome {
+        metrics,
+        comp_ms,
+        infeasible_steps: infeasible,
+        capped_steps: capped,
+        max_visible,
+        held_forecasts: held,
+        collision_events: events,
+        trace,
+    })
+}
+
+/// Whether a run starting at `start` begins within `r_c` of a pedestrian present at `t = 0`
+/// (such runs are excluded from the means, DESIGN §4).
+pub fn starts_in_collision(crowd: &Crowd, start: [f64; 2], collision_radius: f64) -> bool {
+    crowd.present(0.0).iter().any(|(_, p)| {
+        ((p[0] - start[0]).powi(2) + (p[1] - start[1]).powi(2)).sqrt() < collision_radius
+    })
+}

@@ -1,0 +1,276 @@
+//! End-to-end closed-loop runs on short real segments, determinism, shards and the CLI.
+
+mod common;
+
+use drcc_host::data::{self, SceneName};
+use drcc_host::eval::{self, EvalOptions, PredictorChoice};
+use drcc_host::predict::ForecastSpec;
+use drcc_host::replay::{Clock, Interpolation};
+use drcc_host::sim::{self, RunSetup};
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+#[test]
+fn two_seconds_of_hotel() {
+    let d = common::data();
+    let sc = eval::load_scene(
+        &d,
+        SceneName::Hotel,
+        None,
+        Clock::default(),
+        Interpolation::Linear,
+    )
+    .unwrap();
+    let spec = ForecastSpec::default();
+    let pred = eval::build_predictor(&d, &PredictorChoice::Cv, &sc, &spec).unwrap();
+    let starts = data::load_start_positions(&d.start_positions()).unwrap();
+    // Run 2 starts at (5.42, 3.34), far from the Hotel corridor.
+    let start = starts[1];
+    let goal = [-start[0], -start[1]];
+    let config = eval::controller_config(
+        drcc_core::RiskModel::Paper,
+        drcc_core::RiskAllocation::PerStep,
+        0.05,
+    );
+    let setup = RunSetup {
+        start,
+        goal,
+        duration: 2.0,
+        config,
+        spec,
+        seed: sim::run_seed("hotel", 2, 0.05),
+        trace: true,
+    };
+    let out = sim::run(&sc.crowd, pred.as_ref(), &setup).unwrap();
+    assert_eq!(out.comp_ms.len(), 20);
+    assert!(out.comp_ms.iter().all(|t| t.is_finite() && *t >= 0.0));
+    let m = &out.metrics;
+    assert!(m.positional_cost.is_finite());
+    assert!(m.min_distance.is_some_and(f64::is_finite));
+    let tr = out.trace.unwrap();
+    assert_eq!(tr.robot.len(), 21);
+    // The robot moves towards the goal: at most 2 m/s · 2 s = 4 m, and at least 1 m closer.
+    let d0 = dist(start, goal);
+    let d1 = dist(*tr.robot.last().unwrap(), goal);
+    assert!(d1 < d0 - 1.0, "{d0} -> {d1}");
+    assert!(d0 - d1 <= 4.0 + 1e-3);
+    for w in tr.robot.windows(2) {
+        assert!(dist(w[0], w[1]) <= 0.2 + 1e-5);
+    }
+    // Same seed, same run.
+    let again = sim::run(
+        &sc.crowd,
+        pred.as_ref(),
+        &RunSetup {
+            trace: false,
+            ..setup
+        },
+    )
+    .unwrap();
+    assert_eq!(again.metrics, out.metrics);
+}
+
+fn opts(runs: Vec<usize>) -> EvalOptions {
+    EvalOptions {
+        runs,
+        scenes: vec![SceneName::Hotel],
+        epsilons: vec![0.1],
+        progress: false,
+        ..EvalOptions::default()
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_threads_or_shards() {
+    let d = common::data();
+    let runs = vec![9, 10, 11];
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let two = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let a = one
+        .install(|| eval::evaluate(&d, &opts(runs.clone())))
+        .unwrap();
+    let b = two
+        .install(|| eval::evaluate(&d, &opts(runs.clone())))
+        .unwrap();
+    let key = |r: &eval::RunRecord| (r.run, r.excluded, r.metrics.clone(), r.infeasible_steps);
+    assert_eq!(
+        a.iter().map(key).collect::<Vec<_>>(),
+        b.iter().map(key).collect::<Vec<_>>()
+    );
+    // Run 10 is excluded on Hotel@401.
+    assert!(a[1].excluded && a[1].metrics.is_none());
+    assert!(a[0].metrics.is_some() && a[2].metrics.is_some());
+
+    // Shards 0/2 and 1/2, written and merged, give the same runs.
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for i in 0..2 {
+        let o = EvalOptions {
+            shard: Some((i, 2)),
+            ..opts(runs.clone())
+        };
+        let recs = eval::evaluate(&d, &o).unwrap();
+        assert!(recs.iter().all(|r| r.run % 2 == i));
+        let stem = format!("eval-shard-{i}-of-2");
+        eval::write_reports(dir.path(), &stem, &recs, serde_json::json!({}), "## t").unwrap();
+        files.push(dir.path().join(format!("{stem}.json")));
+    }
+    let merged = eval::merge(&files).unwrap();
+    assert_eq!(
+        merged.iter().map(key).collect::<Vec<_>>(),
+        a.iter().map(key).collect::<Vec<_>>()
+    );
+    // Atomic writes leave no temporary files behind.
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.contains(".tmp.")), "{names:?}");
+    assert_eq!(names.len(), 6);
+    let md = eval::markdown(&eval::summarize(&merged), "## t");
+    assert!(md.contains("Hotel Collision"));
+    assert!(md.contains("| 1 [10] |"), "{md}");
+}
+
+#[test]
+fn risk_command_matches_closed_form() {
+    // μ = 0, Σ = diag(0.1, 0.2), robot (1.4, 0): d = 1, n = (1, 0),
+    // tr(ΣE) = 0.1/1² + 0.2/100² = 0.10002, DR-CVaR = −1 + 0.10002/0.05 = 1.0004.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args([
+            "risk",
+            "--mean",
+            "0,0",
+            "--cov",
+            "0.1,0,0.2",
+            "--robot",
+            "1.4,0",
+            "--eps",
+            "0.05",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["clearance"].as_f64().unwrap() - 1.0).abs() < 1e-6);
+    assert!((v["bound"].as_f64().unwrap() - 0.10002).abs() < 1e-6);
+    assert!((v["dr_cvar"].as_f64().unwrap() - 1.0004).abs() < 1e-5);
+    assert_eq!(v["feasible"], serde_json::json!(false));
+    // Tight: σ² = 0.1, −1 + 0.95·0.1/(0.05·1) = 0.9.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args([
+            "risk",
+            "--mean",
+            "0,0",
+            "--cov",
+            "0.1,0,0.2",
+            "--robot",
+            "1.4,0",
+            "--eps",
+            "0.05",
+            "--model",
+            "tight",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["dr_cvar"].as_f64().unwrap() - 0.9).abs() < 1e-5);
+    // A bad covariance is an error, not a panic.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args([
+            "risk", "--mean", "0,0", "--cov", "-1,0,0.2", "--robot", "1.4,0",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+}
+
+#[test]
+fn synthetic_demo_runs_without_files() {
+    let spec = ForecastSpec::default();
+    let crowd = drcc_host::demo::synthetic_crowd();
+    let pred = drcc_host::demo::synthetic_predictor(&spec);
+    let config = eval::controller_config(
+        drcc_core::RiskModel::Paper,
+        drcc_core::RiskAllocation::PerStep,
+        0.05,
+    );
+    let setup = RunSetup {
+        start: [-5.0, -1.0],
+        goal: [5.0, 1.0],
+        duration: 3.0,
+        config,
+        spec,
+        seed: 1,
+        trace: true,
+    };
+    let out = sim::run(&crowd, &pred, &setup).unwrap();
+    let tr = out.trace.unwrap();
+    let tracks = crowd.sampled_tracks(0.0, 3.0, 0.1);
+    let fig = drcc_host::plot::DemoFigure {
+        title: "t".into(),
+        trace: &tr,
+        tracks: &tracks,
+        start: setup.start,
+        goal: setup.goal,
+        collision_radius: 0.4,
+        moments_at: vec![0, 10],
+        forecast_radius: 4.0,
+    };
+    let svg = drcc_host::plot::demo_svg(&fig).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("</svg>"));
+}
+
+#[test]
+fn oracle_collides_only_with_pedestrians_it_could_not_see() {
+    // With the recorded future, a feasible plan keeps every pedestrian the controller knows
+    // about outside r_c at the next check. ETH run 162 once collided because k·0.1f32 drifted
+    // past the 0.4 s rows, so the oracle missed the last row of a track and froze it (now
+    // prevented twice: Δt is rounded in f64 and the replay tolerates 1e-6 rows).
+    let d = common::data();
+    let opts = EvalOptions {
+        runs: vec![96, 162, 199],
+        scenes: vec![SceneName::Eth],
+        epsilons: vec![0.05],
+        predictor: PredictorChoice::Oracle,
+        progress: false,
+        ..EvalOptions::default()
+    };
+    let recs = eval::evaluate(&d, &opts).unwrap();
+    for r in &recs {
+        for e in &r.collision_events {
+            assert!(
+                e.visible_for < 0.4 || e.after_infeasible,
+                "run {}: {e:?}",
+                r.run
+            );
+        }
+    }
+    assert!(
+        recs[1].metrics.as_ref().unwrap().success,
+        "{:?}",
+        recs[1].collision_events
+    );
+    // The same holds in a zero-order-hold world, where the planner gets held moments too.
+    let zoh = EvalOptions {
+        interpolation: Interpolation::ZeroOrderHold,
+        ..opts
+    };
+    for r in &eval::evaluate(&d, &zoh).unwrap() {
+        for e in &r.collision_events {
+            assert!(
+                e.visible_for < 0.4 || e.after_infeasible,
+                "zoh run {}: {e:?}",
+                r.run
+            );
+        }
+    }
+}

@@ -1,0 +1,12 @@
+//! Shared helpers for the host tests.
+#![allow(dead_code, missing_docs)]
+
+use drcc_host::data::DataDir;
+
+/// The shared data folder. The tests need it (it lies beside the repository); a missing
+/// folder is a test failure, not a skip.
+pub fn data() -> DataDir {
+    DataDir::locate(None)
+        .filter(|d| d.all_data("biwi_eth").is_file())
+        .expect("shared/data not found: set DRCC_DATA or place shared/data beside the repository")
+}
