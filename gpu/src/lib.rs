@@ -953,6 +953,22 @@ mod tests {
     }
 
     #[test]
+    fn determinant_is_accurate_for_nearly_singular_covariances() {
+        // Σ = l·v vᵀ rounded to f32: the f32 formula cancels to noise, the f64 one keeps the
+        // (tiny, possibly negative) determinant of the f32 matrix, up to one rounding.
+        let (c, s) = (0.6f32, 0.8f32);
+        let cov = Sym2::new(0.3 * c * c, 0.3 * c * s, 0.3 * s * s);
+        let (a, b, d) = (f64::from(cov.xx), f64::from(cov.xy), f64::from(cov.yy));
+        let want = a * d - b * b;
+        let got = f64::from(determinant(cov));
+        assert!(
+            (got - want).abs() <= 1e-7 * want.abs(),
+            "{got:e} vs {want:e}"
+        );
+        assert_eq!(determinant(Sym2::new(2.0, 0.5, 1.0)), 1.75);
+    }
+
+    #[test]
     fn errors_read_well() {
         let e = GpuError::NoAdapter("none".into());
         assert!(e.to_string().contains("mesa-vulkan-drivers"));

@@ -1,7 +1,9 @@
 //! Candidate-evaluation throughput against the batch size `N` (400, 4 096, 16 384, 65 536) for
 //! `K = 40`, `P = 16`: the core on one thread (a loop over `Problem::evaluate`), the core on all
 //! threads (rayon over candidates), and the GPU (drcc-gpu: upload, dispatch, full readback; and
-//! with the GPU-side elite reduction, which reads back only the candidates that can be elite).
+//! with the GPU-side elite reduction, which reads back only the candidates that can be elite),
+//! all with the paper's risk model; and the exact model (`RiskModel::Exact`) on all threads and
+//! on the GPU.
 //!
 //! `cargo bench -p drcc-tests --bench gpu_throughput`
 //! Throughput is reported as rollout-steps × pedestrians (`N·K·P` per batch). Where no GPU
@@ -160,6 +162,32 @@ fn benches(c: &mut Criterion) {
                 })
             });
             g.set_reduction(None);
+        }
+        // The exact model (DESIGN §1.4b): a secular-equation solve per screened pair, f64 on
+        // the core, f32 on the GPU (within the tolerance of tests/gpu_equivalence.rs).
+        let exact = Problem {
+            risk: RiskContext {
+                model: RiskModel::Exact,
+                ..problem.risk
+            },
+            ..problem
+        };
+        group.bench_with_input(BenchmarkId::new("core_rayon_exact", n), &n, |b, _| {
+            b.iter(|| {
+                cands.par_iter().zip(out.par_iter_mut()).for_each_init(
+                    || [Vec2::ZERO; K],
+                    |pos, (u, o)| *o = exact.evaluate(u, pos),
+                );
+                black_box(out[n - 1])
+            })
+        });
+        if let Some(g) = gpu.as_mut() {
+            group.bench_with_input(BenchmarkId::new("gpu_exact", n), &n, |b, _| {
+                b.iter(|| {
+                    g.evaluate_all(&exact, &cands, &mut out).expect("GPU");
+                    black_box(out[n - 1])
+                })
+            });
         }
     }
     group.finish();

@@ -8,6 +8,14 @@
 //! - A full controller step on both backends with the same seed, over random scenes (proptest):
 //!   on an exact device the plans are bit-identical; elsewhere the control agrees within a
 //!   tolerance unless the selection met a near-tie (see `controller_step_matches_core`).
+//! - The exact model (`RiskModel::Exact`): the shader solves the secular equation in `f32`, the
+//!   core in `f64`, so only the cost is bit-identical; max risk and score agree within
+//!   [`EXACT_REL_TOL`] of the scale of [`exact_scales`], feasibility outside
+//!   [`EXACT_FEASIBILITY_BAND`], and the GPU is never more optimistic than the core beyond that
+//!   tolerance, so it never calls feasible what the core finds clearly infeasible
+//!   (`exact_per_candidate_within_tolerance`,
+//!   `exact_gpu_never_feasible_where_core_is_clearly_infeasible`). Its controller steps are
+//!   compared in the tolerance mode (`controller_step_exact_within_tolerance`).
 //! - The GPU-side reduction visits a superset of the elites, in increasing index order.
 //! - A steady stream of paper-sized batches creates no GPU buffer.
 //!
@@ -313,15 +321,28 @@ fn per_candidate_equivalence() {
 /// Relative tolerance of the exact model's max risk and risk score ([`RiskModel::Exact`]): the
 /// core solves the secular equation in `f64`, the shader in `f32` (WGSL has no portable `f64`),
 /// so they agree to a tolerance even on an exact device. `|gpu − core| ≤ EXACT_REL_TOL·scale`,
-/// the scale of [`exact_scales`]: `(1 + |value|)·(1 + 2ρ/d)` per pair, i.e. relative to
-/// `1 + value = (1−ε)/(ε δ²)` (a relative error of `δ²` moves the value by that much) times the
-/// conditioning of the clearance `d = ρ − r_c`, which both compute in `f32`. Measured on
-/// lavapipe: see the `exact_*` tests' output (largest ≈ 3e-6 of the scale).
-const EXACT_REL_TOL: f32 = 1.0;
+/// the scale of [`exact_scales`]: `(1 + |value|)·(1 + 2ρ/d + √(w1/w2))` per pair, i.e. relative
+/// to `1 + value = (1−ε)/(ε δ²)` (a relative error of `δ²` moves the value by that much) times
+/// the conditioning of the `f32` solve: of the clearance `d = ρ − r_c` (`f32` on the GPU, `f64`
+/// in the core) and of the eigenvector's angle ([`anisotropy`]). The shader also lowers `δ²` on
+/// purpose by a few ulp of that conditioning (see `exact_delta2` in the WGSL), so it errs
+/// towards infeasible. Measured on lavapipe (Mesa 22.3.6): largest deviation of the max risk
+/// 1.9e-6 of the scale (random crowds), 9.9e-6 (pairs at the boundary, anisotropy to 1e9), of
+/// the score 3.0e-6; the GPU's max risk was never below the core's.
+const EXACT_REL_TOL: f32 = 5e-5;
+
+/// The safety direction of the exact model: where the core says infeasible, the GPU's max risk
+/// is never below the core's by more than `EXACT_OPTIMISM_TOL·(1 + |core|)` — about 8 ulp of
+/// `1 + value = (1−ε)/(ε δ²)`, the rounding of that last division, and none of the solve's
+/// conditioning: the shader's `f32` solve lowers `δ²` by its rounding bound (see
+/// `exact_delta2` in the WGSL), so it errs towards infeasible. Hence the GPU never calls
+/// feasible a candidate whose core max risk exceeds this. Measured on lavapipe: the GPU's max
+/// risk was never below the core's at all.
+const EXACT_OPTIMISM_TOL: f32 = 1e-6;
 
 /// Exact-model feasibility may differ only where the core's max risk is within this of 0, or
 /// within `EXACT_REL_TOL·scale` of it if larger (as [`FEASIBILITY_BAND`] for the others).
-const EXACT_FEASIBILITY_BAND: f32 = 1e-3;
+const EXACT_FEASIBILITY_BAND: f32 = 1e-4;
 
 /// Condition scales of a candidate's exact-model max risk and risk score, as [`scales`] does
 /// for the closed-form models (see [`EXACT_REL_TOL`]). A penetrating pair (`d ≤ 0`) is the same
@@ -346,13 +367,25 @@ fn exact_scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
             let d = f64::from(e.clearance);
             if d > 0.0 {
                 let rho = d + f64::from(ctx.collision_radius);
-                step = step.max((1.0 + f64::from(e.value).abs()) * (1.0 + 2.0 * rho / d));
+                let cond = 1.0 + 2.0 * rho / d + anisotropy(m.cov).sqrt();
+                step = step.max((1.0 + f64::from(e.value).abs()) * cond);
             }
         }
         max_s = max_s.max(step);
         score_s += g * step;
     }
     (max_s, score_s)
+}
+
+/// `w1/w2` of `Σ` with the eigenvalue floor of `drcc_core::exact` (`f64`): how much the
+/// rounding of the eigenvector's angle can move `δ²` (by up to `√(w1/w2)` ulp).
+fn anisotropy(cov: Sym2) -> f64 {
+    let (a, b, c) = (f64::from(cov.xx), f64::from(cov.xy), f64::from(cov.yy));
+    let h = 0.5 * (a - c);
+    let r = (h * h + b * b).sqrt();
+    let m = 0.5 * (a + c);
+    let floor = 1e-9 * (m + r).max(0.0) + 1e-12;
+    (m + r).max(floor) / (m - r).max(floor)
 }
 
 /// The per-candidate tolerances of [`Tee`]: of the cost, of the max risk near the feasibility
@@ -388,7 +421,7 @@ struct ExactReport {
     /// Largest `|gpu − core|` of the max risk (absolute).
     risk_abs: f32,
     /// Most negative `gpu − core` of the max risk where the core says infeasible (the unsafe
-    /// direction), absolute and relative to the scale.
+    /// direction), absolute and relative to `1 + |core|` (see [`EXACT_OPTIMISM_TOL`]).
     unsafe_abs: f32,
     unsafe_rel: f32,
     /// Candidates the GPU calls feasible and the core infeasible, and the reverse.
@@ -396,6 +429,11 @@ struct ExactReport {
     core_only_feasible: usize,
     /// Largest core max risk among candidates the GPU calls feasible and the core does not.
     worst_gpu_only_feasible: f32,
+    /// Most negative core max risk among candidates the core calls feasible and the GPU does
+    /// not (the GPU's conservative side), and how many of those are below
+    /// `−EXACT_FEASIBILITY_BAND` (allowed by the conditioning scale only).
+    worst_core_only_feasible: f32,
+    core_only_beyond_band: usize,
 }
 
 impl ExactReport {
@@ -404,9 +442,10 @@ impl ExactReport {
             "{name}: {} candidates ({} feasible on the core, {} on the GPU), cost bit-identical \
              {}, max risk bit-identical {}; largest deviation of the max risk {:.3e} of the \
              scale ({:.3e} absolute), of the score {:.3e} of the scale; most negative gpu − core \
-             max risk where the core is infeasible {:.3e} ({:.3e} of the scale); feasibility \
-             flips: {} gpu-only (largest core max risk {:.3e}), {} core-only (tolerance \
-             {EXACT_REL_TOL:e}, band {EXACT_FEASIBILITY_BAND:e})",
+             max risk where the core is infeasible {:.3e} ({:.3e} of 1 + |core|); feasibility \
+             flips: {} gpu-only (largest core max risk {:.3e}), {} core-only (smallest core max \
+             risk {:.3e}, {} below −band) (tolerance {EXACT_REL_TOL:e}, band {EXACT_FEASIBILITY_BAND:e}, optimism \
+             {EXACT_OPTIMISM_TOL:e})",
             self.compared,
             self.feasible_core,
             self.feasible_gpu,
@@ -420,6 +459,8 @@ impl ExactReport {
             self.gpu_only_feasible,
             self.worst_gpu_only_feasible,
             self.core_only_feasible,
+            self.worst_core_only_feasible,
+            self.core_only_beyond_band,
         ));
     }
 }
@@ -427,9 +468,9 @@ impl ExactReport {
 /// Evaluates `cands` with the exact model on the GPU and the core and checks every candidate:
 /// cost as for the other models (bit-identical on an exact device), max risk and score within
 /// [`EXACT_REL_TOL`] of their scale, feasibility equal outside the band, and — the safety
-/// direction — the GPU's max risk never below the core's by more than the tolerance where the
-/// core says infeasible, so the GPU never calls feasible a candidate the core finds clearly
-/// infeasible.
+/// direction — the GPU's max risk never below the core's by more than [`EXACT_OPTIMISM_TOL`]
+/// where the core says infeasible, so the GPU never calls feasible a candidate the core finds
+/// infeasible by more than that (a band far narrower than [`EXACT_FEASIBILITY_BAND`]).
 fn compare_exact(
     g: &mut GpuEvaluator,
     problem: &Problem<'_, 40, 16>,
@@ -469,15 +510,17 @@ fn compare_exact(
         if !fc {
             let below = e.max_risk - want.max_risk;
             rep.unsafe_abs = rep.unsafe_abs.min(below);
-            rep.unsafe_rel = rep.unsafe_rel.min((f64::from(below) / risk_s) as f32);
+            let unit = 1.0 + want.max_risk.abs();
+            rep.unsafe_rel = rep.unsafe_rel.min(below / unit);
             // Safety: never more optimistic than the core beyond the rounding tolerance...
             assert!(
-                below >= -tol,
-                "{ctx}: the GPU's exact max risk is below the core's by more than the tolerance"
+                below >= -EXACT_OPTIMISM_TOL * unit,
+                "{ctx}: the GPU's exact max risk is below the core's by more than the rounding \
+                 tolerance"
             );
             // ...so never feasible where the core is clearly infeasible.
             assert!(
-                !fg || want.max_risk <= band,
+                !fg || want.max_risk <= EXACT_OPTIMISM_TOL * unit,
                 "{ctx}: the GPU calls feasible a candidate the core finds clearly infeasible"
             );
         }
@@ -487,6 +530,8 @@ fn compare_exact(
                 rep.worst_gpu_only_feasible = rep.worst_gpu_only_feasible.max(want.max_risk);
             } else {
                 rep.core_only_feasible += 1;
+                rep.worst_core_only_feasible = rep.worst_core_only_feasible.min(want.max_risk);
+                rep.core_only_beyond_band += usize::from(want.max_risk < -EXACT_FEASIBILITY_BAND);
             }
             assert!(
                 want.max_risk.abs() <= band,
@@ -601,9 +646,9 @@ fn hard_crowd<G: Rng>(rng: &mut G, count: usize, robot: Vec2, goal: Vec2) -> Pre
 
 /// Safety of the `f32` solve: over crowds of ill-conditioned covariances and small ε (down to
 /// the joint allocation's ε/(P·K)), the GPU's exact max risk is never below the core's by more
-/// than [`EXACT_REL_TOL`] of the scale where the core says infeasible, so it never calls feasible
-/// a candidate the core finds infeasible beyond [`EXACT_FEASIBILITY_BAND`] (see
-/// [`compare_exact`]).
+/// than [`EXACT_OPTIMISM_TOL`] (the rounding of the last division) where the core says
+/// infeasible, so it never calls feasible a candidate the core finds infeasible beyond that
+/// (see [`compare_exact`]).
 #[test]
 fn exact_gpu_never_feasible_where_core_is_clearly_infeasible() {
     let Some(mut g) = gpu("exact_gpu_never_feasible_where_core_is_clearly_infeasible") else {
@@ -633,6 +678,84 @@ fn exact_gpu_never_feasible_where_core_is_clearly_infeasible() {
     assert!(
         rep.feasible_core > 0 && rep.feasible_core < rep.compared,
         "scenes exercise both modes"
+    );
+}
+
+/// Safety of the `f32` solve pair by pair, at the feasibility boundary: one pedestrian with
+/// constant moments (covariances as in [`hard_crowd`]: anisotropy up to 1e6 and singular), put
+/// where the core's exact bound is `δ² = (1−ε)/ε` along a random ray (found by bisection on the
+/// core's [`drcc_core::exact::mahalanobis_to_disk`]); each candidate moves the robot by a small,
+/// random step and holds it there, so its max risk is that one pair's value near 0. The checks
+/// of [`compare_exact`] apply, the safety direction included.
+#[test]
+fn exact_pairs_at_the_boundary_are_never_optimistic() {
+    let Some(mut g) = gpu("exact_pairs_at_the_boundary_are_never_optimistic") else {
+        return;
+    };
+    let exact = exact_device(&g);
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0xb0a7d);
+    let mut rep = ExactReport::default();
+    let rc = 0.4f32;
+    for batch in 0..48 {
+        let l1 = 10f32.powf(uniform(&mut rng, -4.0, 0.5));
+        let l2 = match batch % 4 {
+            0 => 0.0,
+            1 => l1 * 10f32.powf(uniform(&mut rng, -6.0, -3.0)),
+            _ => l1 * 10f32.powf(uniform(&mut rng, -3.0, 0.0)),
+        };
+        let th = uniform(&mut rng, 0.0, std::f32::consts::TAU);
+        let (c, sn) = (th.cos(), th.sin());
+        let cov = Sym2::new(
+            l1 * c * c + l2 * sn * sn,
+            (l1 - l2) * c * sn,
+            l1 * sn * sn + l2 * c * c,
+        );
+        let epsilon = [0.2, 0.05, 0.01, 0.1 / 640.0][(batch / 4) % 4];
+        let threshold = (1.0 - f64::from(epsilon)) / f64::from(epsilon);
+        let phi = uniform(&mut rng, 0.0, std::f32::consts::TAU);
+        let n = Vec2::new(phi.cos(), phi.sin());
+        // δ² grows with the distance along the ray: bisect for the boundary.
+        let delta2 = |rho: f32| drcc_core::exact::mahalanobis_to_disk(cov, n * rho, rc);
+        let (mut lo, mut hi) = (rc, 2.0 * rc);
+        while delta2(hi) < threshold && hi < 1e4 {
+            (lo, hi) = (hi, 2.0 * hi);
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if delta2(mid) < threshold {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let robot = Vec2::ZERO;
+        let mean = robot - n * hi;
+        let mut preds = Predictions::<16, 40>::new();
+        preds.push(0, &[Moments { mean, cov }; 40]).unwrap();
+        let problem = exact_problem(robot, Vec2::new(3.0, 0.0), &preds, epsilon);
+        // Steps of 10^-7..10^-1 m (at Δt = 0.1 s), the first input only.
+        let cands: Vec<[Vec2; 40]> = (0..1024)
+            .map(|_| {
+                let a = uniform(&mut rng, 0.0, std::f32::consts::TAU);
+                let v = 10f32.powf(uniform(&mut rng, -6.0, 0.0));
+                let mut u = [Vec2::ZERO; 40];
+                u[0] = Vec2::new(v * a.cos(), v * a.sin());
+                u
+            })
+            .collect();
+        compare_exact(
+            &mut g,
+            &problem,
+            &cands,
+            exact,
+            &format!("boundary batch {batch} (ε {epsilon}, Σ {cov:?}, ρ {hi})"),
+            &mut rep,
+        );
+    }
+    rep.say("exact_pairs_at_the_boundary_are_never_optimistic");
+    assert!(
+        rep.feasible_core > 0 && rep.feasible_core < rep.compared,
+        "both sides of the boundary exercised"
     );
 }
 
