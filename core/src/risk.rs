@@ -46,6 +46,14 @@ pub enum RiskModel {
     /// `1/(1+δ²) ≤ ε` ⇔ `−1 + (1−ε)/(ε δ²) ≤ 0`, `δ²` the Mahalanobis distance from the mean
     /// to the disk. Never more conservative than [`RiskModel::Tight`].
     Exact,
+    /// Baseline, **not robust**: the Gaussian chance constraint on the half-plane,
+    /// `1 − Φ(d/σ) ≤ ε` ⇔ `−1 + z²σ²/d² ≤ 0` with `σ² = nᵀΣn` and `z = Φ⁻¹(1−ε)` (the `1−ε`
+    /// quantile of the forecast along the line of sight). Safe only if the forecast really is
+    /// Gaussian.
+    Gaussian,
+    /// Baseline, **not robust**: the forecast means only, no covariance: feasible iff
+    /// `|p − μ| > r_c` (value `−1`).
+    MeanOnly,
     /// The reference code's reflected, over-scaled ellipse with `R = ∞`:
     /// `−1 + (Σ₁₁r_x² − 2Σ₁₂r_x r_y + Σ₂₂r_y²)/(ε d⁴)` (reference §2.2). **Not safe** for
     /// correlated `Σ`; offered only to reproduce the reference's numbers.
@@ -129,6 +137,17 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
                 crate::exact::constraint_value(delta2, epsilon),
             )
         }
+        RiskModel::Gaussian => {
+            let s2 = m.cov.quad(n);
+            let z = libm::fmaxf(normal_quantile(1.0 - epsilon), 0.0);
+            let sd = libm::sqrtf(s2);
+            let tail = 0.5 * libm::erfcf(d / (sd * core::f32::consts::SQRT_2));
+            (
+                if sd > 0.0 { tail } else { 0.0 },
+                -1.0 + z * z * s2 / (d * d),
+            )
+        }
+        RiskModel::MeanOnly => (0.0, -1.0),
         RiskModel::ReferenceCompat => {
             // Reflected direction [r_x, −r_y], scaled by 1/d twice (reference §2.2, §2.4).
             let reflected = Sym2::new(m.cov.xx, -m.cov.xy, m.cov.yy).quad(r);
@@ -167,10 +186,75 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
         }
         // The exact bound is never more conservative than the tight one.
         RiskModel::Tight | RiskModel::Exact => (1.0 - epsilon) * lambda / epsilon,
+        RiskModel::Gaussian => {
+            let z = libm::fmaxf(normal_quantile(1.0 - epsilon), 0.0);
+            z * z * lambda
+        }
+        RiskModel::MeanOnly => 0.0,
         RiskModel::ReferenceCompat => return f32::INFINITY,
     };
     let s = r_c + 1.001 * libm::sqrtf(d2) + 1.0e-4;
     s * s
+}
+
+/// The standard normal quantile `Φ⁻¹(q)` for `q ∈ (0, 1)` (Acklam's rational approximation in
+/// `f64`, relative error below 1.2e-9; `±∞` at 0 and 1, NaN outside).
+pub fn normal_quantile(q: f32) -> f32 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let p = f64::from(q);
+    if !(p > 0.0 && p < 1.0) {
+        return if p == 0.0 {
+            f32::NEG_INFINITY
+        } else if p == 1.0 {
+            f32::INFINITY
+        } else {
+            f32::NAN
+        };
+    }
+    let tail = |t: f64| {
+        let r = libm::sqrt(-2.0 * libm::log(t));
+        (((((C[0] * r + C[1]) * r + C[2]) * r + C[3]) * r + C[4]) * r + C[5])
+            / ((((D[0] * r + D[1]) * r + D[2]) * r + D[3]) * r + 1.0)
+    };
+    let x = if p < 0.02425 {
+        tail(p)
+    } else if p > 1.0 - 0.02425 {
+        -tail(1.0 - p)
+    } else {
+        let t = p - 0.5;
+        let r = t * t;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * t
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    };
+    x as f32
 }
 
 #[cfg(test)]
@@ -313,6 +397,47 @@ mod tests {
     }
 
     #[test]
+    fn normal_quantile_against_tabulated_values() {
+        // Φ⁻¹ to 16 digits (Abramowitz & Stegun / any statistics table).
+        for (q, z) in [
+            (0.95, 1.644_853_626_951_472_2),
+            (0.9, 1.281_551_565_544_600_4),
+            (0.99, 2.326_347_874_040_840_8),
+            (0.5, 0.0),
+            (0.001, -3.090_232_306_167_813_5),
+            (0.85, 1.036_433_389_493_789_7),
+        ] {
+            let got = f64::from(normal_quantile(q as f32));
+            // q itself is rounded to f32 first: allow for that.
+            assert!(
+                (got - z).abs() < 2e-6 * z.abs().max(1.0),
+                "Φ⁻¹({q}) = {got}, want {z}"
+            );
+        }
+        assert!(normal_quantile(2.0).is_nan() && normal_quantile(1.0) == f32::INFINITY);
+    }
+
+    #[test]
+    fn gaussian_and_mean_only_baselines() {
+        // σ² = 0.25 along n, d = 1.6: Gaussian feasible iff 1.6 ≥ z·0.5.
+        let mm = m(0.0, 0.0, 0.25, 0.0, 4.0);
+        let p = Vec2::new(2.0, 0.0);
+        let g = evaluate(RiskModel::Gaussian, p, &mm, 0.4, 0.05);
+        let z = 1.644_853_6f64;
+        assert!((f64::from(g.value) - (-1.0 + z * z * 0.25 / 2.56)).abs() < 1e-5);
+        // Reported tail probability 1 − Φ(1.6/0.5) = 1 − Φ(3.2) ≈ 6.871e-4.
+        assert!(
+            (f64::from(g.bound) - 6.871_379e-4).abs() < 1e-6,
+            "{}",
+            g.bound
+        );
+        // Less conservative than the robust forms at the same point.
+        assert!(g.value < evaluate(RiskModel::Tight, p, &mm, 0.4, 0.05).value);
+        assert_eq!(evaluate(RiskModel::MeanOnly, p, &mm, 0.4, 0.05).value, -1.0);
+        assert!(evaluate(RiskModel::MeanOnly, Vec2::new(0.3, 0.0), &mm, 0.4, 0.05).value > 0.0);
+    }
+
+    #[test]
     fn joint_allocation_divides_by_pairs() {
         assert_eq!(RiskAllocation::PerStep.per_pair_epsilon(0.1, 8, 40), 0.1);
         assert!((RiskAllocation::Joint.per_pair_epsilon(0.1, 8, 40) - 0.1 / 320.0).abs() < 1e-12);
@@ -344,7 +469,12 @@ mod tests {
             );
             let eps = 0.001 + 0.3 * next();
             let rc = 0.1 + next();
-            for model in [RiskModel::Paper, RiskModel::Tight] {
+            for model in [
+                RiskModel::Paper,
+                RiskModel::Tight,
+                RiskModel::Gaussian,
+                RiskModel::MeanOnly,
+            ] {
                 let r2 = safe_distance_squared(model, cov, rc, eps);
                 let phi = core::f32::consts::TAU * next();
                 let rho = libm::sqrtf(r2) * (1.0 + 1e-3 * next());

@@ -85,6 +85,26 @@ pub fn tight_value(c: &Case, p: P2) -> f64 {
     -1.0 + (1.0 - c.eps) * c.quad(n) / (c.eps * d * d)
 }
 
+/// `f64` oracle of the non-robust Gaussian baseline: `−1 + z²nᵀΣn/d²`, `z = Φ⁻¹(1−ε)` found
+/// by bisection on `Φ` from `libm::erfc` (independent of the core's rational approximation).
+pub fn gaussian_value(c: &Case, p: P2) -> f64 {
+    let (n, _, _, d) = geometry(c, p);
+    if d <= 0.0 {
+        return f64::INFINITY;
+    }
+    let (mut lo, mut hi) = (-10.0f64, 10.0f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if 0.5 * libm::erfc(-mid / std::f64::consts::SQRT_2) < 1.0 - c.eps {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let z = lo.max(0.0);
+    -1.0 + z * z * c.quad(n) / (d * d)
+}
+
 /// A deliberately wrong bound: the paper's constraint without the `1/ε`, `−1 + tr(ΣE)`.
 pub fn wrong_without_epsilon(c: &Case, p: P2) -> f64 {
     paper_value(c, p) * c.eps + c.eps - 1.0

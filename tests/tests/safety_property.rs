@@ -12,8 +12,8 @@
 use drcc_core::risk::{self, RiskModel};
 use drcc_core::{Moments, Sym2, Vec2};
 use drcc_tests::{
-    Case, Family, P2, boundary_distance, covariance, paper_value, tight_value, verdicts,
-    wrong_reflected, wrong_without_epsilon,
+    Case, Family, P2, boundary_distance, covariance, gaussian_value, paper_value, tight_value,
+    verdicts, wrong_reflected, wrong_without_epsilon,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
@@ -213,4 +213,40 @@ fn harness_rejects_a_tight_bound_ten_percent_too_loose() {
         c.eps
     );
     assert!(prob > c.eps);
+}
+
+/// The Gaussian chance constraint (a baseline) holds for Gaussian forecasts but is not
+/// distributionally robust: the harness finds a non-Gaussian distribution with the same moments
+/// that collides more often than ε, while the Gaussian family itself never does.
+#[test]
+fn gaussian_baseline_is_safe_for_gaussians_only() {
+    use proptest::strategy::ValueTree;
+    let (found, tried) = find_counterexample(&gaussian_value, false);
+    let (c, _p, family, prob) = found.expect("a non-Gaussian counterexample must exist");
+    eprintln!(
+        "Gaussian baseline: after {tried} cases, {family:?} gives P = {prob:.4} > ε = {:.3}",
+        c.eps
+    );
+    assert_ne!(family, Family::Gaussian);
+    let mut runner = proptest::test_runner::TestRunner::new(config());
+    let strategy = cases();
+    for _ in 0..64 {
+        let (c, phi, slack) = strategy.new_tree(&mut runner).unwrap().current();
+        let Some(rho) = boundary_distance(&c, phi, &gaussian_value) else {
+            continue;
+        };
+        let p = c.robot(phi, rho * (1.0 + slack.abs()));
+        if core_value(RiskModel::Gaussian, &c, p) > 0.0 {
+            continue;
+        }
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
+        let v = verdicts(&c, p, &mut rng)
+            .into_iter()
+            .find(|v| v.family == Family::Gaussian)
+            .unwrap();
+        assert!(
+            !v.violates(),
+            "Gaussian family violates the Gaussian constraint: {v:?}"
+        );
+    }
 }
