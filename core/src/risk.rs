@@ -28,11 +28,17 @@ use crate::moments::Moments;
 /// The paper's `R_min = 100 m`: the ellipsoid's semi-axis across the line of sight.
 pub const R_MIN: f32 = 100.0;
 
-/// Risk value assigned to a step whose mean clearance is `d ≤ 0` (the robot overlaps the
-/// pedestrian's mean), and the cap on every other risk value. A penetrating step scores
-/// `PENETRATION_RISK·(1 − d)`: always at least the cap, finite, and growing with penetration so
-/// the least-risk search of the CEM has a direction (DESIGN §1.7 step 3).
-pub const PENETRATION_RISK: f32 = 1.0e3;
+/// Cap on the constraint value of a step whose mean clearance is positive (`d > 0`), so that
+/// every value stays finite.
+pub const RISK_CAP: f32 = 1.0e3;
+
+/// Base risk value of a step whose mean clearance is `d ≤ 0` (the robot overlaps the
+/// pedestrian's mean): such a step scores `PENETRATION_RISK·(1 − d/r_c) ∈ [1e6, 2e6]`. It grows
+/// with penetration, so the least-risk search of the CEM has a direction (DESIGN §1.7 step 3),
+/// and it exceeds the risk score of any plan without penetration (at most `K·RISK_CAP`, 4e4
+/// for the paper's horizon), so the fallback first avoids contact and only then trades off
+/// the remaining risk.
+pub const PENETRATION_RISK: f32 = 1.0e6;
 
 /// Which closed-form bound turns moments into a risk value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -93,7 +99,7 @@ pub struct RiskEval {
     /// The bound on the collision probability: `tr(ΣE)` (paper), `σ²/(σ²+d²)` (tight),
     /// `1/(1+δ²)` (exact), or the reference's trace; `1` when `d ≤ 0`.
     pub bound: f32,
-    /// The constraint value (`≤ 0` is safe), capped at [`PENETRATION_RISK`] when `d > 0`.
+    /// The constraint value (`≤ 0` is safe), capped at [`RISK_CAP`] when `d > 0`.
     pub value: f32,
 }
 
@@ -107,7 +113,7 @@ pub fn trace_sigma_e(cov: Sym2, n: Vec2, d: f32) -> f32 {
 /// Evaluates the risk of robot position `p` against pedestrian moments `m` with collision radius
 /// `r_c` and per-pair level `epsilon` (DESIGN §1.3/§1.4; see the module docs for the formulas).
 ///
-/// When `d ≤ 0` the step is infeasible outright: `value = PENETRATION_RISK·(1 − d)`.
+/// When `d ≤ 0` the step is infeasible outright: `value = PENETRATION_RISK·(1 − d/r_c)`.
 pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) -> RiskEval {
     let r = p - m.mean;
     let rho = r.norm();
@@ -116,7 +122,7 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
         return RiskEval {
             clearance: d,
             bound: 1.0,
-            value: PENETRATION_RISK * (1.0 - d),
+            value: PENETRATION_RISK * (1.0 - d / r_c),
         };
     }
     let n = r * (1.0 / rho);
@@ -159,7 +165,7 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
     RiskEval {
         clearance: d,
         bound,
-        value: libm::fminf(value, PENETRATION_RISK),
+        value: libm::fminf(value, RISK_CAP),
     }
 }
 
@@ -204,7 +210,7 @@ pub fn normal_quantile(q: f32) -> f32 {
         -3.969683028665376e1,
         2.209460984245205e2,
         -2.759285104469687e2,
-        1.383577518672690e2,
+        1.383_577_518_672_69e2,
         -3.066479806614716e1,
         2.506628277459239,
     ];
@@ -390,6 +396,8 @@ mod tests {
         let b = evaluate(RiskModel::Paper, Vec2::new(0.1, 0.0), &mm, 0.4, 0.1);
         let c = evaluate(RiskModel::Paper, Vec2::new(0.0, 0.0), &mm, 0.4, 0.1);
         assert!(a.value >= PENETRATION_RISK && b.value > a.value && c.value > b.value);
+        // Any penetration outranks a whole horizon of capped, non-penetrating steps.
+        assert!(a.value > 40.0 * RISK_CAP);
         assert!(c.value.is_finite());
         // Zero covariance outside the disk: value −1 exactly.
         let f = evaluate(RiskModel::Paper, Vec2::new(0.5, 0.0), &mm, 0.4, 0.1);

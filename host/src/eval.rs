@@ -55,18 +55,22 @@ pub fn model_name(m: RiskModel) -> &'static str {
         RiskModel::Tight => "tight",
         RiskModel::Exact => "exact",
         RiskModel::ReferenceCompat => "reference",
+        RiskModel::Gaussian => "gaussian",
+        RiskModel::MeanOnly => "mean-only",
     }
 }
 
-/// Parses `paper`, `tight`, `exact` or `reference`.
+/// Parses `paper`, `tight`, `exact`, `reference`, or the baselines `gaussian` and `mean-only`.
 pub fn parse_model(s: &str) -> Result<RiskModel, String> {
     match s {
         "paper" => Ok(RiskModel::Paper),
         "tight" => Ok(RiskModel::Tight),
         "exact" => Ok(RiskModel::Exact),
         "reference" => Ok(RiskModel::ReferenceCompat),
+        "gaussian" => Ok(RiskModel::Gaussian),
+        "mean-only" => Ok(RiskModel::MeanOnly),
         _ => Err(format!(
-            "unknown risk model {s:?} (paper, tight, exact, reference)"
+            "unknown risk model {s:?} (paper, tight, exact, reference, gaussian, mean-only)"
         )),
     }
 }
