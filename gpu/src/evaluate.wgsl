@@ -24,14 +24,18 @@
 
 // Mirrors drcc_core::risk::R_MIN.
 const R_MIN: f32 = 100.0;
-// Mirrors drcc_core::risk::PENETRATION_RISK.
-const PENETRATION_RISK: f32 = 1000.0;
+// Mirrors drcc_core::risk::RISK_CAP (cap of the value when d > 0).
+const RISK_CAP: f32 = 1000.0;
+// Mirrors drcc_core::risk::PENETRATION_RISK (base value when d ≤ 0).
+const PENETRATION_RISK: f32 = 1000000.0;
 
 // Risk models: the switch in `risk_value`. Codes are assigned in drcc_gpu::model_code.
 const MODEL_PAPER: u32 = 0u;
 const MODEL_TIGHT: u32 = 1u;
 const MODEL_REFERENCE_COMPAT: u32 = 2u;
 const MODEL_EXACT: u32 = 3u;
+const MODEL_GAUSSIAN: u32 = 4u;
+const MODEL_MEAN_ONLY: u32 = 5u;
 
 // Mirrors drcc_core::exact::MAX_ITERATIONS (the iteration cap of the secular-equation solve).
 const EXACT_MAX_ITERATIONS: u32 = 60u;
@@ -75,9 +79,9 @@ struct Params {
 // Candidate inputs, step-major: u_k of candidate c at [k * candidates + c].
 @group(0) @binding(1) var<storage, read> inputs: array<vec2<f32>>;
 // Pedestrian moments, step-major: pedestrian i at step k at [2 (k * pedestrians + i)] =
-// (μ_x, μ_y, Σ_xx, Σ_xy) and [2 (k * pedestrians + i) + 1] = (Σ_yy, det Σ, 0, 0), det Σ =
+// (μ_x, μ_y, Σ_xx, Σ_xy) and [2 (k * pedestrians + i) + 1] = (Σ_yy, det Σ, z, 0), det Σ =
 // Σ_xx Σ_yy − Σ_xy² computed by the host in f64 (drcc_gpu::determinant; the exact model's
-// smaller eigenvalue, which cancels in f32).
+// smaller eigenvalue, which cancels in f32), z the Gaussian baseline's quantile.
 @group(0) @binding(2) var<storage, read> moments: array<vec4<f32>>;
 // Per candidate: (cost J, max risk, risk score, 0).
 @group(0) @binding(3) var<storage, read_write> results: array<vec4<f32>>;
@@ -239,7 +243,7 @@ fn risk_value(model: u32, p: vec2<f32>, k: u32, i: u32) -> f32 {
     let rho = sqrt(norm_squared(r));
     let d = rho - params.collision_radius;
     if !(d > 0.0) {
-        return PENETRATION_RISK * (1.0 - d);
+        return PENETRATION_RISK * (1.0 - d / params.collision_radius);
     }
     let inv_rho = 1.0 / rho;
     let n = vec2<f32>(r.x * inv_rho, r.y * inv_rho);
@@ -260,13 +264,13 @@ fn risk_value(model: u32, p: vec2<f32>, k: u32, i: u32) -> f32 {
             value = -1.0 + (1.0 - eps) * s2 / (eps * d2);
         }
         case MODEL_EXACT: {
-            // drcc_core::exact::constraint_value: −1 + (1−ε)/(ε δ²), PENETRATION_RISK where
-            // that is at least PENETRATION_RISK (including δ² = 0; no division by 0 here).
+            // drcc_core::exact::constraint_value: −1 + (1−ε)/(ε δ²), RISK_CAP where that is
+            // at least RISK_CAP (including δ² = 0; no division by 0 here).
             let delta2 = exact_delta2(sxx, sxy, syy, m1.y, r, d);
             let num = 1.0 - eps;
             let den = eps * delta2;
-            if den * (PENETRATION_RISK + 1.0) <= num {
-                value = PENETRATION_RISK;
+            if den * (RISK_CAP + 1.0) <= num {
+                value = RISK_CAP;
             } else {
                 value = -1.0 + num / den;
             }
@@ -278,12 +282,23 @@ fn risk_value(model: u32, p: vec2<f32>, k: u32, i: u32) -> f32 {
             let tr = reflected / (d2 * d2);
             value = -1.0 + tr / eps;
         }
+        case MODEL_GAUSSIAN: {
+            // Non-robust baseline: −1 + z²·nᵀΣn/d², z = max(Φ⁻¹(1−ε), 0) computed by the host
+            // with drcc_core::risk::normal_quantile (moments slot m1.z).
+            let s2 = quad(sxx, sxy, syy, n);
+            let z = m1.z;
+            value = -1.0 + z * z * s2 / (d * d);
+        }
+        case MODEL_MEAN_ONLY: {
+            // Means only: feasible whenever d > 0.
+            value = -1.0;
+        }
         default: {
             // Unknown model: infeasible (the host never sends one).
-            value = PENETRATION_RISK;
+            value = RISK_CAP;
         }
     }
-    return min(value, PENETRATION_RISK);
+    return min(value, RISK_CAP);
 }
 
 // Mirrors drcc_core::cem::step_max_risk: max_i of the constraint value at step k (−1 without

@@ -134,6 +134,8 @@ pub fn model_code(model: RiskModel) -> Option<u32> {
         RiskModel::ReferenceCompat => Some(2),
         // DESIGN §1.4b: the secular-equation solve of drcc_core::exact, in f32 (see the WGSL).
         RiskModel::Exact => Some(3),
+        RiskModel::Gaussian => Some(4),
+        RiskModel::MeanOnly => Some(5),
     }
 }
 
@@ -828,13 +830,15 @@ impl<const K: usize, const P: usize> BatchEvaluator<K, P> for GpuEvaluator {
             .write_buffer(&self.params, 0, bytemuck::cast_slice(&words));
         // Moments, step-major (see the WGSL's `moments` binding).
         self.moments_upload.clear();
+        // The Gaussian baseline's quantile, as drcc_core::risk::evaluate computes it.
+        let z = drcc_core::risk::normal_quantile(1.0 - problem.risk.epsilon).max(0.0);
         for k in 0..K {
             for ped in peds {
                 let m = &ped[k];
                 self.moments_upload
                     .push([m.mean.x, m.mean.y, m.cov.xx, m.cov.xy]);
                 self.moments_upload
-                    .push([m.cov.yy, determinant(m.cov), 0.0, 0.0]);
+                    .push([m.cov.yy, determinant(m.cov), z, 0.0]);
             }
         }
         if !self.moments_upload.is_empty() {
@@ -941,6 +945,8 @@ mod tests {
         assert_eq!(model_code(RiskModel::Tight), Some(1));
         assert_eq!(model_code(RiskModel::ReferenceCompat), Some(2));
         assert_eq!(model_code(RiskModel::Exact), Some(3));
+        assert_eq!(model_code(RiskModel::Gaussian), Some(4));
+        assert_eq!(model_code(RiskModel::MeanOnly), Some(5));
         for (name, code) in [
             ("MODEL_PAPER", 0),
             ("MODEL_TIGHT", 1),

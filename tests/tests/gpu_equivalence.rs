@@ -164,7 +164,8 @@ fn risk_scale(model: RiskModel, p: Vec2, m: &Moments, rc: f32, eps: f32) -> f64 
         f64::from(m.cov.yy).abs(),
     );
     if d <= 1e-3 {
-        return 1000.0 * (1.0 + rho) + 1.0 / (d.abs() + 1e-3);
+        // Penetration values are PENETRATION_RISK·(1 − d/r_c) (drcc_core::risk).
+        return 1.0e6 * (2.0 + rho / f64::from(rc)) + 1.0 / (d.abs() + 1e-3);
     }
     let (nx, ny) = (rx.abs() / rho, ry.abs() / rho);
     let q = xx * nx * nx + 2.0 * xy * nx * ny + yy * ny * ny;
@@ -225,6 +226,8 @@ fn per_candidate_equivalence() {
         RiskModel::Paper,
         RiskModel::Tight,
         RiskModel::ReferenceCompat,
+        RiskModel::Gaussian,
+        RiskModel::MeanOnly,
     ];
     for scene in 0..12 {
         let model = models[scene % models.len()];
@@ -346,7 +349,7 @@ const EXACT_FEASIBILITY_BAND: f32 = 1e-4;
 
 /// Condition scales of a candidate's exact-model max risk and risk score, as [`scales`] does
 /// for the closed-form models (see [`EXACT_REL_TOL`]). A penetrating pair (`d ≤ 0`) is the same
-/// `f32` formula on both backends and contributes nothing.
+/// `f32` formula on both backends and adds only the rounding of the running score sum.
 fn exact_scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
     let mut pos = [Vec2::ZERO; 40];
     drcc_core::cem::rollout(&problem.plant, problem.robot, u, &mut pos);
@@ -355,6 +358,7 @@ fn exact_scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
     for (k, p) in pos.iter().enumerate() {
         g *= f64::from(ctx.discount);
         let mut step = 1.0f64;
+        let mut magnitude = 0.0f64;
         for ped in problem.predictions.steps() {
             let m = &ped[k];
             let e = drcc_core::risk::evaluate(
@@ -364,6 +368,7 @@ fn exact_scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
                 ctx.collision_radius,
                 ctx.epsilon,
             );
+            magnitude = magnitude.max(f64::from(e.value).abs());
             let d = f64::from(e.clearance);
             if d > 0.0 {
                 let rho = d + f64::from(ctx.collision_radius);
@@ -372,7 +377,10 @@ fn exact_scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
             }
         }
         max_s = max_s.max(step);
-        score_s += g * step;
+        // The score is an f32 running sum: where a step is large (a penetration, 1e6), tiny
+        // differences in the other terms round it differently by a few ulp of its magnitude
+        // (4 ulp ≈ 2.4e-7 = EXACT_REL_TOL·0.005).
+        score_s += g * (step + 0.005 * magnitude);
     }
     (max_s, score_s)
 }
@@ -941,10 +949,12 @@ fn controller_step_matches_core() {
 }
 
 /// The closed-form models, which the GPU reproduces bit for bit on an exact device.
-const CLOSED_FORM: [RiskModel; 3] = [
+const CLOSED_FORM: [RiskModel; 5] = [
     RiskModel::Paper,
     RiskModel::Tight,
     RiskModel::ReferenceCompat,
+    RiskModel::Gaussian,
+    RiskModel::MeanOnly,
 ];
 
 /// [`controller_step_matches_core`] for the exact model, in the tolerance mode on every device:
