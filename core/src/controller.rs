@@ -77,7 +77,9 @@ impl ControllerConfig {
         if !ok_pos(self.plant.dt) {
             return bad("plant.dt");
         }
-        if !ok_pos(self.plant.bound.u_max()) {
+        // u_max below 1e-6 m/s would make u_max² subnormal and the norm projection inexact.
+        let u_max = self.plant.bound.u_max();
+        if !(ok_pos(u_max) && u_max >= 1.0e-6) {
             return bad("plant.bound");
         }
         if !ok_nonneg(self.cost.position) {
@@ -612,3 +614,25 @@ impl<B: core::fmt::Display> core::fmt::Display for StepError<B> {
 }
 
 impl<B: core::fmt::Debug + core::fmt::Display> core::error::Error for StepError<B> {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fuzz regression (fuzz/regressions/controller_step): a bound so small that `u_max²` is
+    /// subnormal cannot be projected exactly, so the configuration rejects it.
+    #[test]
+    fn tiny_input_bound_is_rejected() {
+        let mut c = ControllerConfig::default();
+        c.plant.bound = InputBound::Norm(1.0e-20);
+        assert_eq!(
+            c.validate(),
+            Err(InputError::InvalidConfig {
+                field: "plant.bound"
+            })
+        );
+        c.plant.bound = InputBound::Norm(1.0e-6);
+        c.cem.std_min = 1.0e-6;
+        assert_eq!(c.validate(), Ok(()));
+    }
+}

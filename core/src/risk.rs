@@ -137,10 +137,19 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
             (s2 / (s2 + d2), -1.0 + (1.0 - epsilon) * s2 / (epsilon * d2))
         }
         RiskModel::Exact => {
+            // The exact bound is never above Cantelli's (the disk lies in the half-plane), but
+            // the solve's eigenvalue floor and rounding could put it an ulp or more above in
+            // floating point; taking the minimum with the tight value keeps `Exact ≤ Tight`
+            // exactly (which the screening relies on) and stays conservative, since both are
+            // valid bounds.
             let delta2 = crate::exact::mahalanobis_to_disk(m.cov, r, r_c);
+            let s2 = m.cov.quad(n);
+            let tight = -1.0 + (1.0 - epsilon) * s2 / (epsilon * (d * d));
+            let exact = crate::exact::constraint_value(delta2, epsilon);
+            let bound = (1.0 / (1.0 + delta2)) as f32;
             (
-                (1.0 / (1.0 + delta2)) as f32,
-                crate::exact::constraint_value(delta2, epsilon),
+                libm::fminf(bound, s2 / (s2 + d * d)),
+                libm::fminf(exact, tight),
             )
         }
         RiskModel::Gaussian => {
@@ -175,8 +184,8 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
 ///
 /// With `λ = λ_max(Σ)`: paper `tr(ΣE) ≤ λ/d² + λ/R² ≤ λ/d² + λ/R_min²`, so `d² ≥ λ/(ε −
 /// λ/R_min²)` suffices when `ε > 2λ/R_min²` (else `1/R² ≤ 1/d²` gives `d² ≥ 2λ/ε`); tight
-/// `(1−ε)σ²/d² ≤ (1−ε)λ/d²`, so `d² ≥ (1−ε)λ/ε`. The returned `(r_c + 1.001·d_safe + 1e-4)²`
-/// has a margin far above `f32` rounding, so the shortcut never changes a feasibility decision
+/// `(1−ε)σ²/d² ≤ (1−ε)λ/d²`, so `d² ≥ (1−ε)λ/ε`. The returned
+/// `((r_c + 1.001·d_safe)(1 + 1e-5) + 1e-4)²` has a margin far above `f32` rounding at any scale, so the shortcut never changes a feasibility decision
 /// (tested against the full evaluation). [`RiskModel::ReferenceCompat`] gets `+∞` (no
 /// shortcut).
 pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32) -> f32 {
@@ -199,7 +208,8 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
         RiskModel::MeanOnly => 0.0,
         RiskModel::ReferenceCompat => return f32::INFINITY,
     };
-    let s = r_c + 1.001 * libm::sqrtf(d2) + 1.0e-4;
+    // Relative as well as absolute margin: f32 rounding of `|p − μ|` grows with the distance.
+    let s = (r_c + 1.001 * libm::sqrtf(d2)) * (1.0 + 1.0e-5) + 1.0e-4;
     s * s
 }
 
@@ -443,6 +453,25 @@ mod tests {
         assert!(g.value < evaluate(RiskModel::Tight, p, &mm, 0.4, 0.05).value);
         assert_eq!(evaluate(RiskModel::MeanOnly, p, &mm, 0.4, 0.05).value, -1.0);
         assert!(evaluate(RiskModel::MeanOnly, Vec2::new(0.3, 0.0), &mm, 0.4, 0.05).value > 0.0);
+    }
+
+    /// Fuzz regressions (fuzz/regressions/exact_solver): the exact value never exceeds the
+    /// tight one, even where the eigenvalue floor makes the solve more conservative; and the
+    /// distance screen stays conservative for a collision radius of kilometres.
+    #[test]
+    fn fuzz_regressions_exact_ordering_and_screen_margin() {
+        let mm = m(0.0, 0.0, 1.0e6, 0.0, 0.0);
+        let p = Vec2::new(0.0, 0.5);
+        let e = evaluate(RiskModel::Exact, p, &mm, 0.4, 0.05).value;
+        let t = evaluate(RiskModel::Tight, p, &mm, 0.4, 0.05).value;
+        assert!(e <= t && t == -1.0, "exact {e} tight {t}");
+        let zero = m(0.0, 0.0, 0.0, 0.0, 0.0);
+        for model in [RiskModel::Paper, RiskModel::Tight, RiskModel::Exact] {
+            let r2 = safe_distance_squared(model, zero.cov, 4096.0, 0.05);
+            // The robot at 4096 m is inside the 4096 m disk: the screen must not skip it.
+            assert!(Vec2::new(4096.0, 0.0).norm_squared() < r2, "{model:?}");
+            assert!(evaluate(model, Vec2::new(4096.0, 0.0), &zero, 4096.0, 0.05).value > 0.0);
+        }
     }
 
     #[test]

@@ -274,6 +274,10 @@ fn risk_value(model: u32, p: vec2<f32>, k: u32, i: u32) -> f32 {
             } else {
                 value = -1.0 + num / den;
             }
+            // drcc_core::risk::evaluate: the exact value is taken no larger than the tight one.
+            let s2 = quad(sxx, sxy, syy, n);
+            let tight = -1.0 + (1.0 - eps) * s2 / (eps * (d * d));
+            value = min(value, tight);
         }
         case MODEL_REFERENCE_COMPAT: {
             // Reflected, over-scaled ellipse: −1 + quad([Σ₁₁, −Σ₁₂, Σ₂₂], r)/(ε d⁴).

@@ -39,6 +39,13 @@ pub enum DataErrorKind {
         /// The pedestrian id.
         id: u32,
     },
+    /// An integer field is larger than this format allows.
+    TooLarge {
+        /// The offending token.
+        token: String,
+        /// The largest value allowed.
+        max: u64,
+    },
 }
 
 /// A load error with its location: `path:line:column: message`.
@@ -73,6 +80,13 @@ impl fmt::Display for DataError {
             ),
             DataErrorKind::Duplicate { id } => {
                 write!(f, "duplicate row for pedestrian {id} at this frame")
+            }
+            DataErrorKind::TooLarge { token, max } => {
+                write!(
+                    f,
+                    "field {}: {token:?} exceeds the maximum {max}",
+                    self.column
+                )
             }
         }
     }

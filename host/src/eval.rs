@@ -92,7 +92,11 @@ pub fn parse_allocation(s: &str) -> Result<RiskAllocation, String> {
     }
 }
 
-/// Parses `--runs`: `A..B` (inclusive, 1-based), `N` (= `1..N`) or a comma list.
+/// Most runs one `--runs` may name (the protocol file has 1000 start positions).
+pub const MAX_RUNS: usize = 100_000;
+
+/// Parses `--runs`: `A..B` (inclusive, 1-based), `N` (= `1..N`) or a comma list; at most
+/// [`MAX_RUNS`] runs (fuzz/regressions/cli_values).
 pub fn parse_runs(s: &str) -> Result<Vec<usize>, String> {
     let bad = || format!("bad --runs {s:?} (e.g. 1..300, 50, or 3,7,9)");
     if let Some((a, b)) = s.split_once("..") {
@@ -102,7 +106,7 @@ pub fn parse_runs(s: &str) -> Result<Vec<usize>, String> {
             .trim_start_matches('=')
             .parse()
             .map_err(|_| bad())?;
-        if a == 0 || b < a {
+        if a == 0 || b < a || b - a >= MAX_RUNS {
             return Err(bad());
         }
         return Ok((a..=b).collect());
@@ -116,7 +120,7 @@ pub fn parse_runs(s: &str) -> Result<Vec<usize>, String> {
         return Ok(v);
     }
     let n: usize = s.trim().parse().map_err(|_| bad())?;
-    if n == 0 {
+    if n == 0 || n > MAX_RUNS {
         return Err(bad());
     }
     Ok((1..=n).collect())

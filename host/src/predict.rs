@@ -224,6 +224,13 @@ pub fn rotate(s: Cov, u: [f64; 2]) -> Cov {
     [xx, xy, yy]
 }
 
+/// Largest sample index + 1 a forecast file may hold per (timestep, pedestrian).
+pub const MAX_SAMPLES: usize = 10_000;
+/// Largest forecast step a forecast file may hold.
+pub const MAX_STEPS: usize = 1_000;
+/// Largest timestep a forecast file may name.
+pub const MAX_TIMESTEP: u64 = 1 << 40;
+
 /// Constant velocity with calibrated Gaussian noise.
 #[derive(Clone, Debug)]
 pub struct ConstantVelocity {
@@ -441,6 +448,25 @@ impl FileForecasts {
                         token: toks[3].to_string(),
                     },
                 ));
+            }
+            // The table is dense in (sample, step): bound both, and the ids, so a typo
+            // cannot ask for gigabytes (fuzz/regressions/forecast_file_parser).
+            for (c, max) in [
+                (0, MAX_TIMESTEP),
+                (1, u64::from(u32::MAX)),
+                (2, MAX_SAMPLES as u64 - 1),
+                (3, MAX_STEPS as u64),
+            ] {
+                if v[c] > max as f64 {
+                    return Err(err(
+                        line,
+                        c + 1,
+                        DataErrorKind::TooLarge {
+                            token: toks[c].to_string(),
+                            max,
+                        },
+                    ));
+                }
             }
             raw.entry((v[0] as i64, v[1] as u32)).or_default().push((
                 v[2] as usize,

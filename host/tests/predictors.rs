@@ -229,4 +229,25 @@ fn file_forecasts_roundtrip_and_errors() {
     let e = FileForecasts::load(&bad).unwrap_err();
     assert_eq!((e.line, e.column), (2, 6));
     assert!(e.to_string().contains("bad.csv:2:6"));
+    // Fuzz regressions: huge sample or step indices are errors, not panics or huge allocations.
+    for (row, column) in [
+        ("0,0,1e300,1,0,0", 3),
+        ("0,0,100000000,1,0,0", 3),
+        ("0,0,0,1000000000000,0,0", 4),
+    ] {
+        let big = dir.path().join("big.csv");
+        std::fs::write(&big, format!("{row}\n")).unwrap();
+        let e = FileForecasts::load(&big).unwrap_err();
+        assert_eq!((e.line, e.column), (1, column), "{row}: {e}");
+        assert!(e.to_string().contains("exceeds the maximum"), "{e}");
+    }
+}
+
+/// Fuzz regression: `--runs` with an enormous count is an error, not an allocation failure.
+#[test]
+fn parse_runs_rejects_enormous_ranges() {
+    use drcc_host::eval::parse_runs;
+    assert!(parse_runs("18446744073709551615").is_err());
+    assert!(parse_runs("1..4000000000").is_err());
+    assert_eq!(parse_runs("2..4").unwrap(), vec![2, 3, 4]);
 }
