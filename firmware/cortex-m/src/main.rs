@@ -1,25 +1,45 @@
-//! One DRCC-MPC control step (paper configuration, `drcc-scenario`'s crowd) as Cortex-M4F
-//! firmware for QEMU's `mps2-an386` board. Prints the report via semihosting and exits with
-//! success when the checks pass, failure otherwise (panics and HardFaults exit with failure too,
-//! so QEMU never hangs).
+//! One DRCC-MPC control step (`drcc-scenario`'s crowd; the paper configuration, or the small one
+//! with feature `small`) as Cortex-M4F firmware for QEMU's `mps2-an386` board. Prints the report
+//! via semihosting and exits with success when the checks pass, failure otherwise (panics and
+//! HardFaults exit with failure too, so QEMU never hangs).
+//!
+//! The controller is placed in a `static` (`cortex_m::singleton!` of a
+//! [`drcc_scenario::ControllerSlot`], filled by [`drcc_scenario::init_controller`]), and the
+//! predictions live in one too, so both are in `.bss` and the step runs on a small stack (about
+//! 2 KB). `Controller::new` still builds its value in a stack temporary of about its own size,
+//! which is then copied into the static (the compiler does not construct it in place), so the
+//! stack peaks once, at start-up. With feature `on-stack` the controller and predictions are
+//! locals of `main` and the controller is returned by value, as before (for comparison).
+//!
+//! The link uses a RAM (and flash) budget of an MCU class (`board/`, chosen by `build.rs`): the
+//! paper configuration 128 KiB RAM / 1 MiB flash (STM32F405 / netduinoplus2 class), the small one
+//! 64 KiB / 256 KiB (STM32F401RC class). QEMU's board has more memory, so the firmware checks the
+//! budget itself: the stack's low-water mark must stay at least `STACK_MARGIN` bytes above the end
+//! of `.bss`, else the run fails.
 //!
 //! Also reports SysTick ticks for construction and for the step (exact and reproducible only
 //! under `qemu -icount shift=0`, where they convert to executed instructions through a
 //! calibration loop of known length), per-call instruction costs of a few `libm` functions, and
-//! the program's peak stack (painted-stack high-water mark).
+//! the program's peak stack (painted-stack high-water mark), overall and during the step.
 #![no_std]
 #![no_main]
 
+use core::borrow::BorrowMut;
 use core::fmt::Write;
 use core::hint::black_box;
 use core::sync::atomic::{AtomicU32, Ordering};
 
+#[cfg(not(feature = "on-stack"))]
+use core::mem::MaybeUninit;
 use cortex_m as _; // critical-section implementation (single core)
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::{SCB, SYST};
 use cortex_m_rt::{ExceptionFrame, entry, exception};
 use cortex_m_semihosting::{debug, hio, hprintln};
-use drcc_scenario::{PaperPredictions, fill_predictions, paper_controller, step};
+
+#[cfg(not(feature = "on-stack"))]
+use drcc_scenario::ControllerSlot;
+use drcc_scenario::{ScenarioPredictions, fill_predictions, step};
 
 const RELOAD: u32 = 0x00FF_FFFF;
 static WRAPS: AtomicU32 = AtomicU32::new(0);
@@ -28,6 +48,8 @@ const PAINT: u32 = 0xDEAD_BEEF;
 const CAL_LOOPS: u32 = 1_000_000;
 /// Calls per libm micro-measurement.
 const MICRO_CALLS: u32 = 1000;
+/// Free RAM that must remain between the end of `.bss` and the stack's low-water mark.
+const STACK_MARGIN: usize = 1024;
 
 #[exception]
 fn SysTick() {
@@ -64,6 +86,7 @@ fn calibration_loop(n: u32) {
 unsafe extern "C" {
     static mut __sheap: u32;
     static mut _stack_start: u32;
+    static mut _ram_start: u32;
 }
 
 /// Fills the free RAM between the heap start and (current SP − 256) with `PAINT`; returns the
@@ -130,21 +153,39 @@ fn main() -> ! {
     let per_tick = cal_instr as f64 / (cal_ticks - empty_ticks).max(1) as f64;
     let instr = |t: u64| libm::round(t as f64 * per_tick) as u64;
 
+    // Phase 1: construction and predictions; phase 2 (repainted): the step alone.
     let painted = paint_stack();
-    let (controller, new_ticks) = time(paper_controller);
-    let mut preds = PaperPredictions::new();
-    let (filled, fill_ticks) = time(|| fill_predictions(&mut preds));
+    #[cfg(feature = "on-stack")]
+    let mut preds_local = ScenarioPredictions::new();
+    #[cfg(feature = "on-stack")]
+    let (preds, (controller, new_ticks)) = (&mut preds_local, time(drcc_scenario::new_controller));
+    #[cfg(not(feature = "on-stack"))]
+    let (preds, (controller, new_ticks)) = {
+        let slot = cortex_m::singleton!(CONTROLLER: ControllerSlot = MaybeUninit::uninit()).unwrap();
+        let preds = cortex_m::singleton!(PREDICTIONS: ScenarioPredictions = ScenarioPredictions::new()).unwrap();
+        (preds, time(|| drcc_scenario::init_controller(slot)))
+    };
+    let (filled, fill_ticks) = time(|| fill_predictions(&mut *preds));
+    let low_setup = stack_low_water(painted);
+    let painted = paint_stack();
     let (result, step_ticks) = match (controller, filled) {
+        // `mut` for the owned controller of `on-stack`; a `&mut` needs none.
+        #[allow(unused_mut)]
         (Ok(mut c), Ok(())) => time(|| {
             trace_marker();
-            let r = step(&mut c, &preds);
+            let r = step(c.borrow_mut(), preds);
             trace_marker();
             r
         }),
         (Err(e), _) | (_, Err(e)) => (Err(e), 0),
     };
-    let low = stack_low_water(painted);
+    let low_step = stack_low_water(painted);
+    let low = low_setup.min(low_step);
     let stack_top = (&raw mut _stack_start) as usize;
+    let ram_start = (&raw mut _ram_start) as usize;
+    let heap_start = (&raw mut __sheap) as usize;
+    let headroom = low - heap_start;
+    let ram_ok = headroom >= STACK_MARGIN;
 
     let sqrt_t = micro(libm::sqrtf);
     let exp_t = micro(|x| libm::expf(-x));
@@ -176,16 +217,41 @@ fn main() -> ! {
                     per_call(exp_t),
                     per_call(ln_t)
                 );
-                let _ = writeln!(out, "peak_stack = {} bytes", stack_top - low);
+                let _ = writeln!(
+                    out,
+                    "peak_stack = {} bytes (construction and predictions {}, step {})",
+                    stack_top - low,
+                    stack_top - low_setup,
+                    stack_top - low_step
+                );
+                let _ = writeln!(
+                    out,
+                    "ram = {} bytes static (.data + .bss) + {} bytes peak stack = {} of {} bytes budget, headroom {} bytes ({})",
+                    heap_start - ram_start,
+                    stack_top - low,
+                    heap_start - ram_start + stack_top - low,
+                    stack_top - ram_start,
+                    headroom,
+                    if ram_ok { "ok" } else { "OVERFLOW" }
+                );
             }
-            outcome.pass
+            outcome.pass && ram_ok
         }
         Err(e) => {
             hprintln!("error = {:?}", e);
             false
         }
     };
-    debug::exit(if pass { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
+    // The report's formatting (core::fmt, floats) runs on the stack painted for the step too.
+    let low_end = stack_low_water(painted).min(low);
+    let end_ok = low_end - heap_start >= STACK_MARGIN;
+    hprintln!(
+        "peak_stack_with_report = {} bytes, headroom {} bytes ({})",
+        stack_top - low_end,
+        low_end - heap_start,
+        if end_ok { "ok" } else { "OVERFLOW" }
+    );
+    debug::exit(if pass && end_ok { debug::EXIT_SUCCESS } else { debug::EXIT_FAILURE });
     loop {
         cortex_m::asm::wfi();
     }

@@ -1,4 +1,5 @@
-//! One DRCC-MPC control step (paper configuration, `drcc-scenario`'s crowd) in a `#![no_std]`,
+//! One DRCC-MPC control step (`drcc-scenario`'s crowd; the paper configuration, or the small one
+//! with feature `small`) in a `#![no_std]`,
 //! `#![no_main]` x86_64 Linux binary: no std, no libc, no crt start files. Prints its report on
 //! fd 1 with the `write` syscall and exits through `exit` with 0 on success, 1 when the checks
 //! fail, 2 on an input error, 101 on a panic.
@@ -11,7 +12,9 @@
 use core::arch::{asm, naked_asm};
 use core::fmt::{self, Write};
 
-use drcc_scenario::{Outcome, PaperPredictions, paper_controller, run};
+use core::mem::MaybeUninit;
+
+use drcc_scenario::{ControllerSlot, Outcome, ScenarioPredictions, init_controller, run};
 
 const SYS_WRITE: usize = 1;
 const SYS_EXIT: usize = 60;
@@ -74,10 +77,12 @@ extern "C" fn main() -> ! {
 }
 
 fn body(out: &mut Stdout) -> Result<Outcome, drcc_scenario::InputError> {
-    // ~30 KB controller and ~13 KB predictions on the 8 MB main-thread stack.
-    let mut controller = paper_controller()?;
-    let mut preds = PaperPredictions::new();
-    let outcome = run(&mut controller, &mut preds)?;
+    // Controller (~30 KB for the paper configuration) and predictions (~13 KB) on the 8 MB
+    // main-thread stack; the controller is built in place as on the Cortex-M.
+    let mut slot: ControllerSlot = MaybeUninit::uninit();
+    let controller = init_controller(&mut slot)?;
+    let mut preds = ScenarioPredictions::new();
+    let outcome = run(controller, &mut preds)?;
     let _ = outcome.write_report(out, "x86_64-unknown-linux-gnu (no_std, no libc)");
     Ok(outcome)
 }

@@ -1,22 +1,67 @@
 //! The fixed scenario that both no_std checks run (x86-64 Linux without std, and the Cortex-M4F
 //! firmware under QEMU), so that their outputs can be compared bit for bit.
 //!
-//! One control step of the paper configuration ([`PaperController`], default
-//! [`ControllerConfig`]) from the robot at (−4, 0) towards the goal (4, 0), against three
-//! pedestrians walking at constant velocity with isotropic uncertainty growing linearly in time
-//! (the first step of `core/examples/crowd.rs`), drawing randomness from [`SplitMix64`] seeded
-//! with [`SEED`].
+//! One control step with the default [`ControllerConfig`] from the robot at (−4, 0) towards the
+//! goal (4, 0), against three pedestrians walking at constant velocity with isotropic uncertainty
+//! growing linearly in time (the first step of `core/examples/crowd.rs`), drawing randomness from
+//! [`SplitMix64`] seeded with [`SEED`].
+//!
+//! Two capacity configurations, chosen at build time ([`ScenarioController`]):
+//!
+//! | feature | name | `Controller<K, N, E, P>` | horizon |
+//! |---|---|---|---|
+//! | (default) | `paper` | `Controller<40, 400, 40, 16>` ([`drcc_core::PaperController`]) | 4 s |
+//! | `small` | `small` | `Controller<20, 100, 10, 8>` | 2 s |
+//!
+//! The small one is sized for MCUs with 64 KiB of RAM or less: half the horizon, a quarter of the
+//! samples and elites, half the pedestrians.
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 use core::convert::Infallible;
 use core::fmt;
+use core::mem::MaybeUninit;
 
-pub use drcc_core::{
-    ControllerConfig, InputError, Moments, PaperController, PaperPredictions, Plan, Status, Sym2, Vec2,
-};
+pub use drcc_core::{Controller, ControllerConfig, InputError, Moments, Plan, Predictions, Status, Sym2, Vec2};
 use rand_core::TryRng;
+
+#[cfg(not(feature = "small"))]
+mod capacity {
+    /// Name of the configuration.
+    pub const NAME: &str = "paper";
+    /// Horizon `K` (steps of 0.1 s).
+    pub const K: usize = 40;
+    /// Samples per iteration `N`.
+    pub const N: usize = 400;
+    /// Elites `E`.
+    pub const E: usize = 40;
+    /// Pedestrian capacity `P`.
+    pub const P: usize = 16;
+}
+
+#[cfg(feature = "small")]
+mod capacity {
+    /// Name of the configuration.
+    pub const NAME: &str = "small";
+    /// Horizon `K` (steps of 0.1 s).
+    pub const K: usize = 20;
+    /// Samples per iteration `N`.
+    pub const N: usize = 100;
+    /// Elites `E`.
+    pub const E: usize = 10;
+    /// Pedestrian capacity `P`.
+    pub const P: usize = 8;
+}
+
+pub use capacity::{E, K, N, NAME, P};
+
+/// The controller of the selected configuration.
+pub type ScenarioController = Controller<K, N, E, P>;
+/// Predictions sized for [`ScenarioController`].
+pub type ScenarioPredictions = Predictions<P, K>;
+/// Storage for a controller built in place: see [`init_controller`].
+pub type ControllerSlot = MaybeUninit<Result<ScenarioController, InputError>>;
 
 /// Seed of the scenario's generator.
 pub const SEED: u64 = 42;
@@ -77,11 +122,11 @@ impl TryRng for SplitMix64 {
     }
 }
 
-/// Fills `preds` with the scenario's forecasts on the controller grid (40 steps of 0.1 s).
-pub fn fill_predictions(preds: &mut PaperPredictions) -> Result<(), InputError> {
+/// Fills `preds` with the scenario's forecasts on the controller grid (`K` steps of 0.1 s).
+pub fn fill_predictions(preds: &mut ScenarioPredictions) -> Result<(), InputError> {
     preds.clear();
     for (i, (p, v)) in CROWD.iter().enumerate() {
-        let mut steps = [Moments::default(); 40];
+        let mut steps = [Moments::default(); K];
         for (k, m) in steps.iter_mut().enumerate() {
             let tau = (k + 1) as f32 * 0.1;
             *m = Moments { mean: *p + *v * tau, cov: Sym2::isotropic(0.02 * tau) };
@@ -125,7 +170,7 @@ fn fnv1a(hash: u64, word: u32) -> u64 {
 
 impl Outcome {
     /// Summarizes and checks a plan.
-    pub fn from_plan(plan: &Plan<40>) -> Self {
+    pub fn from_plan(plan: &Plan<K>) -> Self {
         let mut h = 0xCBF2_9CE4_8422_2325u64;
         for (u, p) in plan.inputs.iter().zip(plan.positions.iter()) {
             for v in [u.x, u.y, p.x, p.y] {
@@ -155,8 +200,9 @@ impl Outcome {
     /// target; `scripts/check-nostd.sh` compares them.
     pub fn write_report<W: fmt::Write>(&self, w: &mut W, target: &str) -> fmt::Result {
         writeln!(w, "target = {target}")?;
-        writeln!(w, "size_of::<PaperController>() = {}", core::mem::size_of::<PaperController>())?;
-        writeln!(w, "size_of::<PaperPredictions>() = {}", core::mem::size_of::<PaperPredictions>())?;
+        writeln!(w, "config = {NAME} Controller<{K}, {N}, {E}, {P}>")?;
+        writeln!(w, "size_of::<Controller>() = {}", core::mem::size_of::<ScenarioController>())?;
+        writeln!(w, "size_of::<Predictions>() = {}", core::mem::size_of::<ScenarioPredictions>())?;
         writeln!(
             w,
             "control = ({:.6}, {:.6}) |control| = {:.6} ({:#010x})",
@@ -190,7 +236,7 @@ impl Outcome {
 /// The scenario's control step on `controller` against `preds` (filled by
 /// [`fill_predictions`]): resets the controller (no warm start) and draws from a fresh
 /// [`SplitMix64`] seeded with [`SEED`].
-pub fn step(controller: &mut PaperController, preds: &PaperPredictions) -> Result<Outcome, InputError> {
+pub fn step(controller: &mut ScenarioController, preds: &ScenarioPredictions) -> Result<Outcome, InputError> {
     let mut rng = SplitMix64::new(SEED);
     controller.reset();
     let plan = controller.step(ROBOT, GOAL, preds, &mut rng)?;
@@ -198,12 +244,25 @@ pub fn step(controller: &mut PaperController, preds: &PaperPredictions) -> Resul
 }
 
 /// [`fill_predictions`], then [`step`].
-pub fn run(controller: &mut PaperController, preds: &mut PaperPredictions) -> Result<Outcome, InputError> {
+pub fn run(controller: &mut ScenarioController, preds: &mut ScenarioPredictions) -> Result<Outcome, InputError> {
     fill_predictions(preds)?;
     step(controller, preds)
 }
 
-/// A controller with the paper's default configuration.
-pub fn paper_controller() -> Result<PaperController, InputError> {
-    PaperController::new(ControllerConfig::default())
+/// A controller with the default configuration, returned by value (the caller's frame holds it,
+/// and every move of it is a `size_of::<ScenarioController>()` copy).
+pub fn new_controller() -> Result<ScenarioController, InputError> {
+    ScenarioController::new(ControllerConfig::default())
+}
+
+/// Builds the controller with the default configuration into `slot` (for example a `static`, so
+/// that it lives in `.bss` rather than on the stack) and returns it. Safe code:
+/// [`MaybeUninit::write`] returns the initialized reference.
+///
+/// Not inlined, so that the controller-sized temporary in which `Controller::new` builds its
+/// value (rustc/LLVM do not construct it in place) lives in this function's frame, which is gone
+/// before the step runs, rather than in the caller's.
+#[inline(never)]
+pub fn init_controller(slot: &mut ControllerSlot) -> Result<&mut ScenarioController, InputError> {
+    slot.write(new_controller()).as_mut().map_err(|e| *e)
 }
