@@ -207,4 +207,3 @@ pub fn check_recording(rec: &drcc_host::data::Recording) {
     assert_eq!(points, rec.rows.len(), "tracks lose or invent rows");
     let _ = (rec.pedestrian_count(), rec.last_step());
 }
-
