@@ -169,6 +169,8 @@ pub struct EvalOptions {
     pub start_index: Option<i64>,
     /// Factor on the CV forecaster's calibrated standard deviations (1 = as fitted).
     pub cv_scale: f64,
+    /// CPU or GPU candidate evaluation.
+    pub backend: sim::Backend,
 }
 
 impl Default for EvalOptions {
@@ -187,6 +189,7 @@ impl Default for EvalOptions {
             progress: true,
             start_index: None,
             cv_scale: 1.0,
+            backend: sim::Backend::Cpu,
         }
     }
 }
@@ -516,6 +519,7 @@ fn run_one(
         spec: *spec,
         seed,
         trace: false,
+        backend: opts.backend,
     };
     match sim::run(&sc.crowd, predictor, &setup) {
         Ok(out) => {

@@ -75,6 +75,9 @@ struct Common {
     /// Output folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Candidate evaluation: cpu | gpu (wgpu; an error, not a crash, without an adapter).
+    #[arg(long, default_value = "cpu")]
+    backend: String,
 }
 
 #[derive(Args, Clone)]
@@ -227,6 +230,7 @@ fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, Stri
         } else {
             return Err("--cv-scale must be positive".into());
         },
+        backend: sim::Backend::parse(&c.backend)?,
     })
 }
 
@@ -385,6 +389,7 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
         spec,
         seed,
         trace: true,
+        backend: sim::Backend::parse(&a.common.backend)?,
     };
     let excluded = sim::starts_in_collision(&crowd, start, f64::from(config.risk.collision_radius));
     let out = sim::run(&crowd, predictor.as_ref(), &setup)?;

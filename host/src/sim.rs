@@ -11,7 +11,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use drcc_core::moments::sample_moments;
-use drcc_core::{Controller, ControllerConfig, Moments, Predictions, Status, Vec2};
+use drcc_core::{Controller, ControllerConfig, Moments, Plan, Predictions, Status, Vec2};
 use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
@@ -111,6 +111,58 @@ impl Metrics {
     }
 }
 
+/// Which evaluator runs the CEM's candidates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backend {
+    /// The core's streaming evaluation on the CPU.
+    #[default]
+    Cpu,
+    /// `drcc-gpu`'s compute shader (one evaluator per worker thread); the same plans as the
+    /// CPU up to the GPU's rounding (bit-identical on Mesa's lavapipe).
+    Gpu,
+}
+
+impl Backend {
+    /// Parses `cpu` or `gpu`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "cpu" => Ok(Self::Cpu),
+            "gpu" => Ok(Self::Gpu),
+            _ => Err(format!("unknown backend {s:?} (cpu, gpu)")),
+        }
+    }
+}
+
+thread_local! {
+    static GPU: std::cell::RefCell<Option<drcc_gpu::GpuEvaluator>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// One control step on the GPU backend, creating this thread's evaluator on first use. No
+/// adapter is an error naming the backend, not a panic.
+fn gpu_step(
+    controller: &mut EvalController,
+    robot: Vec2,
+    goal: Vec2,
+    preds: &EvalPredictions,
+    rng: &mut Pcg64Mcg,
+) -> Result<Plan<40>, String> {
+    GPU.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        if slot.is_none() {
+            let gpu = drcc_gpu::GpuEvaluator::new().map_err(|e| format!("GPU backend: {e}"))?;
+            *slot = Some(gpu);
+        }
+        let Some(gpu) = slot.as_mut() else {
+            return Err("GPU backend: no evaluator".to_string());
+        };
+        controller
+            .step_batched(robot, goal, preds, rng, gpu)
+            .map(|p| *p)
+            .map_err(|e| e.to_string())
+    })
+}
+
 /// Everything one run needs besides the crowd and the forecaster.
 #[derive(Clone, Copy, Debug)]
 pub struct RunSetup {
@@ -128,6 +180,8 @@ pub struct RunSetup {
     pub seed: u64,
     /// Record a [`Trace`] for plotting.
     pub trace: bool,
+    /// CPU or GPU candidate evaluation.
+    pub backend: Backend,
 }
 
 /// One pedestrian's forecast moments, for plotting.
@@ -385,9 +439,13 @@ pub fn run(
             };
             held += u32::from(h);
         }
-        let plan = controller
-            .step(v2(robot), v2(goal), &preds, &mut rng)
-            .map_err(|e| format!("t={t}: {e}"))?;
+        let plan = match setup.backend {
+            Backend::Cpu => *controller
+                .step(v2(robot), v2(goal), &preds, &mut rng)
+                .map_err(|e| format!("t={t}: {e}"))?,
+            Backend::Gpu => gpu_step(&mut controller, v2(robot), v2(goal), &preds, &mut rng)
+                .map_err(|e| format!("t={t}: {e}"))?,
+        };
         let u = plan.control;
         comp_ms.push(timer.elapsed().as_secs_f64() * 1e3);
         last_infeasible = plan.status == Status::NoFeasibleSample;

@@ -42,6 +42,7 @@ fn two_seconds_of_hotel() {
         spec,
         seed: sim::run_seed("hotel", 2, 0.05),
         trace: true,
+        backend: sim::Backend::Cpu,
     };
     let out = sim::run(&sc.crowd, pred.as_ref(), &setup).unwrap();
     assert_eq!(out.comp_ms.len(), 20);
@@ -70,6 +71,31 @@ fn two_seconds_of_hotel() {
     )
     .unwrap();
     assert_eq!(again.metrics, out.metrics);
+    // The GPU backend reproduces the run (bit-identical on Mesa's lavapipe, whose f32
+    // arithmetic is IEEE-exact; drcc-tests' gpu_equivalence holds the numbers together).
+    match drcc_gpu::GpuEvaluator::new() {
+        Ok(gpu) if gpu.adapter().to_string().contains("llvmpipe") => {
+            drop(gpu);
+            let on_gpu = RunSetup {
+                trace: false,
+                backend: sim::Backend::Gpu,
+                ..setup
+            };
+            let g = sim::run(&sc.crowd, pred.as_ref(), &on_gpu).unwrap();
+            assert_eq!(g.metrics, out.metrics);
+        }
+        Ok(gpu) => eprintln!(
+            "GPU closed loop: skipped bit comparison on {}",
+            gpu.adapter()
+        ),
+        Err(e) => {
+            assert!(
+                std::env::var_os("DRCC_REQUIRE_GPU").is_none(),
+                "no GPU adapter: {e}"
+            );
+            eprintln!("GPU closed loop: SKIPPED, no adapter ({e})");
+        }
+    }
 }
 
 fn opts(runs: Vec<usize>) -> EvalOptions {
@@ -211,6 +237,7 @@ fn synthetic_demo_runs_without_files() {
         spec,
         seed: 1,
         trace: true,
+        backend: sim::Backend::Cpu,
     };
     let out = sim::run(&crowd, &pred, &setup).unwrap();
     let tr = out.trace.unwrap();
