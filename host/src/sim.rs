@@ -158,7 +158,7 @@ fn gpu_step(
         };
         controller
             .step_batched(robot, goal, preds, rng, gpu)
-            .map(|p| *p)
+            .copied()
             .map_err(|e| e.to_string())
     })
 }
