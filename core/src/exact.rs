@@ -170,11 +170,17 @@ pub fn constraint_value(delta2: f64, epsilon: f32) -> f32 {
     v.min(f64::from(f32::MAX)) as f32
 }
 
-/// `constraint_value(mahalanobis_to_disk(cov, a, r_c), ε) <= 0`, decided early where the bracket
+/// `|a| − r_c > 0` in `f32` (the clearance test of [`crate::risk::evaluate`]) and
+/// `constraint_value(mahalanobis_to_disk(cov, a, r_c), ε) <= 0`, the latter decided early where the bracket
 /// already separates the threshold `δ² = (1−ε)/ε` by a relative margin of `1e-6` (then the full
 /// value is at least `1e-7` away from zero, so the answer is the same); otherwise by the full
 /// value.
 pub fn is_safe(cov: Sym2, a: Vec2, r_c: f32, epsilon: f32) -> bool {
+    // The same clearance test as `risk::evaluate`, in f32: a pair it calls penetrating is never
+    // safe, even where the f64 distance is a hair above `r_c` (fuzz/regressions/exact_solver).
+    if !(a.norm() - r_c > 0.0) {
+        return false;
+    }
     let Some(mut eq) = Secular::new(cov, a, r_c) else {
         return false;
     };
@@ -220,6 +226,16 @@ mod tests {
             mahalanobis_to_disk(Sym2::isotropic(1.0), Vec2::new(0.1, 0.2), 0.4),
             0.0
         );
+    }
+
+    /// Fuzz regression (fuzz/regressions/exact_solver/penetration-f32-vs-f64-clearance): the
+    /// f32 clearance is 0 (penetrating) while the f64 distance is a hair above `r_c`.
+    #[test]
+    fn is_safe_uses_the_f32_clearance() {
+        let a = Vec2::new(1.0e6, 2.3125);
+        assert!(!(a.norm() - 1.0e6 > 0.0));
+        assert!(!is_safe(Sym2::ZERO, a, 1.0e6, 0.703125));
+        assert!(is_safe(Sym2::ZERO, Vec2::new(2.0, 0.0), 1.0, 0.1));
     }
 
     #[test]

@@ -42,7 +42,8 @@ fuzz_target!(|data: &[u8]| {
         d2.is_finite() && d2 >= 0.0,
         "delta2 = {d2} for {cov:?} {a:?} r_c={r_c}"
     );
-    let full = constraint_value(d2, eps) <= 0.0;
+    // is_safe also applies risk::evaluate's f32 clearance test (d = |a| − r_c > 0).
+    let full = a.norm() - r_c > 0.0 && constraint_value(d2, eps) <= 0.0;
     let safe = is_safe(cov, a, r_c, eps);
     assert_eq!(
         safe,
