@@ -11,7 +11,8 @@
 #
 # Usage: scripts/fuzz.sh [TARGET]...   (default: all targets)
 # Environment: FUZZ_SECONDS (per target, default 60), FUZZ_RSS_MB (libFuzzer -rss_limit_mb and
-# -malloc_limit_mb, default 2048), FUZZ_TOOLCHAIN (default nightly).
+# -malloc_limit_mb, default 2048), FUZZ_TOOLCHAIN (default nightly), FUZZ_SEED (libFuzzer -seed,
+# for a repeatable exploration; default random).
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -88,7 +89,7 @@ for t in "${TARGETS[@]}"; do
     [[ -d "seeds/$t" ]] && corpora+=("seeds/$t")
     T=$(now)
     rc=0
-    cargo "+$TC" fuzz run "$t" "${corpora[@]}" -- -max_total_time="$SECS" -rss_limit_mb="$RSS" \
+    cargo "+$TC" fuzz run "$t" "${corpora[@]}" -- ${FUZZ_SEED:+-seed="$FUZZ_SEED"} -max_total_time="$SECS" -rss_limit_mb="$RSS" \
         -malloc_limit_mb="$RSS" -timeout=10 -print_final_stats=1 >"$DRCC_FUZZ_TMP/$t.log" 2>&1 || rc=$?
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$DRCC_FUZZ_TMP/$t.log" | tail -n1)
     if ((rc == 0)); then
