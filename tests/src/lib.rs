@@ -442,3 +442,14 @@ pub fn worst_case(c: &Case, p: P2) -> (P2, f64, Case) {
 pub fn collides(c: &Case, p: P2, x: P2) -> bool {
     inside(c, p, x)
 }
+
+/// The core's (`f32`) constraint value for the case's moments and robot position `p`, as the
+/// controller computes it.
+pub fn core_value(model: drcc_core::RiskModel, c: &Case, p: P2) -> f32 {
+    let m = drcc_core::Moments {
+        mean: drcc_core::Vec2::new(c.mu.0 as f32, c.mu.1 as f32),
+        cov: drcc_core::Sym2::new(c.cov.0 as f32, c.cov.1 as f32, c.cov.2 as f32),
+    };
+    let robot = drcc_core::Vec2::new(p.0 as f32, p.1 as f32);
+    drcc_core::risk::evaluate(model, robot, &m, c.rc as f32, c.eps as f32).value
+}

@@ -7,27 +7,12 @@ use drcc_core::exact::mahalanobis_to_disk;
 use drcc_core::risk::{self, RiskModel};
 use drcc_core::{Moments, Sym2, Vec2};
 use drcc_tests::{
-    Case, Family, MC_SAMPLES, P2, boundary_distance, collides, covariance, draw, exact_delta2,
-    exact_value, verdicts, worst_case,
+    Case, Family, MC_SAMPLES, boundary_distance, collides, core_value, covariance, draw,
+    exact_delta2, exact_value, verdicts, worst_case,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use rand_core::{Rng, SeedableRng};
-
-fn core_value(model: RiskModel, c: &Case, p: P2) -> f32 {
-    let m = Moments {
-        mean: Vec2::new(c.mu.0 as f32, c.mu.1 as f32),
-        cov: Sym2::new(c.cov.0 as f32, c.cov.1 as f32, c.cov.2 as f32),
-    };
-    risk::evaluate(
-        model,
-        Vec2::new(p.0 as f32, p.1 as f32),
-        &m,
-        c.rc as f32,
-        c.eps as f32,
-    )
-    .value
-}
 
 /// Cases with elongated and correlated covariances (anisotropy up to 10⁴), robot direction
 /// random or along an eigenvector, and slack beyond the exact boundary biased towards zero.

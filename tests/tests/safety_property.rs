@@ -9,30 +9,14 @@
 //! distributions that make Cantelli's and Markov's inequalities tight), with a one-sided
 //! binomial margin of five standard deviations for the sampled ones.
 
-use drcc_core::risk::{self, RiskModel};
-use drcc_core::{Moments, Sym2, Vec2};
+use drcc_core::risk::RiskModel;
 use drcc_tests::{
-    Case, Family, P2, boundary_distance, covariance, gaussian_value, paper_value, tight_value,
-    verdicts, wrong_reflected, wrong_without_epsilon,
+    Case, Family, P2, boundary_distance, core_value, covariance, gaussian_value, paper_value,
+    tight_value, verdicts, wrong_reflected, wrong_without_epsilon,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use rand_core::SeedableRng;
-
-fn core_value(model: RiskModel, c: &Case, p: P2) -> f32 {
-    let m = Moments {
-        mean: Vec2::new(c.mu.0 as f32, c.mu.1 as f32),
-        cov: Sym2::new(c.cov.0 as f32, c.cov.1 as f32, c.cov.2 as f32),
-    };
-    risk::evaluate(
-        model,
-        Vec2::new(p.0 as f32, p.1 as f32),
-        &m,
-        c.rc as f32,
-        c.eps as f32,
-    )
-    .value
-}
 
 /// Case, direction and relative slack beyond the boundary.
 fn cases() -> impl Strategy<Value = (Case, f64, f64)> {
