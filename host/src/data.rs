@@ -274,23 +274,7 @@ pub fn load_trajectron(path: &Path) -> Result<Recording, DataError> {
         .map(|r| r.frame.div_euclid(10))
         .min()
         .unwrap_or(0);
-    let rows: Vec<Row> = raw
-        .iter()
-        .map(|r| Row {
-            step: r.frame.div_euclid(10) - min,
-            frame: r.frame,
-            id: r.id,
-            pos: r.pos,
-        })
-        .collect();
-    let lines: Vec<usize> = raw.iter().map(|r| r.line).collect();
-    check_duplicates(&rows, &lines, path)?;
-    Ok(Recording {
-        path: path.to_path_buf(),
-        rows,
-        frames_per_step: 10,
-        first_frame: min * 10,
-    })
+    recording(&raw, path, 10, min * 10, |frame| frame.div_euclid(10) - min)
 }
 
 /// Loads an original BIWI `obsmat.txt`: 8 whitespace-separated columns
@@ -319,10 +303,24 @@ pub fn load_obsmat(path: &Path) -> Result<Recording, DataError> {
         .map(|(k, _)| *k)
         .unwrap_or(1)
         .max(1);
+    recording(&raw, path, step, min, |frame| {
+        ((frame - min) as f64 / step as f64).round() as i64
+    })
+}
+
+/// Builds a [`Recording`] from parsed rows, `step_of(frame)` giving each row's grid step;
+/// rejects duplicate (step, pedestrian) rows with the line of the second one.
+fn recording(
+    raw: &[RawRow],
+    path: &Path,
+    frames_per_step: i64,
+    first_frame: i64,
+    step_of: impl Fn(i64) -> i64,
+) -> Result<Recording, DataError> {
     let rows: Vec<Row> = raw
         .iter()
         .map(|r| Row {
-            step: ((r.frame - min) as f64 / step as f64).round() as i64,
+            step: step_of(r.frame),
             frame: r.frame,
             id: r.id,
             pos: r.pos,
@@ -333,8 +331,8 @@ pub fn load_obsmat(path: &Path) -> Result<Recording, DataError> {
     Ok(Recording {
         path: path.to_path_buf(),
         rows,
-        frames_per_step: step,
-        first_frame: min,
+        frames_per_step,
+        first_frame,
     })
 }
 
