@@ -40,32 +40,55 @@
 //! a resampling of a finite set), mapped back to the world frame. Shape features and the speed
 //! ratio make the retrieval transfer between scenes whose pedestrians walk at different speeds
 //! (ETH's recording runs 5/3 too fast on the 0.4 s grid, `shared/data/eth-ucy/README.md`).
-//! A pedestrian seen once (`L = 1`) has no heading: its samples are futures of random windows,
+//! A query with a longer history than any training window is compared on the longest history
+//! the model holds. A pedestrian seen once (`L = 1`) has no heading: its samples are futures of
+//! random windows,
 //! each rotated by a uniform random angle.
 //!
 //! Multimodality comes from the data: the neighbours of a pedestrian approaching a junction
 //! include those who turned either way. Interactions with neighbours are not modelled.
 //!
+//! # Defensive mixture (eq. F4)
+//! Fitting also fits the calibrated constant-velocity noise ([`CvNoise::fit`], the `cv`
+//! forecaster's model) on the same tracks, and a forecast of `M` samples is the mixture
+//!
+//! ```text
+//! n_cv = round(ρ·M) samples from constant velocity + (M − n_cv) retrieval samples,
+//! ```
+//!
+//! `ρ` = [`Config::cv_weight`]. Retrieval draws only futures that happened in the training
+//! scenes; the constant-velocity component keeps mass on "keeps walking, with the training
+//! scenes' error spread" when a test scene's crowd behaves unlike any of them. On the
+//! validation parts of the training sequences every `ρ` in 0.2 … 0.5 gives a lower best-of-20
+//! ADE than either component alone, and `ρ = 0.35` makes the benchmark better than constant
+//! velocity on every scene; but in the closed loop on ETH the mixture lowers DRCC-MPC's
+//! success (README, "Forecasters and forecast quality"), so the default is `ρ = 0`
+//! (retrieval only) and the mixture is an option.
+//!
 //! # Model file (`.dfm`, little-endian)
 //! ```text
 //! magic      8 bytes  "DRCCFCM1"
-//! version    u32      1
+//! version    u32      2 (version 1 files, without ρ and the CV block, still load with ρ = 0)
 //! k          u32      neighbours per query (1 … 4096)
 //! history    u32      8        horizon  u32  12
 //! flags      u32      bit 0: windows include mirrored copies; bit 1: speed ratio (F3);
-//!                     bit 2: shape-normalised features (F2')
+//!                     bit 2: shape-normalised features (F2'); bit 3: the CV block is present
 //! gamma      f32      feature weight exponent γ      jitter f32   bandwidth f32
 //! speed_w    f32      speed feature weight (per m/s)  dt f32 (0.4 s)
+//! cv_weight  f32      ρ of eq. F4, 0 … 1 (version 2 only; > 0 needs the CV block)
 //! sources    u32 count, then per source: u32 byte length + UTF-8 name (≤ 4096 bytes)
 //! windows    u32 n (≤ 20 000 000)
 //! hist_len   n × u8            (1 … history)
 //! past       n × (history−1) × 2 × f32   local positions p₋₁ … p₋₇ (0 where absent)
 //! future     n × horizon × 2 × f32       local positions p₁ … p₁₂
 //! speed      n × f32           |p₀ − p₋₁|/dt (0 when hist_len = 1)
+//! CV block   (flag bit 3) threshold f64 (m/s); steps u32 (= horizon); then moving, slow and
+//!            fresh, each steps × [xx, xy, yy] f64 (m²); counts 3 × u64   (see `CvNoise`)
 //! checksum   u64      FNV-1a of every byte before it
 //! ```
-//! Loading checks the magic, version, every bound, that every number is finite and the
-//! checksum, and names the file and the problem otherwise.
+//! Loading checks the magic, version, every bound, that every number is finite, that the CV
+//! covariances are positive semi-definite and the checksum, and names the file and the problem
+//! otherwise.
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -76,7 +99,9 @@ use rand_pcg::Pcg64Mcg;
 
 use crate::data::Track;
 use crate::kdtree::{KdTree, Neighbour};
-use crate::predict::{ForecastSpec, PredictError, Predictor, Query, Samples};
+use crate::predict::{
+    ConstantVelocity, Cov, CvNoise, ForecastSpec, PredictError, Predictor, Query, Samples,
+};
 use crate::sim::fnv1a;
 
 /// Observed positions a window holds (the current one included): 8, as in the benchmark.
@@ -93,7 +118,10 @@ pub const MAX_WINDOWS: usize = 20_000_000;
 pub const MAX_K: usize = 4096;
 
 const MAGIC: &[u8; 8] = b"DRCCFCM1";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
+/// Speed (m/s) separating the CV component's `slow` and `moving` regimes (as `drcc eval`'s
+/// `cv` forecaster).
+pub const CV_SPEED_THRESHOLD: f64 = 0.2;
 const PAST: usize = HISTORY - 1;
 
 /// Hyperparameters of the forecaster.
@@ -115,6 +143,8 @@ pub struct Config {
     pub normalize: bool,
     /// Store mirrored copies of the windows.
     pub mirror: bool,
+    /// Share `ρ` of the samples drawn from the constant-velocity component (eq. F4).
+    pub cv_weight: f32,
 }
 
 impl Default for Config {
@@ -130,6 +160,7 @@ impl Default for Config {
             speed_correct: true,
             normalize: true,
             mirror: true,
+            cv_weight: 0.0,
         }
     }
 }
@@ -151,6 +182,9 @@ impl Config {
                 "speed weight = {} outside 0..=100",
                 self.speed_weight
             ));
+        }
+        if !(self.cv_weight.is_finite() && (0.0..=1.0).contains(&self.cv_weight)) {
+            return Err(format!("cv weight = {} outside 0..=1", self.cv_weight));
         }
         if !(self.bandwidth.is_finite() && (0.01..=1000.0).contains(&self.bandwidth)) {
             return Err(format!(
@@ -177,6 +211,9 @@ pub struct Model {
     pub future: Vec<f32>,
     /// Speed at the forecast time (m/s).
     pub speed: Vec<f32>,
+    /// The constant-velocity component of eq. F4, fitted on the same tracks (`None` in
+    /// version 1 files; then `config.cv_weight` is 0).
+    pub cv: Option<CvNoise>,
 }
 
 /// The pedestrian frame of eq. F1 for a history (newest first): the unit heading `u`.
@@ -215,7 +252,8 @@ impl Model {
     /// Fits the model on tracks sampled every [`DT`]: one window per track point with
     /// [`HORIZON`] recorded positions after it (and its mirror image if `config.mirror`), stored
     /// in an order shuffled by `seed` (so that neighbours at equal distance are a random, not
-    /// the first file's, subset). `progress` is called once per track set.
+    /// the first file's, subset), and the CV component of eq. F4 on the same tracks. `progress`
+    /// is called once per track set.
     pub fn fit(
         track_sets: &[(String, Vec<Track>)],
         config: Config,
@@ -230,6 +268,7 @@ impl Model {
             past: Vec::new(),
             future: Vec::new(),
             speed: Vec::new(),
+            cv: None,
         };
         let mut history = Vec::with_capacity(HISTORY);
         for (set, (_, tracks)) in track_sets.iter().enumerate() {
@@ -267,6 +306,8 @@ impl Model {
             ));
         }
         m.shuffle(seed);
+        let sets: Vec<Vec<Track>> = track_sets.iter().map(|(_, t)| t.clone()).collect();
+        m.cv = Some(CvNoise::fit(&sets, DT, HORIZON, CV_SPEED_THRESHOLD));
         Ok(m)
     }
 
@@ -303,7 +344,8 @@ impl Model {
         b.extend_from_slice(MAGIC);
         let flags = u32::from(self.config.mirror)
             | (u32::from(self.config.speed_correct) << 1)
-            | (u32::from(self.config.normalize) << 2);
+            | (u32::from(self.config.normalize) << 2)
+            | (u32::from(self.cv.is_some()) << 3);
         for v in [
             VERSION,
             self.config.k as u32,
@@ -319,6 +361,7 @@ impl Model {
             self.config.bandwidth,
             self.config.speed_weight,
             DT as f32,
+            self.config.cv_weight,
         ] {
             b.extend_from_slice(&v.to_le_bytes());
         }
@@ -331,6 +374,21 @@ impl Model {
         b.extend_from_slice(&self.hist_len);
         for v in self.past.iter().chain(&self.future).chain(&self.speed) {
             b.extend_from_slice(&v.to_le_bytes());
+        }
+        if let Some(cv) = &self.cv {
+            b.extend_from_slice(&cv.speed_threshold.to_le_bytes());
+            b.extend_from_slice(&(HORIZON as u32).to_le_bytes());
+            for set in [&cv.moving, &cv.slow, &cv.fresh] {
+                for h in 0..HORIZON {
+                    let c = set.get(h).copied().unwrap_or([0.0; 3]);
+                    for v in c {
+                        b.extend_from_slice(&v.to_le_bytes());
+                    }
+                }
+            }
+            for n in cv.counts {
+                b.extend_from_slice(&(n as u64).to_le_bytes());
+            }
         }
         let sum = fnv1a(&b);
         b.extend_from_slice(&sum.to_le_bytes());
@@ -357,9 +415,9 @@ impl Model {
             at: MAGIC.len(),
         };
         let version = r.u32().map_err(err)?;
-        if version != VERSION {
+        if version != 1 && version != VERSION {
             return Err(err(format!(
-                "version {version} (this build reads version {VERSION})"
+                "version {version} (this build reads versions 1 and {VERSION})"
             )));
         }
         if u64::from_le_bytes(sum) != fnv1a(body) {
@@ -375,7 +433,7 @@ impl Model {
             )));
         }
         let flags = r.u32().map_err(err)?;
-        if flags > 7 {
+        if flags > if version == 1 { 7 } else { 15 } {
             return Err(err(format!("unknown flags {flags:#x}")));
         }
         let gamma = r.f32().map_err(err)?;
@@ -386,6 +444,12 @@ impl Model {
         if (f64::from(dt) - DT).abs() > 1e-6 {
             return Err(err(format!("dt = {dt} s (expected {DT})")));
         }
+        let cv_weight = if version == 1 {
+            0.0
+        } else {
+            r.f32().map_err(err)?
+        };
+        let has_cv = flags & 8 != 0;
         let config = Config {
             k,
             gamma,
@@ -395,8 +459,14 @@ impl Model {
             mirror: flags & 1 != 0,
             speed_correct: flags & 2 != 0,
             normalize: flags & 4 != 0,
+            cv_weight,
         };
         config.validate().map_err(err)?;
+        if cv_weight > 0.0 && !has_cv {
+            return Err(err(format!(
+                "cv weight {cv_weight} without the constant-velocity block"
+            )));
+        }
         let n_src = r.u32().map_err(err)? as usize;
         if n_src > 1024 {
             return Err(err(format!("{n_src} sources (at most 1024)")));
@@ -415,7 +485,7 @@ impl Model {
         if n == 0 || n > MAX_WINDOWS {
             return Err(err(format!("{n} windows (1 ..= {MAX_WINDOWS})")));
         }
-        let need = n * (1 + 4 * (2 * PAST + 2 * HORIZON + 1));
+        let need = n * (1 + 4 * (2 * PAST + 2 * HORIZON + 1)) + if has_cv { CV_BLOCK } else { 0 };
         if r.b.len() - r.at != need {
             return Err(err(format!(
                 "{} bytes of window data for {n} windows (expected {need})",
@@ -449,6 +519,11 @@ impl Model {
         let past = floats(n * PAST * 2, "past")?;
         let future = floats(n * HORIZON * 2, "future")?;
         let speed = floats(n, "speed")?;
+        let cv = if has_cv {
+            Some(read_cv(&mut r).map_err(err)?)
+        } else {
+            None
+        };
         Ok(Model {
             config,
             sources,
@@ -456,6 +531,7 @@ impl Model {
             past,
             future,
             speed,
+            cv,
         })
     }
 
@@ -475,6 +551,60 @@ impl Model {
         })?;
         Self::from_bytes(&bytes, &path.display().to_string())
     }
+}
+
+/// Bytes of the CV block: threshold, steps, 3 × HORIZON covariances, 3 counts.
+const CV_BLOCK: usize = 8 + 4 + 3 * HORIZON * 3 * 8 + 3 * 8;
+
+/// Reads and checks the CV block (format in the module docs).
+fn read_cv(r: &mut Reader<'_>) -> Result<CvNoise, String> {
+    let f64_at = |r: &mut Reader<'_>| -> Result<f64, String> {
+        let s = r.take(8)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(s);
+        Ok(f64::from_le_bytes(a))
+    };
+    let threshold = f64_at(r)?;
+    if !(threshold.is_finite() && (0.0..=10.0).contains(&threshold)) {
+        return Err(format!("CV speed threshold {threshold} outside 0..=10 m/s"));
+    }
+    let steps = r.u32()?;
+    if steps as usize != HORIZON {
+        return Err(format!("CV block of {steps} steps (expected {HORIZON})"));
+    }
+    let mut sets: [Vec<Cov>; 3] = Default::default();
+    for (set, name) in sets.iter_mut().zip(["moving", "slow", "fresh"]) {
+        for h in 0..HORIZON {
+            let c = [f64_at(r)?, f64_at(r)?, f64_at(r)?];
+            let psd = c.iter().all(|v| v.is_finite() && v.abs() <= 1e6)
+                && c[0] >= 0.0
+                && c[2] >= 0.0
+                && c[1] * c[1] <= c[0] * c[2] * (1.0 + 1e-9) + 1e-300;
+            if !psd {
+                return Err(format!(
+                    "CV {name} covariance at step {} is not a covariance: {c:?}",
+                    h + 1
+                ));
+            }
+            set.push(c);
+        }
+    }
+    let mut counts = [0usize; 3];
+    for c in &mut counts {
+        let s = r.take(8)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(s);
+        *c =
+            usize::try_from(u64::from_le_bytes(a)).map_err(|_| "CV count too large".to_string())?;
+    }
+    let [moving, slow, fresh] = sets;
+    Ok(CvNoise {
+        moving,
+        slow,
+        fresh,
+        speed_threshold: threshold,
+        counts,
+    })
 }
 
 /// A model file that cannot be used: the file and the reason.
@@ -528,6 +658,7 @@ pub struct Learned {
     trees: Vec<(KdTree, Vec<u32>)>,
     weights: [f32; PAST],
     normal: Normal,
+    cv: Option<ConstantVelocity>,
     label: String,
 }
 
@@ -558,11 +689,13 @@ impl Learned {
             }
             trees.push((KdTree::build(&pts, dim)?, members));
         }
+        let cv = model.cv.clone().map(ConstantVelocity::coherent);
         Ok(Self {
             model,
             trees,
             weights,
             normal: Normal::new(),
+            cv,
             label: label.into(),
         })
     }
@@ -582,7 +715,12 @@ impl Learned {
         scratch: &mut Vec<Neighbour>,
     ) -> Vec<[[f64; 2]; HORIZON]> {
         let cfg = &self.model.config;
-        let len = history.len().min(HISTORY);
+        // The longest history length, up to the query's, that some training window has (a
+        // model fitted on short tracks may have none of 8).
+        let mut len = history.len().min(HISTORY);
+        while len >= 2 && self.trees[len - 2].1.is_empty() {
+            len -= 1;
+        }
         let mut out = Vec::with_capacity(samples);
         if len < 2 {
             // No heading: random windows, each turned by a uniform random angle.
@@ -729,16 +867,35 @@ impl Predictor for Learned {
             )));
         }
         let steps = spec.steps.min(HORIZON);
+        // Eq. F4: round(ρ·M) samples from the constant-velocity component.
+        let n_cv = match &self.cv {
+            // In f32, the precision ρ is stored in (0.35 · 30 = 10.5 → 11).
+            Some(_) => ((self.model.config.cv_weight * spec.samples as f32).round() as usize)
+                .min(spec.samples),
+            None => 0,
+        };
         let mut scratch = Vec::with_capacity(self.model.config.k);
-        let world = self.world_samples(query.history, spec.samples, rng, &mut scratch);
-        Ok(world.iter().map(|f| f[..steps].to_vec()).collect())
+        let mut out: Samples = Vec::with_capacity(spec.samples);
+        if spec.samples > n_cv {
+            let world = self.world_samples(query.history, spec.samples - n_cv, rng, &mut scratch);
+            out.extend(world.iter().map(|f| f[..steps].to_vec()));
+        }
+        if let (Some(cv), true) = (&self.cv, n_cv > 0) {
+            let cv_spec = ForecastSpec {
+                samples: n_cv,
+                steps,
+                dt: DT,
+            };
+            out.extend(cv.predict(query, &cv_spec, rng)?);
+        }
+        Ok(out)
     }
 }
 
 /// The hyperparameters in words, for reports.
 pub fn describe_config(c: &Config) -> String {
     format!(
-        "motion retrieval (k = {}, γ = {}, speed weight {} s/m, bandwidth {} × median distance, jitter = {} m/step, speed ratio {}, shape features {}, mirroring {})",
+        "motion retrieval (k = {}, γ = {}, speed weight {} s/m, bandwidth {} × median distance, jitter = {} m/step, speed ratio {}, shape features {}, mirroring {}){}",
         c.k,
         c.gamma,
         c.speed_weight,
@@ -747,6 +904,14 @@ pub fn describe_config(c: &Config) -> String {
         if c.speed_correct { "on" } else { "off" },
         if c.normalize { "on" } else { "off" },
         if c.mirror { "on" } else { "off" },
+        if c.cv_weight > 0.0 {
+            format!(
+                ", mixed with constant velocity (ρ = {}, eq. F4)",
+                c.cv_weight
+            )
+        } else {
+            String::new()
+        },
     )
 }
 

@@ -108,6 +108,9 @@ struct LearnedArgs {
     /// Do not add mirrored training windows.
     #[arg(long)]
     no_mirror: bool,
+    /// Share ρ of the samples drawn from the constant-velocity component (0 = retrieval only).
+    #[arg(long, default_value_t = drcc_host::learned::Config::default().cv_weight)]
+    cv_weight: f32,
 }
 
 impl LearnedArgs {
@@ -121,6 +124,7 @@ impl LearnedArgs {
             speed_correct: !self.no_speed_correct,
             normalize: !self.no_normalize,
             mirror: !self.no_mirror,
+            cv_weight: self.cv_weight,
         };
         c.validate()
             .map_err(|e| format!("learned forecaster: {e}"))?;

@@ -9,7 +9,7 @@ use drcc_host::data::{SceneName, Track};
 use drcc_host::forecast_eval::{self, ForecastEvalOptions};
 use drcc_host::kdtree::KdTree;
 use drcc_host::learned::{Config, HORIZON, Learned, Model};
-use drcc_host::predict::{ForecastSpec, Predictor, Query};
+use drcc_host::predict::{ConstantVelocity, CvNoise, ForecastSpec, Predictor, Query};
 use rand_core::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
@@ -87,6 +87,7 @@ fn straight_walkers(n: usize, speed: f64, seed: u64) -> Vec<Track> {
 fn exact() -> Config {
     Config {
         jitter: 0.0,
+        cv_weight: 0.0,
         ..Config::default()
     }
 }
@@ -111,6 +112,123 @@ fn forecast(f: &Learned, h: &[[f64; 2]], samples: usize, seed: u64) -> Vec<Vec<[
     };
     f.predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(seed))
         .unwrap()
+}
+
+#[test]
+fn the_cv_share_of_the_mixture_is_round_rho_m_and_is_the_cv_forecaster() {
+    // Straight walkers at 1 m/s (retrieval reproduces their line exactly, jitter 0) and
+    // wobbling walkers at 0.3 m/s (they give the CV component a non-zero error spread).
+    let mut rng = Pcg64Mcg::seed_from_u64(5);
+    let wobbly: Vec<Track> = (0..40)
+        .map(|i| Track {
+            id: 1000 + i,
+            first: 0,
+            points: (0..30)
+                .map(|j| {
+                    let side = if (j / 2) % 2 == 0 { 0.08 } else { -0.08 };
+                    [0.12 * j as f64, side + 0.02 * uniform(&mut rng)]
+                })
+                .collect(),
+        })
+        .collect();
+    let sets = vec![
+        ("walk".to_string(), straight_walkers(60, 1.0, 4)),
+        ("wobble".to_string(), wobbly),
+    ];
+    let rho = 0.35;
+    let model = Model::fit(
+        &sets,
+        Config {
+            cv_weight: rho,
+            mirror: false,
+            ..exact()
+        },
+        1,
+        |_| {},
+    )
+    .unwrap();
+    let noise = CvNoise::fit(
+        &sets.iter().map(|(_, t)| t.clone()).collect::<Vec<_>>(),
+        0.4,
+        HORIZON,
+        0.2,
+    );
+    assert_eq!(model.cv.as_ref(), Some(&noise));
+    let f = Learned::new(model.clone(), "t").unwrap();
+    let u = [0.8, 0.6];
+    let p0 = [1.0, 2.0];
+    let h = history(p0, u, 8);
+    for (m, n_cv) in [(20, 7), (30, 11), (3, 1), (1, 0)] {
+        let s = forecast(&f, &h, m, 9);
+        assert_eq!(s.len(), m);
+        let on_line = s
+            .iter()
+            .filter(|x| {
+                x.iter().enumerate().all(|(k, p)| {
+                    let t = 0.4 * (k + 1) as f64;
+                    (p[0] - p0[0] - u[0] * t).abs() < 1e-5 && (p[1] - p0[1] - u[1] * t).abs() < 1e-5
+                })
+            })
+            .count();
+        assert_eq!(on_line, m - n_cv, "M = {m}");
+    }
+    // ρ = 1: exactly the coherent CV forecaster with the same seed.
+    let all_cv = Learned::new(
+        Model {
+            config: Config {
+                cv_weight: 1.0,
+                ..model.config
+            },
+            ..model
+        },
+        "t",
+    )
+    .unwrap();
+    let cv = ConstantVelocity::coherent(noise);
+    let q = Query {
+        id: 1,
+        time: 0.0,
+        grid: 0.0,
+        history: &h,
+    };
+    let spec = ForecastSpec {
+        samples: 12,
+        steps: HORIZON,
+        dt: 0.4,
+    };
+    assert_eq!(
+        all_cv
+            .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(3))
+            .unwrap(),
+        cv.predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(3))
+            .unwrap()
+    );
+}
+
+#[test]
+fn a_model_of_short_tracks_forecasts_a_long_history() {
+    // 14-row tracks give windows with at most 2 observed positions; a query with 8 is compared
+    // on its last 2 and still gets every sample (found by fuzzing).
+    let tracks: Vec<Track> = straight_walkers(5, 1.0, 6)
+        .into_iter()
+        .map(|mut t| {
+            t.points.truncate(14);
+            t
+        })
+        .collect();
+    let model = Model::fit(&[("short".into(), tracks)], exact(), 1, |_| {}).unwrap();
+    assert!(model.hist_len.iter().all(|&h| h <= 2));
+    let f = Learned::new(model, "t").unwrap();
+    let u = [0.0, 1.0];
+    let s = forecast(&f, &history([0.0, 0.0], u, 8), 9, 2);
+    assert_eq!(s.len(), 9);
+    // Straight at 1 m/s along u: the oracle p0 + u·t.
+    for x in &s {
+        for (k, p) in x.iter().enumerate() {
+            let t = 0.4 * (k + 1) as f64;
+            assert!(p[0].abs() < 1e-5 && (p[1] - t).abs() < 1e-5, "{p:?} at {t}");
+        }
+    }
 }
 
 #[test]
@@ -343,8 +461,41 @@ fn model_file_round_trip_and_every_kind_of_damage() {
     }
     // A future version is refused by name.
     let mut b = bytes.clone();
-    b[8] = 2;
-    assert!(msg(&b).contains("version 2"), "{}", msg(&b));
+    b[8] = 3;
+    assert!(msg(&b).contains("version 3"), "{}", msg(&b));
+    // A damaged CV block with a valid checksum: a negative variance is named.
+    let reseal = |mut b: Vec<u8>| {
+        let n = b.len() - 8;
+        let sum = drcc_host::sim::fnv1a(&b[..n]);
+        b[n..].copy_from_slice(&sum.to_le_bytes());
+        b
+    };
+    let cv_block = 8 + 4 + 3 * HORIZON * 3 * 8 + 3 * 8;
+    let mut b = bytes.clone();
+    let first_cov = b.len() - 8 - cv_block + 12;
+    b[first_cov..first_cov + 8].copy_from_slice(&(-1.0f64).to_le_bytes());
+    let e = msg(&reseal(b));
+    assert!(e.contains("not a covariance"), "{e}");
+    // A CV weight without the CV component is refused.
+    let no_cv = Model {
+        cv: None,
+        config: Config {
+            cv_weight: 0.5,
+            ..model.config
+        },
+        ..model.clone()
+    };
+    let e = msg(&no_cv.to_bytes());
+    assert!(e.contains("without the constant-velocity block"), "{e}");
+    let ok = Model {
+        cv: None,
+        config: Config {
+            cv_weight: 0.0,
+            ..model.config
+        },
+        ..model.clone()
+    };
+    assert_eq!(Model::from_bytes(&ok.to_bytes(), "x").unwrap(), ok);
     // Bad hyperparameters are refused before fitting.
     assert!(
         Model::fit(
