@@ -476,25 +476,18 @@ fn model_file_round_trip_and_every_kind_of_damage() {
     b[first_cov..first_cov + 8].copy_from_slice(&(-1.0f64).to_le_bytes());
     let e = msg(&reseal(b));
     assert!(e.contains("not a covariance"), "{e}");
-    // A CV weight without the CV component is refused.
-    let no_cv = Model {
+    // A CV weight without the CV component is refused; without both, the file is valid.
+    let without_cv = |cv_weight| Model {
         cv: None,
         config: Config {
-            cv_weight: 0.5,
+            cv_weight,
             ..model.config
         },
         ..model.clone()
     };
-    let e = msg(&no_cv.to_bytes());
+    let e = msg(&without_cv(0.5).to_bytes());
     assert!(e.contains("without the constant-velocity block"), "{e}");
-    let ok = Model {
-        cv: None,
-        config: Config {
-            cv_weight: 0.0,
-            ..model.config
-        },
-        ..model.clone()
-    };
+    let ok = without_cv(0.0);
     assert_eq!(Model::from_bytes(&ok.to_bytes(), "x").unwrap(), ok);
     // Bad hyperparameters are refused before fitting.
     assert!(
@@ -652,6 +645,8 @@ fn a_model_file_written_from_the_documented_format_reads_back() {
         (4, 0.5, 0.01, 2.0, 1.0)
     );
     assert!(c.mirror && c.speed_correct && c.normalize);
+    // Version 1 had no CV component.
+    assert!(c.cv_weight == 0.0 && m.cv.is_none());
     // Window 1, step 12: (0.4·12·2, 0.05·12·1); its speed 2.0.
     let at = (HORIZON + 11) * 2;
     assert!((m.future[at] - 9.6).abs() < 1e-6 && (m.future[at + 1] - 0.6).abs() < 1e-6);
