@@ -322,12 +322,14 @@ pub fn fit_cv_noise(
     scene: SceneName,
     spec: &ForecastSpec,
 ) -> Result<CvNoise, String> {
-    let sets: Vec<Vec<data::Track>> =
-        crate::forecast_eval::load_tracks(data, &scene.train_sequences(), true)?
-            .into_iter()
-            .map(|(_, t)| t)
-            .collect();
-    Ok(CvNoise::fit(&sets, spec.dt, spec.steps, 0.2))
+    let train = crate::forecast_eval::load_tracks(data, &scene.train_sequences(), true)?;
+    let sets: Vec<&[data::Track]> = train.iter().map(|(_, t)| t.as_slice()).collect();
+    Ok(CvNoise::fit(
+        &sets,
+        spec.dt,
+        spec.steps,
+        crate::predict::CV_SPEED_THRESHOLD,
+    ))
 }
 
 /// Builds the forecaster for a scene.

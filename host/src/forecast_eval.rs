@@ -525,8 +525,13 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
     for &scene in &opts.scenes {
         pb.set_message(format!("{}: fitting", scene.as_str()));
         let train = load_tracks(data, &scene.train_sequences(), true)?;
-        let sets: Vec<Vec<Track>> = train.iter().map(|(_, t)| t.clone()).collect();
-        let cv = ConstantVelocity::coherent(CvNoise::fit(&sets, 0.4, PREDICTED, 0.2));
+        let sets: Vec<&[Track]> = train.iter().map(|(_, t)| t.as_slice()).collect();
+        let cv = ConstantVelocity::coherent(CvNoise::fit(
+            &sets,
+            0.4,
+            PREDICTED,
+            crate::predict::CV_SPEED_THRESHOLD,
+        ));
         let model = Model::fit(&train, opts.config, opts.seed, |_| {})?;
         let train_windows = model.windows();
         let learned = Learned::new(model, "learned")?;

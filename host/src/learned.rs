@@ -100,7 +100,8 @@ use rand_pcg::Pcg64Mcg;
 use crate::data::Track;
 use crate::kdtree::{KdTree, Neighbour};
 use crate::predict::{
-    ConstantVelocity, Cov, CvNoise, ForecastSpec, PredictError, Predictor, Query, Samples,
+    CV_SPEED_THRESHOLD, ConstantVelocity, Cov, CvNoise, ForecastSpec, PredictError, Predictor,
+    Query, Samples,
 };
 use crate::sim::fnv1a;
 
@@ -119,9 +120,6 @@ pub const MAX_K: usize = 4096;
 
 const MAGIC: &[u8; 8] = b"DRCCFCM1";
 const VERSION: u32 = 2;
-/// Speed (m/s) separating the CV component's `slow` and `moving` regimes (as `drcc eval`'s
-/// `cv` forecaster).
-pub const CV_SPEED_THRESHOLD: f64 = 0.2;
 const PAST: usize = HISTORY - 1;
 
 /// Hyperparameters of the forecaster.
@@ -306,7 +304,7 @@ impl Model {
             ));
         }
         m.shuffle(seed);
-        let sets: Vec<Vec<Track>> = track_sets.iter().map(|(_, t)| t.clone()).collect();
+        let sets: Vec<&[Track]> = track_sets.iter().map(|(_, t)| t.as_slice()).collect();
         m.cv = Some(CvNoise::fit(&sets, DT, HORIZON, CV_SPEED_THRESHOLD));
         Ok(m)
     }

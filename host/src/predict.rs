@@ -100,6 +100,10 @@ pub trait Predictor: Send + Sync {
 /// Symmetric 2×2 in `f64`: `[xx, xy, yy]`.
 pub type Cov = [f64; 3];
 
+/// Speed (m/s) separating the `slow` and `moving` regimes of the `cv` forecaster's
+/// [`CvNoise`] (every fit in the project uses it).
+pub const CV_SPEED_THRESHOLD: f64 = 0.2;
+
 /// Per-step error covariances of the constant-velocity forecast, fitted on training tracks.
 ///
 /// Three regimes: `moving` (speed ≥ `speed_threshold`; covariance in the heading frame
@@ -145,11 +149,11 @@ impl CvNoise {
     /// For every track point `i ≥ 1` with velocity `v = (p_i − p_{i−1})/dt`, and every `h ≤ steps`
     /// with `p_{i+h}` recorded: `e_h = p_{i+h} − (p_i + v·h·dt)`. Point `i = 0` of each track
     /// (no velocity yet) feeds `fresh` with `e_h = p_h − p_0`.
-    pub fn fit(track_sets: &[Vec<Track>], dt: f64, steps: usize, speed_threshold: f64) -> Self {
+    pub fn fit(track_sets: &[&[Track]], dt: f64, steps: usize, speed_threshold: f64) -> Self {
         let mut moving = vec![[0.0; 4]; steps];
         let mut slow = vec![[0.0; 4]; steps];
         let mut fresh = vec![[0.0; 4]; steps];
-        for tracks in track_sets {
+        for &tracks in track_sets {
             for tr in tracks {
                 let p = &tr.points;
                 for i in 0..p.len() {

@@ -148,7 +148,7 @@ fn the_cv_share_of_the_mixture_is_round_rho_m_and_is_the_cv_forecaster() {
     )
     .unwrap();
     let noise = CvNoise::fit(
-        &sets.iter().map(|(_, t)| t.clone()).collect::<Vec<_>>(),
+        &sets.iter().map(|(_, t)| t.as_slice()).collect::<Vec<_>>(),
         0.4,
         HORIZON,
         0.2,

@@ -25,7 +25,7 @@ fn cv_calibration_by_hand() {
         first: 0,
         points: vec![[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.4, 0.0]],
     };
-    let n = CvNoise::fit(&[vec![a, b]], 0.4, 3, 0.2);
+    let n = CvNoise::fit(&[&[a, b]], 0.4, 3, 0.2);
     // Moving: points i = 1..=3 of A, zero error.
     assert!(
         n.moving.iter().flatten().all(|v| v.abs() < 1e-20),
