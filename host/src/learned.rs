@@ -556,13 +556,7 @@ const CV_BLOCK: usize = 8 + 4 + 3 * HORIZON * 3 * 8 + 3 * 8;
 
 /// Reads and checks the CV block (format in the module docs).
 fn read_cv(r: &mut Reader<'_>) -> Result<CvNoise, String> {
-    let f64_at = |r: &mut Reader<'_>| -> Result<f64, String> {
-        let s = r.take(8)?;
-        let mut a = [0u8; 8];
-        a.copy_from_slice(s);
-        Ok(f64::from_le_bytes(a))
-    };
-    let threshold = f64_at(r)?;
+    let threshold = r.f64()?;
     if !(threshold.is_finite() && (0.0..=10.0).contains(&threshold)) {
         return Err(format!("CV speed threshold {threshold} outside 0..=10 m/s"));
     }
@@ -573,7 +567,7 @@ fn read_cv(r: &mut Reader<'_>) -> Result<CvNoise, String> {
     let mut sets: [Vec<Cov>; 3] = Default::default();
     for (set, name) in sets.iter_mut().zip(["moving", "slow", "fresh"]) {
         for h in 0..HORIZON {
-            let c = [f64_at(r)?, f64_at(r)?, f64_at(r)?];
+            let c = [r.f64()?, r.f64()?, r.f64()?];
             let psd = c.iter().all(|v| v.is_finite() && v.abs() <= 1e6)
                 && c[0] >= 0.0
                 && c[2] >= 0.0
@@ -589,11 +583,7 @@ fn read_cv(r: &mut Reader<'_>) -> Result<CvNoise, String> {
     }
     let mut counts = [0usize; 3];
     for c in &mut counts {
-        let s = r.take(8)?;
-        let mut a = [0u8; 8];
-        a.copy_from_slice(s);
-        *c =
-            usize::try_from(u64::from_le_bytes(a)).map_err(|_| "CV count too large".to_string())?;
+        *c = usize::try_from(r.u64()?).map_err(|_| "CV count too large".to_string())?;
     }
     let [moving, slow, fresh] = sets;
     Ok(CvNoise {
@@ -645,6 +635,15 @@ impl<'a> Reader<'a> {
     }
     fn f32(&mut self) -> Result<f32, String> {
         Ok(f32::from_bits(self.u32()?))
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        let s = self.take(8)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(s);
+        Ok(u64::from_le_bytes(a))
+    }
+    fn f64(&mut self) -> Result<f64, String> {
+        Ok(f64::from_bits(self.u64()?))
     }
 }
 
@@ -865,20 +864,18 @@ impl Predictor for Learned {
             )));
         }
         let steps = spec.steps.min(HORIZON);
-        // Eq. F4: round(ρ·M) samples from the constant-velocity component.
-        let n_cv = match &self.cv {
-            // In f32, the precision ρ is stored in (0.35 · 30 = 10.5 → 11).
-            Some(_) => ((self.model.config.cv_weight * spec.samples as f32).round() as usize)
-                .min(spec.samples),
-            None => 0,
-        };
+        // Eq. F4: round(ρ·M) samples from the constant-velocity component, in f32, the
+        // precision ρ is stored in (0.35 · 30 = 10.5 → 11).
+        let n_cv = self.cv.as_ref().map_or(0, |_| {
+            ((self.model.config.cv_weight * spec.samples as f32).round() as usize).min(spec.samples)
+        });
         let mut scratch = Vec::with_capacity(self.model.config.k);
         let mut out: Samples = Vec::with_capacity(spec.samples);
         if spec.samples > n_cv {
             let world = self.world_samples(query.history, spec.samples - n_cv, rng, &mut scratch);
             out.extend(world.iter().map(|f| f[..steps].to_vec()));
         }
-        if let (Some(cv), true) = (&self.cv, n_cv > 0) {
+        if let Some(cv) = self.cv.as_ref().filter(|_| n_cv > 0) {
             let cv_spec = ForecastSpec {
                 samples: n_cv,
                 steps,
