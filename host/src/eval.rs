@@ -760,6 +760,19 @@ fn opt(v: Option<f64>, digits: usize) -> String {
         .unwrap_or_else(|| "n/a".into())
 }
 
+/// A paper row's five published figures (collision, min distance, success %, positional cost,
+/// computation ms) at the reports' precisions, joined by `sep`.
+fn paper_cells(p: &crate::paper::PaperRow, sep: &str) -> String {
+    [
+        opt(p.collision, 4),
+        opt(p.min_distance, 4),
+        opt(p.success_pct, 1),
+        opt(p.positional_cost, 2),
+        opt(p.comp_ms, 2),
+    ]
+    .join(sep)
+}
+
 /// The Markdown report: the paper's layout (rows: method/ε; per scene: Collision, Min dist,
 /// Success %, Positional cost, Comp time ms — mean ± std), the paper's published rows next to
 /// ours, then a diagnostics table.
@@ -827,14 +840,7 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
             ));
             for sc in &scenes {
                 match crate::paper::lookup(sc, *e) {
-                    Some(p) => out.push_str(&format!(
-                        " {} | {} | {} | {} | {} |",
-                        opt(p.collision, 4),
-                        opt(p.min_distance, 4),
-                        opt(p.success_pct, 1),
-                        opt(p.positional_cost, 2),
-                        opt(p.comp_ms, 2)
-                    )),
+                    Some(p) => out.push_str(&format!(" {} |", paper_cells(p, " | "))),
                     None => out.push_str(" n/a | n/a | n/a | n/a | n/a |"),
                 }
             }
@@ -899,16 +905,7 @@ pub fn comparison_markdown(summaries: &[Summary], header: &str) -> String {
         ));
         for s in summaries.iter().filter(|s| &s.scene == sc) {
             let paper = paper_row(&s.method, sc, s.epsilon)
-                .map(|p| {
-                    format!(
-                        "{} / {} / {} / {} / {}",
-                        opt(p.collision, 4),
-                        opt(p.min_distance, 4),
-                        opt(p.success_pct, 1),
-                        opt(p.positional_cost, 2),
-                        opt(p.comp_ms, 2)
-                    )
-                })
+                .map(|p| paper_cells(p, " / "))
                 .unwrap_or_else(|| "n/a".into());
             out.push_str(&format!(
                 "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {} |\n",
