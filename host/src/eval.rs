@@ -184,6 +184,8 @@ pub struct EvalOptions {
     pub start_index: Option<i64>,
     /// Factor on the CV forecaster's calibrated standard deviations (1 = as fitted).
     pub cv_scale: f64,
+    /// The factor for first sightings (the `fresh` regime); `cv_scale` unless set apart.
+    pub cv_scale_fresh: f64,
     /// CPU or GPU candidate evaluation.
     pub backend: sim::Backend,
     /// The controller: DRCC-MPC (with `model`, `allocation`, each ε) or a baseline, which is run
@@ -207,6 +209,7 @@ impl Default for EvalOptions {
             progress: true,
             start_index: None,
             cv_scale: 1.0,
+            cv_scale_fresh: 1.0,
             backend: sim::Backend::Cpu,
             method: Method::Drcc,
         }
@@ -230,8 +233,15 @@ impl EvalOptions {
         if self.interpolation == Interpolation::ZeroOrderHold {
             m.push_str("/zoh");
         }
-        if self.method.uses_forecasts() && (self.cv_scale - 1.0).abs() > 1e-12 {
-            m.push_str(&format!("/cv-scale×{}", self.cv_scale));
+        if self.method.uses_forecasts() {
+            if (self.cv_scale_fresh - self.cv_scale).abs() > 1e-12 {
+                m.push_str(&format!(
+                    "/cv-scale×{},first×{}",
+                    self.cv_scale, self.cv_scale_fresh
+                ));
+            } else if (self.cv_scale - 1.0).abs() > 1e-12 {
+                m.push_str(&format!("/cv-scale×{}", self.cv_scale));
+            }
         }
         if (self.eth_time_scale - 1.0).abs() > 1e-12 {
             m.push_str(&format!("/eth-clock×{:.3}", self.eth_time_scale));
@@ -459,6 +469,10 @@ pub struct RunRecord {
     /// Every (check, pedestrian) pair closer than `r_c`.
     #[serde(default)]
     pub collision_events: Vec<sim::CollisionEvent>,
+    /// The forecasts given to the controller against the recorded futures (empty for methods
+    /// that do not forecast, and in files written before it existed).
+    #[serde(default)]
+    pub forecast_check: sim::ForecastCheck,
 }
 
 /// The file written by `eval` (and read by `merge`).
@@ -526,7 +540,8 @@ pub fn evaluate_set(
         let sc = load_scene(data, s, opts.start_index, clock, opts.interpolation)?;
         let pr: Box<dyn Predictor> = match opts.predictor {
             PredictorChoice::Cv => Box::new(ConstantVelocity::new(
-                fit_cv_noise(data, sc.name, &spec)?.scaled(opts.cv_scale),
+                fit_cv_noise(data, sc.name, &spec)?
+                    .scaled_apart(opts.cv_scale, opts.cv_scale_fresh),
             )),
             _ => build_predictor(data, &opts.predictor, &sc, &spec)?,
         };
@@ -625,6 +640,7 @@ fn run_one(
         max_visible: 0,
         held_forecasts: 0,
         collision_events: Vec::new(),
+        forecast_check: sim::ForecastCheck::default(),
     };
     if rec.excluded {
         return rec;
@@ -649,6 +665,7 @@ fn run_one(
             rec.max_visible = out.max_visible;
             rec.held_forecasts = out.held_forecasts;
             rec.collision_events = out.collision_events;
+            rec.forecast_check = out.forecast_check;
         }
         Err(e) => rec.error = Some(e),
     }
@@ -686,6 +703,8 @@ pub struct Summary {
     pub capped_runs: usize,
     /// Runs with a collision, with their indices.
     pub colliding_runs: Vec<usize>,
+    /// The forecasts of every run pooled ([`sim::ForecastCheck`]).
+    pub forecast_check: sim::ForecastCheck,
 }
 
 /// Groups records by (method, scene, ε), in first-seen order of methods, then scene, then ε.
@@ -742,6 +761,10 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
                     .filter(|r| r.metrics.as_ref().is_some_and(|m| !m.success))
                     .map(|r| r.run)
                     .collect(),
+                forecast_check: ok.iter().fold(sim::ForecastCheck::default(), |mut a, r| {
+                    a.merge(&r.forecast_check);
+                    a
+                }),
             }
         })
         .collect()
@@ -866,6 +889,66 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
             s.comp.max,
             s.capped_runs
         ));
+    }
+    out.push_str(&forecast_markdown(summaries));
+    out
+}
+
+/// Forecast steps (of 0.4 s) the forecast table reports: 2 s and 4 s.
+pub const CHECK_STEPS: [usize; 2] = [5, 10];
+
+/// The "Forecasts given to the controller" section ([`sim::ForecastCheck`]); empty when no row
+/// forecast.
+pub fn forecast_markdown(summaries: &[Summary]) -> String {
+    let rows: Vec<&Summary> = summaries
+        .iter()
+        .filter(|s| {
+            s.forecast_check.tracked.at(1).is_some() || s.forecast_check.first_seen.at(1).is_some()
+        })
+        .collect();
+    if rows.is_empty() {
+        return String::new();
+    }
+    let dt = ForecastSpec::default().dt;
+    let mut out = String::from(
+        "\n### Forecasts given to the controller\n\nEvery forecast made in the runs against the recorded future (the replay does not react to the robot), split into pedestrians observed at least twice and first sightings (one position, no velocity): error of the sample mean (RMSE), spread √(mean tr Σ̂), and how often the truth fell inside the 1-σ / 2-σ ellipse of the sample covariance (a Gaussian forecast with the right moments covers 39.3 % / 86.5 % of the time with its true covariance and 36.9 % / 82.7 % with the covariance of 30 samples). Spread below RMSE and coverage below those figures mean an overconfident forecast.\n\n| Method | Scene | ε | history |",
+    );
+    for h in CHECK_STEPS {
+        let t = h as f64 * dt;
+        out.push_str(&format!(
+            " forecasts {t} s | RMSE {t} s (m) | spread {t} s (m) | 1σ / 2σ {t} s |"
+        ));
+    }
+    out.push_str("\n|---|---|---|---|");
+    for _ in CHECK_STEPS {
+        out.push_str("---:|---:|---:|---:|");
+    }
+    out.push('\n');
+    for s in rows {
+        let c = &s.forecast_check;
+        for (label, sums) in [
+            ("≥ 2 positions", &c.tracked),
+            ("first sighting", &c.first_seen),
+        ] {
+            out.push_str(&format!(
+                "| {} | {} | {} | {label} |",
+                s.method,
+                s.scene,
+                eps_label(s.epsilon)
+            ));
+            for h in CHECK_STEPS {
+                match sums.at(h) {
+                    Some((rmse, spread, c1, c2)) => out.push_str(&format!(
+                        " {} | {rmse:.3} | {spread:.3} | {:.1} % / {:.1} % |",
+                        sums.n[h - 1],
+                        100.0 * c1,
+                        100.0 * c2
+                    )),
+                    None => out.push_str(" 0 | n/a | n/a | n/a |"),
+                }
+            }
+            out.push('\n');
+        }
     }
     out
 }

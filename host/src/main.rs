@@ -204,9 +204,10 @@ struct Common {
     /// Forecast samples M.
     #[arg(long, default_value_t = 30)]
     samples: usize,
-    /// Multiply the CV forecaster's calibrated standard deviations by this factor.
-    #[arg(long, default_value_t = 1.0)]
-    cv_scale: f64,
+    /// Multiply the CV forecaster's calibrated standard deviations by this factor: `S`, or
+    /// `S,F` for factor F on first sightings (one observed position) and S on the rest.
+    #[arg(long, default_value = "1")]
+    cv_scale: String,
     /// Output folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -343,8 +344,24 @@ fn data_dir(c: &Common) -> Result<DataDir, String> {
     locate(c.data.as_deref())
 }
 
+/// `--cv-scale`: `S` or `S,F` (tracked, first sightings), each positive and finite.
+fn parse_cv_scale(s: &str) -> Result<(f64, f64), String> {
+    let parse = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| *v > 0.0 && v.is_finite())
+            .ok_or_else(|| format!("--cv-scale {s:?}: expected S or S,F with positive factors"))
+    };
+    match s.split_once(',') {
+        Some((a, b)) => Ok((parse(a)?, parse(b)?)),
+        None => parse(s).map(|v| (v, v)),
+    }
+}
+
 fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, String> {
     let c = &a.common;
+    let cv_scale = parse_cv_scale(&c.cv_scale)?;
     Ok(EvalOptions {
         runs: match &a.runs {
             Some(r) => eval::parse_runs(r)?,
@@ -367,11 +384,8 @@ fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, Stri
         shard: a.shard.as_deref().map(eval::parse_shard).transpose()?,
         progress: !a.quiet,
         start_index: a.start_index,
-        cv_scale: if c.cv_scale > 0.0 && c.cv_scale.is_finite() {
-            c.cv_scale
-        } else {
-            return Err("--cv-scale must be positive".into());
-        },
+        cv_scale: cv_scale.0,
+        cv_scale_fresh: cv_scale.1,
         backend: sim::Backend::parse(&c.backend)?,
         method: eval::Method::parse(&c.method)?,
     })

@@ -209,15 +209,21 @@ impl CvNoise {
 impl CvNoise {
     /// The same model with every standard deviation multiplied by `s` (covariances by `s²`).
     pub fn scaled(&self, s: f64) -> Self {
-        let f = |v: &Vec<Cov>| {
+        self.scaled_apart(s, s)
+    }
+
+    /// The same model with the standard deviations of the `moving` and `slow` regimes multiplied
+    /// by `tracked` and those of `fresh` (first sightings) by `fresh`.
+    pub fn scaled_apart(&self, tracked: f64, fresh: f64) -> Self {
+        let f = |v: &Vec<Cov>, s: f64| {
             v.iter()
                 .map(|c| [c[0] * s * s, c[1] * s * s, c[2] * s * s])
                 .collect()
         };
         Self {
-            moving: f(&self.moving),
-            slow: f(&self.slow),
-            fresh: f(&self.fresh),
+            moving: f(&self.moving, tracked),
+            slow: f(&self.slow, tracked),
+            fresh: f(&self.fresh, fresh),
             ..self.clone()
         }
     }

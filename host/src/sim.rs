@@ -253,6 +253,129 @@ pub struct CollisionEvent {
     pub after_infeasible: bool,
 }
 
+/// How the forecasts given to the controller during a run compare with what the pedestrians then
+/// did. The replayed crowd does not react to the robot, so its recorded future is the truth.
+/// The sums are per forecast step `h` (index `h − 1`). They pool every forecast made in the run,
+/// over the pedestrians still recorded at `t_forecast + h·Δt_pred`. Runs and scenes add up
+/// ([`ForecastCheck::merge`]).
+///
+/// With `μ̂, Σ̂` the sample mean and unbiased covariance
+/// ([`crate::forecast_eval::sample_mean_cov`]) and `x` the recorded position:
+///
+/// ```text
+/// RMSE_h   = √( Σ |x − μ̂|² / n_h )           error of the mean the constraint is built on
+/// spread_h = √( Σ tr Σ̂ / n_h )               the spread it sees
+/// cover_h(c) = #{ (x − μ̂)ᵀ Σ̂⁻¹ (x − μ̂) ≤ c² } / n_h     c-σ ellipse coverage
+/// ```
+///
+/// A Gaussian forecast of `M` samples with the right moments has `spread = RMSE·√(M/(M+1))`.
+/// It covers `1 − e^{−c²/2}` with its true covariance (39.3 % at 1 σ, 86.5 % at 2 σ), and with
+/// the sample covariance (Hotelling's T², `M/(M+1)·d² ~ 2(M−1)/(M−2)·F(2, M−2)`)
+/// `1 − (1 + c²·M/((M+1)(M−1)))^{−(M−2)/2}`: 36.9 % and 82.7 % for `M = 30`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ForecastCheck {
+    /// Forecasts of pedestrians observed at least twice (a velocity is known).
+    pub tracked: StepSums,
+    /// Forecasts of pedestrians seen for the first time (one position, no velocity).
+    pub first_seen: StepSums,
+}
+
+impl ForecastCheck {
+    /// Adds one forecast made from `history_len` observed positions ([`StepSums::add`]).
+    pub fn add(
+        &mut self,
+        history_len: usize,
+        samples: &Samples,
+        truth: impl Fn(usize) -> Option<[f64; 2]>,
+    ) {
+        if history_len >= 2 {
+            self.tracked.add(samples, truth);
+        } else {
+            self.first_seen.add(samples, truth);
+        }
+    }
+
+    /// Adds another run's (or scene's) sums.
+    pub fn merge(&mut self, other: &Self) {
+        self.tracked.merge(&other.tracked);
+        self.first_seen.merge(&other.first_seen);
+    }
+}
+
+/// The sums of [`ForecastCheck`] for one group of forecasts, per forecast step.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepSums {
+    /// Forecasts compared at each step.
+    pub n: Vec<u64>,
+    /// `Σ |x − μ̂|²` (m²).
+    pub err2: Vec<f64>,
+    /// `Σ tr Σ̂` (m²).
+    pub spread2: Vec<f64>,
+    /// Forecasts with the truth inside the 1-σ ellipse.
+    pub inside1: Vec<u64>,
+    /// Forecasts with the truth inside the 2-σ ellipse.
+    pub inside2: Vec<u64>,
+}
+
+impl StepSums {
+    fn grow(&mut self, steps: usize) {
+        if self.n.len() < steps {
+            self.n.resize(steps, 0);
+            self.err2.resize(steps, 0.0);
+            self.spread2.resize(steps, 0.0);
+            self.inside1.resize(steps, 0);
+            self.inside2.resize(steps, 0);
+        }
+    }
+
+    /// Adds one forecast (`samples[m][h]`, every sample of the same length) against `truth(h)`,
+    /// the recorded position at step `h + 1` (`None` once the pedestrian has left).
+    pub fn add(&mut self, samples: &Samples, truth: impl Fn(usize) -> Option<[f64; 2]>) {
+        let steps = samples.first().map_or(0, Vec::len);
+        if samples.len() < 2 {
+            return;
+        }
+        self.grow(steps);
+        let mut pts = Vec::with_capacity(samples.len());
+        for h in 0..steps {
+            let Some(x) = truth(h) else { break };
+            pts.clear();
+            pts.extend(samples.iter().map(|s| s[h]));
+            let (mu, cov) = crate::forecast_eval::sample_mean_cov(&pts);
+            let d2 = crate::forecast_eval::mahalanobis2_of(mu, cov, x);
+            self.n[h] += 1;
+            self.err2[h] += (x[0] - mu[0]).powi(2) + (x[1] - mu[1]).powi(2);
+            self.spread2[h] += cov[0] + cov[2];
+            self.inside1[h] += u64::from(d2 <= 1.0);
+            self.inside2[h] += u64::from(d2 <= 4.0);
+        }
+    }
+
+    /// Adds another group's sums.
+    pub fn merge(&mut self, other: &Self) {
+        self.grow(other.n.len());
+        for h in 0..other.n.len() {
+            self.n[h] += other.n[h];
+            self.err2[h] += other.err2[h];
+            self.spread2[h] += other.spread2[h];
+            self.inside1[h] += other.inside1[h];
+            self.inside2[h] += other.inside2[h];
+        }
+    }
+
+    /// `(RMSE, spread, 1-σ coverage, 2-σ coverage)` at step `h` (1-based), `None` without data.
+    pub fn at(&self, h: usize) -> Option<(f64, f64, f64, f64)> {
+        let i = h.checked_sub(1)?;
+        let n = *self.n.get(i).filter(|&&n| n > 0)? as f64;
+        Some((
+            (self.err2[i] / n).sqrt(),
+            (self.spread2[i] / n).sqrt(),
+            self.inside1[i] as f64 / n,
+            self.inside2[i] as f64 / n,
+        ))
+    }
+}
+
 /// The outcome of one closed-loop run.
 #[derive(Clone, Debug)]
 pub struct RunOutcome {
@@ -270,6 +393,8 @@ pub struct RunOutcome {
     pub held_forecasts: u32,
     /// Every (check, pedestrian) pair closer than `r_c`.
     pub collision_events: Vec<CollisionEvent>,
+    /// The forecasts given to the controller against the recorded futures.
+    pub forecast_check: ForecastCheck,
     /// The trace, when asked for.
     pub trace: Option<Trace>,
 }
@@ -301,6 +426,8 @@ struct Forecast {
     position: [f64; 2],
     /// The raw samples the moments came from (for the baselines).
     samples: Samples,
+    /// Observed positions the forecast was made from.
+    history_len: usize,
 }
 
 fn v2(p: [f64; 2]) -> Vec2 {
@@ -348,6 +475,7 @@ fn forecast(
         made_at: t,
         position: now,
         samples,
+        history_len: history.len(),
     })
 }
 
@@ -420,6 +548,8 @@ pub fn run_method(
     let mut events = Vec::new();
     let mut last_infeasible = false;
     let mut measured_at = 0.0;
+    let mut check = ForecastCheck::default();
+    let mut made: Vec<u32> = Vec::new();
 
     for k in 0..=steps {
         let t = k as f64 * dt;
@@ -453,6 +583,7 @@ pub fn run_method(
                 let seed = combine(combine(setup.seed, k as u64), u64::from(*id));
                 let f = forecast(crowd, predictor, &setup.spec, *id, *p, t, seed)?;
                 forecasts.insert(*id, f);
+                made.push(*id);
             }
         }
         // Nearest first; keep at most CAPACITY.
@@ -601,6 +732,13 @@ pub fn run_method(
             }
         };
         comp_ms.extend(step.comp_ms);
+        // Outside the timed update: score the forecasts made at this step.
+        for id in made.drain(..) {
+            if let Some(f) = forecasts.get(&id) {
+                let at = |h: usize| crowd.position(id, f.made_at + (h + 1) as f64 * setup.spec.dt);
+                check.add(f.history_len, &f.samples, at);
+            }
+        }
         last_infeasible = step.infeasible;
         if last_infeasible {
             infeasible += 1;
@@ -631,6 +769,7 @@ pub fn run_method(
         max_visible,
         held_forecasts: held,
         collision_events: events,
+        forecast_check: check,
         trace,
     })
 }

@@ -70,6 +70,22 @@ fn noise() -> CvNoise {
 }
 
 #[test]
+fn cv_noise_scales_tracked_and_first_sightings_apart() {
+    // σ × 2 on moving and slow is Σ × 4; σ × 3 on fresh is Σ × 9; counts and threshold kept.
+    let n = noise();
+    let s = n.scaled_apart(2.0, 3.0);
+    for h in 0..10 {
+        for k in 0..3 {
+            assert_eq!(s.moving[h][k], 4.0 * n.moving[h][k]);
+            assert_eq!(s.slow[h][k], 4.0 * n.slow[h][k]);
+            assert!((s.fresh[h][k] - 9.0 * n.fresh[h][k]).abs() <= 1e-14 * n.fresh[h][k].abs());
+        }
+    }
+    assert_eq!((s.counts, s.speed_threshold), (n.counts, n.speed_threshold));
+    assert_eq!(n.scaled(1.5), n.scaled_apart(1.5, 1.5));
+}
+
+#[test]
 fn cv_samples_have_the_model_moments() {
     let cv = ConstantVelocity::new(noise());
     let spec = ForecastSpec {

@@ -1,0 +1,241 @@
+//! The closed loop's forecast check (`sim::ForecastCheck`): exact sums on a hand-worked case,
+//! Hotelling's closed form for Gaussian forecasts, and zero error for the recorded future.
+
+mod common;
+
+use drcc_host::data::SceneName;
+use drcc_host::eval::{self, PredictorChoice};
+use drcc_host::predict::{ForecastSpec, Samples};
+use drcc_host::replay::{Clock, Interpolation};
+use drcc_host::sim::{self, ForecastCheck, RunSetup};
+use rand_core::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+#[test]
+fn hand_worked_sums() {
+    // Four samples at step 1: mean (0, 0), unbiased covariance diag(2/3, 2/3), tr = 4/3.
+    // Truth (1, 1): |e|² = 2, Mahalanobis² = 2 / (2/3) = 3 (inside 2 σ, not 1 σ).
+    // Step 2: the pedestrian has left.
+    let samples: Samples = [[-1.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]
+        .iter()
+        .map(|&p| vec![p, [9.0, 9.0]])
+        .collect();
+    let mut c = ForecastCheck::default();
+    c.add(5, &samples, |h| (h == 0).then_some([1.0, 1.0]));
+    assert_eq!(c.tracked.n, vec![1, 0]);
+    assert!(c.first_seen.n.is_empty());
+    let (rmse, spread, c1, c2) = c.tracked.at(1).unwrap();
+    assert!((rmse - 2f64.sqrt()).abs() < 1e-12, "{rmse}");
+    assert!((spread - (4.0f64 / 3.0).sqrt()).abs() < 1e-12, "{spread}");
+    assert_eq!((c1, c2), (0.0, 1.0));
+    assert!(c.tracked.at(2).is_none());
+    assert!(c.tracked.at(0).is_none());
+    // A first sighting goes to its own group; merging adds counts and keeps the ratios.
+    c.add(1, &samples, |h| (h == 0).then_some([0.1, 0.0]));
+    assert_eq!(c.first_seen.n, vec![1, 0]);
+    let (_, _, c1, _) = c.first_seen.at(1).unwrap();
+    assert_eq!(c1, 1.0);
+    let mut two = c.clone();
+    two.merge(&c);
+    assert_eq!(two.tracked.n, vec![2, 0]);
+    assert_eq!(two.tracked.at(1), c.tracked.at(1));
+    // Fewer than two samples have no covariance and are not counted.
+    c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
+    assert_eq!(c.tracked.n, vec![1, 0]);
+}
+
+fn normal_pair(rng: &mut Pcg64Mcg) -> [f64; 2] {
+    // Box–Muller, f64, independent of the crate's ziggurat.
+    let u1 = ((rng.next_u64() >> 11) as f64 + 0.5) / 9_007_199_254_740_992.0;
+    let u2 = ((rng.next_u64() >> 11) as f64 + 0.5) / 9_007_199_254_740_992.0;
+    let r = (-2.0 * u1.ln()).sqrt();
+    let a = std::f64::consts::TAU * u2;
+    [r * a.cos(), r * a.sin()]
+}
+
+/// `P(F(2, n) ≤ f) = 1 − (1 + 2f/n)^(−n/2)`.
+fn f2_cdf(f: f64, n: f64) -> f64 {
+    1.0 - (1.0 + 2.0 * f / n).powf(-n / 2.0)
+}
+
+#[test]
+fn gaussian_forecasts_match_hotellings_closed_form() {
+    // M samples and the truth drawn from the same N(μ, Σ). Then E|x − μ̂|² = tr Σ (1 + 1/M),
+    // E tr Σ̂ = tr Σ, and (Hotelling) M/(M+1) · d² ~ 2(M−1)/(M−2) · F(2, M−2), so
+    // P(d² ≤ c²) = F_{2,M−2}( c² · M/(M+1) · (M−2)/(2(M−1)) ): 36.85 % at 1 σ and 82.69 % at
+    // 2 σ for M = 30 (not the 39.3 % / 86.5 % of known moments).
+    let m = 30usize;
+    let trials = 20_000;
+    // Σ = L Lᵀ with L = [[1.4, 0], [0.5, 0.6]]: Σ = [[1.96, 0.7], [0.7, 0.61]], tr 2.57. Step 2
+    // doubles L (tr 10.28).
+    let l = [1.4, 0.5, 0.6];
+    let mu = [3.0, -2.0];
+    let draw = |rng: &mut Pcg64Mcg, s: f64| {
+        let z = normal_pair(rng);
+        [
+            mu[0] + s * l[0] * z[0],
+            mu[1] + s * (l[1] * z[0] + l[2] * z[1]),
+        ]
+    };
+    let mut rng = Pcg64Mcg::seed_from_u64(7);
+    let mut c = ForecastCheck::default();
+    for _ in 0..trials {
+        let samples: Samples = (0..m)
+            .map(|_| vec![draw(&mut rng, 1.0), draw(&mut rng, 2.0)])
+            .collect();
+        let truth = [draw(&mut rng, 1.0), draw(&mut rng, 2.0)];
+        c.add(8, &samples, |h| Some(truth[h]));
+    }
+    let mf = m as f64;
+    let cover = |k: f64| {
+        f2_cdf(
+            k * k * mf / (mf + 1.0) * (mf - 2.0) / (2.0 * (mf - 1.0)),
+            mf - 2.0,
+        )
+    };
+    let (e1, e2) = (cover(1.0), cover(2.0));
+    assert!(
+        (e1 - 0.3685).abs() < 1e-3 && (e2 - 0.8269).abs() < 1e-3,
+        "{e1} {e2}"
+    );
+    for (h, tr) in [(1, 2.57), (2, 4.0 * 2.57)] {
+        let (rmse, spread, c1, c2) = c.tracked.at(h).unwrap();
+        // Relative tolerances: ≈ 5 standard errors of the Monte Carlo means.
+        let want_rmse2 = tr * (1.0 + 1.0 / mf);
+        assert!(
+            (rmse * rmse / want_rmse2 - 1.0).abs() < 0.04,
+            "step {h}: RMSE² {} vs {want_rmse2}",
+            rmse * rmse
+        );
+        assert!(
+            (spread * spread / tr - 1.0).abs() < 0.01,
+            "step {h}: spread² {} vs {tr}",
+            spread * spread
+        );
+        // Binomial standard error ≤ 0.0035; tolerance 0.015.
+        assert!(
+            (c1 - e1).abs() < 0.015,
+            "step {h}: 1-σ coverage {c1} vs {e1}"
+        );
+        assert!(
+            (c2 - e2).abs() < 0.015,
+            "step {h}: 2-σ coverage {c2} vs {e2}"
+        );
+    }
+    // A forecast twice too narrow is caught: scale every sample's deviation by 1/2.
+    let mut narrow = ForecastCheck::default();
+    let mut rng = Pcg64Mcg::seed_from_u64(8);
+    for _ in 0..2_000 {
+        let samples: Samples = (0..m)
+            .map(|_| {
+                let p = draw(&mut rng, 1.0);
+                vec![[mu[0] + 0.5 * (p[0] - mu[0]), mu[1] + 0.5 * (p[1] - mu[1])]]
+            })
+            .collect();
+        let truth = draw(&mut rng, 1.0);
+        narrow.add(8, &samples, |_| Some(truth));
+    }
+    let (rmse, spread, _, c2) = narrow.tracked.at(1).unwrap();
+    assert!(spread < 0.6 * rmse, "{spread} vs {rmse}");
+    assert!(c2 < 0.55, "{c2}");
+}
+
+#[test]
+fn the_recorded_future_has_no_error_in_the_closed_loop() {
+    // The oracle forecasts the crowd's own positions at t + h·Δt_pred: the check must find
+    // zero error at every step (its truth is taken at the same times); CV must not.
+    let d = common::data();
+    let sc = eval::load_scene(
+        &d,
+        SceneName::Hotel,
+        None,
+        Clock::default(),
+        Interpolation::Linear,
+    )
+    .unwrap();
+    let spec = ForecastSpec::default();
+    let starts = drcc_host::data::load_start_positions(&d.start_positions()).unwrap();
+    let setup = RunSetup {
+        start: starts[1],
+        goal: [-starts[1][0], -starts[1][1]],
+        duration: 2.0,
+        config: eval::controller_config(
+            drcc_core::RiskModel::Paper,
+            drcc_core::RiskAllocation::PerStep,
+            0.05,
+        ),
+        spec,
+        seed: 11,
+        trace: false,
+        backend: sim::Backend::Cpu,
+    };
+    let mut rmse_of = Vec::new();
+    for choice in [PredictorChoice::Oracle, PredictorChoice::Cv] {
+        let pred = eval::build_predictor(&d, &choice, &sc, &spec).unwrap();
+        let out = sim::run(&sc.crowd, pred.as_ref(), &setup).unwrap();
+        let t = &out.forecast_check.tracked;
+        assert_eq!(t.n.len(), spec.steps);
+        assert!(t.n[0] > 0 && t.n[9] > 0, "{:?}", t.n);
+        // Counts fall with the step: a pedestrian gone at step h is gone after it.
+        assert!(t.n.windows(2).all(|w| w[0] >= w[1]), "{:?}", t.n);
+        rmse_of.push((1..=10).map(|h| t.at(h).unwrap().0).collect::<Vec<_>>());
+    }
+    assert!(
+        rmse_of[0].iter().all(|&e| e < 1e-9),
+        "oracle {:?}",
+        rmse_of[0]
+    );
+    assert!(rmse_of[1].iter().all(|&e| e > 0.01), "cv {:?}", rmse_of[1]);
+}
+
+#[test]
+fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
+    // Two Hotel runs of 10 s through the CLI, CV with σ × 2 on tracked pedestrians only.
+    let dir = std::env::temp_dir().join(format!("drcc-fcheck-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args([
+            "eval", "--scenes", "hotel", "--eps", "0.05", "--runs", "1,2", "--quiet",
+        ])
+        .args(["--cv-scale", "2,1", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(dir.join("eval.md")).unwrap();
+    assert!(md.contains("cv-scale×2,first×1"), "{md}");
+    let table = &md[md
+        .find("### Forecasts given to the controller")
+        .expect("table")..];
+    let row = table
+        .lines()
+        .find(|l| l.contains("| hotel | 0.05 | ≥ 2 positions |"))
+        .expect("tracked row");
+    // Columns: 4 labels, then forecasts, RMSE, spread, coverage at 2 s and at 4 s.
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let n2: u64 = cells[5].parse().unwrap();
+    let rmse2: f64 = cells[6].parse().unwrap();
+    let spread2: f64 = cells[7].parse().unwrap();
+    assert!(n2 > 0 && rmse2 > 0.0 && spread2 > 0.0, "{row}");
+    // The JSON holds the same sums per run; pooled, they give the table's spread.
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("eval.json")).unwrap()).unwrap();
+    let mut pooled = ForecastCheck::default();
+    for r in v["runs"].as_array().unwrap() {
+        let c: ForecastCheck = serde_json::from_value(r["forecast_check"].clone()).unwrap();
+        pooled.merge(&c);
+    }
+    let (_, spread, _, _) = pooled.tracked.at(5).unwrap();
+    assert!((spread - spread2).abs() < 5e-4, "{spread} vs {spread2}");
+    std::fs::remove_dir_all(&dir).ok();
+    // A zero factor is refused before anything runs.
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args(["eval", "--runs", "1", "--cv-scale", "1,0", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--cv-scale"));
+}
