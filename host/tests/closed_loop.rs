@@ -5,7 +5,7 @@ mod common;
 use drcc_host::data::{self, SceneName};
 use drcc_host::eval::{self, EvalOptions, PredictorChoice};
 use drcc_host::predict::ForecastSpec;
-use drcc_host::replay::{Clock, Interpolation};
+use drcc_host::replay::Interpolation;
 use drcc_host::sim::{self, RunSetup};
 
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -15,14 +15,7 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 #[test]
 fn two_seconds_of_hotel() {
     let d = common::data();
-    let sc = eval::load_scene(
-        &d,
-        SceneName::Hotel,
-        None,
-        Clock::default(),
-        Interpolation::Linear,
-    )
-    .unwrap();
+    let sc = common::paper_scene(&d, SceneName::Hotel);
     let spec = ForecastSpec::default();
     let pred = eval::build_predictor(&d, &PredictorChoice::Cv, &sc, &spec).unwrap();
     let starts = data::load_start_positions(&d.start_positions()).unwrap();

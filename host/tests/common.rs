@@ -1,7 +1,9 @@
 //! Shared helpers for the host tests.
 #![allow(dead_code, missing_docs)]
 
-use drcc_host::data::DataDir;
+use drcc_host::data::{DataDir, SceneName};
+use drcc_host::eval::{self, LoadedScene};
+use drcc_host::replay::{Clock, Interpolation};
 
 /// The shared data folder. The tests need it (it lies beside the repository); a missing
 /// folder is a test failure, not a skip.
@@ -9,4 +11,10 @@ pub fn data() -> DataDir {
     DataDir::locate(None)
         .filter(|d| d.all_data("biwi_eth").is_file())
         .expect("shared/data not found: set DRCC_DATA or place shared/data beside the repository")
+}
+
+/// `scene` as the paper's protocol loads it: its start index, the 0.4 s clock, linear
+/// interpolation.
+pub fn paper_scene(d: &DataDir, scene: SceneName) -> LoadedScene {
+    eval::load_scene(d, scene, None, Clock::default(), Interpolation::Linear).unwrap()
 }

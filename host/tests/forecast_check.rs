@@ -6,7 +6,6 @@ mod common;
 use drcc_host::data::SceneName;
 use drcc_host::eval::{self, PredictorChoice};
 use drcc_host::predict::{ForecastSpec, Samples};
-use drcc_host::replay::{Clock, Interpolation};
 use drcc_host::sim::{self, ForecastCheck, RunSetup};
 use rand_core::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -145,14 +144,7 @@ fn the_recorded_future_has_no_error_in_the_closed_loop() {
     // The oracle forecasts the crowd's own positions at t + h·Δt_pred: the check must find
     // zero error at every step (its truth is taken at the same times); CV must not.
     let d = common::data();
-    let sc = eval::load_scene(
-        &d,
-        SceneName::Hotel,
-        None,
-        Clock::default(),
-        Interpolation::Linear,
-    )
-    .unwrap();
+    let sc = common::paper_scene(&d, SceneName::Hotel);
     let spec = ForecastSpec::default();
     let starts = drcc_host::data::load_start_positions(&d.start_positions()).unwrap();
     let setup = RunSetup {

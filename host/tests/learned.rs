@@ -582,17 +582,9 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
 #[test]
 fn an_exported_forecast_file_drives_the_closed_loop() {
     use drcc_host::eval::{self, EvalOptions, PredictorChoice};
-    use drcc_host::replay::{Clock, Interpolation};
     let data = common::data();
     let spec = ForecastSpec::default();
-    let sc = eval::load_scene(
-        &data,
-        SceneName::Hotel,
-        None,
-        Clock::default(),
-        Interpolation::Linear,
-    )
-    .unwrap();
+    let sc = common::paper_scene(&data, SceneName::Hotel);
     let pr = eval::build_predictor(&data, &PredictorChoice::Learned(None), &sc, &spec).unwrap();
     let csv = forecast_eval::export_forecasts(&sc, pr.as_ref(), &spec, 25).unwrap();
     // One line per (row, pedestrian present, sample, step): count the pedestrians directly.

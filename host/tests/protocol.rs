@@ -40,14 +40,7 @@ fn hotel_401_excludes_seven_runs() {
 #[test]
 fn hotel_401_pedestrians_match_appendix_b() {
     let d = common::data();
-    let sc = eval::load_scene(
-        &d,
-        SceneName::Hotel,
-        None,
-        Clock::default(),
-        Interpolation::Linear,
-    )
-    .unwrap();
+    let sc = common::paper_scene(&d, SceneName::Hotel);
     let p = sc.crowd.present(0.0);
     let expected = [
         (96, [0.5663, 6.419]),
