@@ -911,7 +911,7 @@ pub fn forecast_markdown(summaries: &[Summary]) -> String {
     }
     let dt = ForecastSpec::default().dt;
     let mut out = String::from(
-        "\n### Forecasts given to the controller\n\nEvery forecast made in the runs against the recorded future (the replay does not react to the robot), split into pedestrians observed at least twice and first sightings (one position, no velocity): error of the sample mean (RMSE), spread √(mean tr Σ̂), and how often the truth fell inside the 1-σ / 2-σ ellipse of the sample covariance (a Gaussian forecast with the right moments covers 39.3 % / 86.5 % of the time with its true covariance and 36.9 % / 82.7 % with the covariance of 30 samples). Spread below RMSE and coverage below those figures mean an overconfident forecast.\n\n| Method | Scene | ε | history |",
+        "\n### Forecasts given to the controller\n\nEvery forecast made in the runs against the recorded future (the replay does not react to the robot), split into pedestrians observed at least twice and first sightings (one position, no velocity): error of the sample mean (RMSE), spread √(mean tr Σ̂), and how often the truth fell inside the 1-σ / 2-σ ellipse of the sample covariance (reference: what a right Gaussian forecast with as many samples covers, 36.8 % / 82.7 % for 30; 39.3 % / 86.5 % with the true covariance). Spread below RMSE and coverage below the reference mean an overconfident forecast.\n\n| Method | Scene | ε | history | reference 1σ / 2σ |",
     );
     for h in CHECK_STEPS {
         let t = h as f64 * dt;
@@ -919,7 +919,7 @@ pub fn forecast_markdown(summaries: &[Summary]) -> String {
             " forecasts {t} s | RMSE {t} s (m) | spread {t} s (m) | 1σ / 2σ {t} s |"
         ));
     }
-    out.push_str("\n|---|---|---|---|");
+    out.push_str("\n|---|---|---|---|---:|");
     for _ in CHECK_STEPS {
         out.push_str("---:|---:|---:|---:|");
     }
@@ -930,8 +930,14 @@ pub fn forecast_markdown(summaries: &[Summary]) -> String {
             ("≥ 2 positions", &c.tracked),
             ("first sighting", &c.first_seen),
         ] {
+            let (r1, r2) = sums.reference();
+            let reference = if r1.is_finite() && r2.is_finite() {
+                format!("{:.1} % / {:.1} %", 100.0 * r1, 100.0 * r2)
+            } else {
+                "n/a".into()
+            };
             out.push_str(&format!(
-                "| {} | {} | {} | {label} |",
+                "| {} | {} | {} | {label} | {reference} |",
                 s.method,
                 s.scene,
                 eps_label(s.epsilon)

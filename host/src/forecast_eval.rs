@@ -12,7 +12,8 @@
 //! - calibration: with the controller's `M` = 30 samples, the sample mean `μ̂ₕ` and covariance
 //!   `Σ̂ₕ` at each step and the fraction of windows whose truth satisfies
 //!   `(xₕ − μ̂ₕ)ᵀ Σ̂ₕ⁻¹ (xₕ − μ̂ₕ) ≤ 1` (1-σ ellipse) or `≤ 4` (2-σ). A Gaussian forecast that
-//!   is right has coverage `1 − e^{−1/2} = 0.393` and `1 − e^{−2} = 0.865`;
+//!   is right covers `1 − e^{−1/2} = 0.393` and `1 − e^{−2} = 0.865` with its true covariance,
+//!   but only 0.368 and 0.827 with the covariance of 30 samples ([`gaussian_coverage`]);
 //! - time to forecast every pedestrian of a frame (`M` = 30, 10 steps), one thread, the
 //!   median of three repetitions per frame.
 //!
@@ -331,6 +332,26 @@ pub fn sample_mean_cov(pts: &[[f64; 2]]) -> ([f64; 2], [f64; 3]) {
     }
     let k = 1.0 / (m - 1.0).max(1.0);
     (mu, [sxx * k, sxy * k, syy * k])
+}
+
+/// How often the truth falls inside the `c`-σ ellipse of `m` samples' mean and unbiased
+/// covariance when forecast and truth are draws of the same 2-D Gaussian. By Hotelling's T²,
+/// `m/(m+1) · d² ~ 2(m−1)/(m−2) · F(2, m−2)`, and `P(F(2, n) ≤ f) = 1 − (1 + 2f/n)^{−n/2}`:
+///
+/// ```text
+/// P(d² ≤ c²) = 1 − (1 + c²·m/((m+1)(m−1)))^{−(m−2)/2}     → 1 − e^{−c²/2} as m → ∞
+/// ```
+///
+/// (0.368 and 0.827 at 1 σ and 2 σ for `m = 30`). `NaN` for `m < 3`, where the sample
+/// covariance is singular.
+pub fn gaussian_coverage(c: f64, m: f64) -> f64 {
+    if m.is_nan() || m < 3.0 {
+        return f64::NAN;
+    }
+    if m.is_infinite() {
+        return 1.0 - (-c * c / 2.0).exp();
+    }
+    1.0 - (1.0 + c * c * m / ((m + 1.0) * (m - 1.0))).powf(-(m - 2.0) / 2.0)
 }
 
 /// Squared Mahalanobis distance `(x − μ)ᵀ Σ⁻¹ (x − μ)` (`∞` when `Σ` is singular and `x` is off
@@ -716,9 +737,12 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
     }
     s.push_str(&format!(
         "\n## Calibration ({} samples): fraction of truths inside the predicted ellipse\n\n\
-         Gaussian reference: 1-σ 0.393, 2-σ 0.865. Sample mean and unbiased covariance per step.\n\n\
+         Gaussian reference with the covariance of {} samples: 1-σ {:.3}, 2-σ {:.3} (with the true covariance 0.393, 0.865). Sample mean and unbiased covariance per step.\n\n\
          | scene | forecaster | 1-σ @0.4 s | 1-σ @2.0 s | 1-σ @4.0 s | 2-σ @0.4 s | 2-σ @2.0 s | 2-σ @4.0 s | spread √tr Σ̂ @2.0 s / @4.0 s (m) |\n|---|---|---:|---:|---:|---:|---:|---:|---|\n",
-        opts.samples
+        opts.samples,
+        opts.samples,
+        gaussian_coverage(1.0, opts.samples as f64),
+        gaussian_coverage(2.0, opts.samples as f64),
     ));
     for r in results {
         for (name, a) in [("CV", &r.cv), ("learned", &r.learned)] {
@@ -767,7 +791,7 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
     s.push_str(&format!(
         "\n## Time to forecast every pedestrian of a frame ({} samples × 10 steps, one thread, median of 3 repetitions, {machine})\n\n\
          | scene | frames | max pedestrians | learned median / p99 / max (ms) | learned, frames ≥ 20 pedestrians: median / max (ms) | CV median / p99 (ms) |\n|---|---:|---:|---|---|---|\n",
-        opts.samples
+        opts.samples,
     ));
     for r in results {
         let t = &r.frame_ms_learned;

@@ -819,6 +819,7 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), String> {
     let md = forecast_eval::markdown(&results, &opts, &machine);
     let svg = plot::calibration_svg(
         "Forecast calibration, ETH/UCY leave-one-scene-out (mean over the scenes)",
+        opts.samples,
         &forecast_eval::coverage_lines(&results),
     )?;
     let json = serde_json::to_string_pretty(&serde_json::json!({

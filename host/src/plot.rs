@@ -402,8 +402,9 @@ pub struct CoverageLine {
 }
 
 /// The forecast calibration figure: how often the truth falls inside the predicted 1-σ and
-/// 2-σ ellipses, per horizon, against the Gaussian values `1 − e^{−1/2}` and `1 − e^{−2}`.
-pub fn calibration_svg(title: &str, lines: &[CoverageLine]) -> PlotResult<String> {
+/// 2-σ ellipses, per horizon, against what a right Gaussian forecast of `samples` samples
+/// covers ([`crate::forecast_eval::gaussian_coverage`]).
+pub fn calibration_svg(title: &str, samples: usize, lines: &[CoverageLine]) -> PlotResult<String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (820, 520)).into_drawing_area();
@@ -426,10 +427,15 @@ pub fn calibration_svg(title: &str, lines: &[CoverageLine]) -> PlotResult<String
             .draw()
             .map_err(err)?;
         let grey = RGBColor(120, 120, 120);
-        for (level, name) in [
-            (1.0 - (-0.5f64).exp(), "Gaussian 1-σ (0.393)"),
-            (1.0 - (-2.0f64).exp(), "Gaussian 2-σ (0.865)"),
-        ] {
+        let m = samples as f64;
+        let reference = [1.0, 2.0].map(|c| {
+            let level = crate::forecast_eval::gaussian_coverage(c, m);
+            (
+                level,
+                format!("right Gaussian, {samples} samples, {c}-σ ({level:.3})"),
+            )
+        });
+        for (level, name) in reference.into_iter().filter(|r| r.0.is_finite()) {
             chart
                 .draw_series(DashedLineSeries::new(
                     [(0.0, level), (t1 + 0.2, level)],

@@ -269,9 +269,9 @@ pub struct CollisionEvent {
 /// ```
 ///
 /// A Gaussian forecast of `M` samples with the right moments has `spread = RMSE·√(M/(M+1))`.
-/// It covers `1 − e^{−c²/2}` with its true covariance (39.3 % at 1 σ, 86.5 % at 2 σ), and with
-/// the sample covariance (Hotelling's T², `M/(M+1)·d² ~ 2(M−1)/(M−2)·F(2, M−2)`)
-/// `1 − (1 + c²·M/((M+1)(M−1)))^{−(M−2)/2}`: 36.9 % and 82.7 % for `M = 30`.
+/// It covers `1 − e^{−c²/2}` with its true covariance (39.3 % at 1 σ, 86.5 % at 2 σ), but with
+/// its sample covariance only 36.8 % and 82.7 % for `M = 30`
+/// ([`crate::forecast_eval::gaussian_coverage`], Hotelling's T²).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ForecastCheck {
     /// Forecasts of pedestrians observed at least twice (a velocity is known).
@@ -305,6 +305,13 @@ impl ForecastCheck {
 /// The sums of [`ForecastCheck`] for one group of forecasts, per forecast step.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepSums {
+    /// Forecasts added.
+    #[serde(default)]
+    pub forecasts: u64,
+    /// Their samples, summed (the mean sample count sets the Gaussian reference,
+    /// [`crate::forecast_eval::gaussian_coverage`]).
+    #[serde(default)]
+    pub samples: u64,
     /// Forecasts compared at each step.
     pub n: Vec<u64>,
     /// `Σ |x − μ̂|²` (m²).
@@ -336,6 +343,8 @@ impl StepSums {
             return;
         }
         self.grow(steps);
+        self.forecasts += 1;
+        self.samples += samples.len() as u64;
         let mut pts = Vec::with_capacity(samples.len());
         for h in 0..steps {
             let Some(x) = truth(h) else { break };
@@ -354,6 +363,8 @@ impl StepSums {
     /// Adds another group's sums.
     pub fn merge(&mut self, other: &Self) {
         self.grow(other.n.len());
+        self.forecasts += other.forecasts;
+        self.samples += other.samples;
         for h in 0..other.n.len() {
             self.n[h] += other.n[h];
             self.err2[h] += other.err2[h];
@@ -361,6 +372,16 @@ impl StepSums {
             self.inside1[h] += other.inside1[h];
             self.inside2[h] += other.inside2[h];
         }
+    }
+
+    /// The 1-σ and 2-σ coverage of a right Gaussian forecast with the mean sample count
+    /// (`NaN` without forecasts).
+    pub fn reference(&self) -> (f64, f64) {
+        let m = self.samples as f64 / self.forecasts as f64;
+        (
+            crate::forecast_eval::gaussian_coverage(1.0, m),
+            crate::forecast_eval::gaussian_coverage(2.0, m),
+        )
     }
 
     /// `(RMSE, spread, 1-σ coverage, 2-σ coverage)` at step `h` (1-based), `None` without data.

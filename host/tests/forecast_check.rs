@@ -61,7 +61,7 @@ fn f2_cdf(f: f64, n: f64) -> f64 {
 fn gaussian_forecasts_match_hotellings_closed_form() {
     // M samples and the truth drawn from the same N(μ, Σ). Then E|x − μ̂|² = tr Σ (1 + 1/M),
     // E tr Σ̂ = tr Σ, and (Hotelling) M/(M+1) · d² ~ 2(M−1)/(M−2) · F(2, M−2), so
-    // P(d² ≤ c²) = F_{2,M−2}( c² · M/(M+1) · (M−2)/(2(M−1)) ): 36.85 % at 1 σ and 82.69 % at
+    // P(d² ≤ c²) = F_{2,M−2}( c² · M/(M+1) · (M−2)/(2(M−1)) ): 36.84 % at 1 σ and 82.69 % at
     // 2 σ for M = 30 (not the 39.3 % / 86.5 % of known moments).
     let m = 30usize;
     let trials = 20_000;
@@ -94,9 +94,17 @@ fn gaussian_forecasts_match_hotellings_closed_form() {
     };
     let (e1, e2) = (cover(1.0), cover(2.0));
     assert!(
-        (e1 - 0.3685).abs() < 1e-3 && (e2 - 0.8269).abs() < 1e-3,
+        (e1 - 0.3684).abs() < 1e-3 && (e2 - 0.8269).abs() < 1e-3,
         "{e1} {e2}"
     );
+    // The reports' reference is the same closed form, written differently.
+    for (k, e) in [(1.0, e1), (2.0, e2)] {
+        let lib = drcc_host::forecast_eval::gaussian_coverage(k, mf);
+        assert!((lib - e).abs() < 1e-12, "{lib} vs {e}");
+    }
+    assert!(drcc_host::forecast_eval::gaussian_coverage(1.0, 2.0).is_nan());
+    let big = drcc_host::forecast_eval::gaussian_coverage(2.0, 1e7);
+    assert!((big - (1.0 - (-2f64).exp())).abs() < 1e-5, "{big}");
     for (h, tr) in [(1, 2.57), (2, 4.0 * 2.57)] {
         let (rmse, spread, c1, c2) = c.tracked.at(h).unwrap();
         // Relative tolerances: ≈ 5 standard errors of the Monte Carlo means.
@@ -206,11 +214,12 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
         .lines()
         .find(|l| l.contains("| hotel | 0.05 | ≥ 2 positions |"))
         .expect("tracked row");
-    // Columns: 4 labels, then forecasts, RMSE, spread, coverage at 2 s and at 4 s.
+    // Columns: 4 labels, the reference, then forecasts, RMSE, spread, coverage at 2 s and 4 s.
     let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-    let n2: u64 = cells[5].parse().unwrap();
-    let rmse2: f64 = cells[6].parse().unwrap();
-    let spread2: f64 = cells[7].parse().unwrap();
+    assert_eq!(cells[5], "36.8 % / 82.7 %", "{row}");
+    let n2: u64 = cells[6].parse().unwrap();
+    let rmse2: f64 = cells[7].parse().unwrap();
+    let spread2: f64 = cells[8].parse().unwrap();
     assert!(n2 > 0 && rmse2 > 0.0 && spread2 > 0.0, "{row}");
     // The JSON holds the same sums per run; pooled, they give the table's spread.
     let v: serde_json::Value =
