@@ -894,6 +894,38 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
     out
 }
 
+/// Most lines the forecast figure draws; a report with more (method, scene) groups that forecast
+/// (e.g. `--all-methods`) has the table only.
+pub const MAX_FORECAST_LINES: usize = 8;
+
+/// The lines of the forecast figure: for each (method, scene) that forecast (its first ε; every
+/// ε sees the same pedestrians), the 2-σ coverage of the tracked pedestrians' forecasts per
+/// step. Empty when there are none or more than [`MAX_FORECAST_LINES`].
+pub fn forecast_lines(summaries: &[Summary]) -> Vec<crate::plot::CoverageLine> {
+    let dt = ForecastSpec::default().dt;
+    let mut seen: Vec<(&str, &str)> = Vec::new();
+    let mut lines = Vec::new();
+    for s in summaries {
+        let t = &s.forecast_check.tracked;
+        if t.at(1).is_none() || seen.contains(&(s.method.as_str(), s.scene.as_str())) {
+            continue;
+        }
+        seen.push((s.method.as_str(), s.scene.as_str()));
+        lines.push(crate::plot::CoverageLine {
+            label: format!("{}, {}", s.method, title(&s.scene)),
+            points: (1..=t.n.len())
+                .filter_map(|h| t.at(h).map(|(_, _, _, c2)| (h as f64 * dt, c2)))
+                .collect(),
+            dashed: lines.len() >= 4,
+            colour: lines.len(),
+        });
+    }
+    if lines.len() > MAX_FORECAST_LINES {
+        lines.clear();
+    }
+    lines
+}
+
 /// Forecast steps (of 0.4 s) the forecast table reports: 2 s and 4 s.
 pub const CHECK_STEPS: [usize; 2] = [5, 10];
 
@@ -1127,7 +1159,27 @@ pub fn write_reports(
     write_atomic(&paths[1], csv(records).as_bytes())
         .map_err(|e| format!("{}: {e}", paths[1].display()))?;
     write_atomic(&paths[2], &json).map_err(|e| format!("{}: {e}", paths[2].display()))?;
-    Ok((md, paths.to_vec()))
+    let mut paths = paths.to_vec();
+    let lines = forecast_lines(&summaries);
+    if !lines.is_empty() {
+        let samples = summaries
+            .iter()
+            .find(|s| s.forecast_check.tracked.forecasts > 0)
+            .map_or(0, |s| {
+                let t = &s.forecast_check.tracked;
+                (t.samples as f64 / t.forecasts as f64).round() as usize
+            });
+        let svg = crate::plot::calibration_svg(
+            "Closed loop: truth inside the 2-σ ellipse of the forecasts the controller got (pedestrians seen ≥ 2 times)",
+            samples,
+            &lines,
+        )
+        .map_err(|e| format!("forecast figure: {e}"))?;
+        let path = dir.join(format!("{stem}-forecasts.svg"));
+        write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        paths.push(path);
+    }
+    Ok((md, paths))
 }
 
 /// Reads shard JSON files and combines their runs (a run present in several files — same

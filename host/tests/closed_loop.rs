@@ -119,7 +119,15 @@ fn results_do_not_depend_on_threads_or_shards() {
     let b = two
         .install(|| eval::evaluate(&d, &opts(runs.clone())))
         .unwrap();
-    let key = |r: &eval::RunRecord| (r.run, r.excluded, r.metrics.clone(), r.infeasible_steps);
+    let key = |r: &eval::RunRecord| {
+        (
+            r.run,
+            r.excluded,
+            r.metrics.clone(),
+            r.infeasible_steps,
+            r.forecast_check.clone(),
+        )
+    };
     assert_eq!(
         a.iter().map(key).collect::<Vec<_>>(),
         b.iter().map(key).collect::<Vec<_>>()
@@ -153,7 +161,11 @@ fn results_do_not_depend_on_threads_or_shards() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(names.iter().all(|n| !n.contains(".tmp.")), "{names:?}");
-    assert_eq!(names.len(), 6);
+    // md, csv and json per shard; the forecast figure only for shard 1/2 (runs 9 and 11): shard
+    // 0/2 holds run 10 alone, which is excluded, so it made no forecast.
+    assert_eq!(names.len(), 7, "{names:?}");
+    assert!(names.contains(&"eval-shard-1-of-2-forecasts.svg".to_string()));
+    assert!(!names.contains(&"eval-shard-0-of-2-forecasts.svg".to_string()));
     let md = eval::markdown(&eval::summarize(&merged), "## t");
     assert!(md.contains("Hotel Collision"));
     assert!(md.contains("| 1 [10] |"), "{md}");

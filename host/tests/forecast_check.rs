@@ -231,6 +231,13 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
     }
     let (_, spread, _, _) = pooled.tracked.at(5).unwrap();
     assert!((spread - spread2).abs() < 5e-4, "{spread} vs {spread2}");
+    // The figure: one coverage line for Hotel and the 30-sample Gaussian reference.
+    let svg = std::fs::read_to_string(dir.join("eval-forecasts.svg")).unwrap();
+    assert!(
+        svg.contains("right Gaussian, 30 samples, 2-σ (0.827)"),
+        "reference line"
+    );
+    assert!(svg.contains("cv-scale×2,first×1, Hotel"), "data line");
     std::fs::remove_dir_all(&dir).ok();
     // A zero factor is refused before anything runs.
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
