@@ -333,13 +333,7 @@ pub fn fit_cv_noise(
     spec: &ForecastSpec,
 ) -> Result<CvNoise, String> {
     let train = crate::forecast_eval::load_tracks(data, &scene.train_sequences(), true)?;
-    let sets: Vec<&[data::Track]> = train.iter().map(|(_, t)| t.as_slice()).collect();
-    Ok(CvNoise::fit(
-        &sets,
-        spec.dt,
-        spec.steps,
-        crate::predict::CV_SPEED_THRESHOLD,
-    ))
+    Ok(CvNoise::fit_named(&train, spec.dt, spec.steps))
 }
 
 /// Builds the forecaster for a scene.
@@ -1166,8 +1160,7 @@ pub fn write_reports(
             .iter()
             .find(|s| s.forecast_check.tracked.forecasts > 0)
             .map_or(0, |s| {
-                let t = &s.forecast_check.tracked;
-                (t.samples as f64 / t.forecasts as f64).round() as usize
+                s.forecast_check.tracked.mean_samples().round() as usize
             });
         let svg = crate::plot::calibration_svg(
             "Closed loop: truth inside the 2-σ ellipse of the forecasts the controller got (pedestrians seen ≥ 2 times)",

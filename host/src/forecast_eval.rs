@@ -546,13 +546,7 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
     for &scene in &opts.scenes {
         pb.set_message(format!("{}: fitting", scene.as_str()));
         let train = load_tracks(data, &scene.train_sequences(), true)?;
-        let sets: Vec<&[Track]> = train.iter().map(|(_, t)| t.as_slice()).collect();
-        let cv = ConstantVelocity::coherent(CvNoise::fit(
-            &sets,
-            0.4,
-            PREDICTED,
-            crate::predict::CV_SPEED_THRESHOLD,
-        ));
+        let cv = ConstantVelocity::coherent(CvNoise::fit_named(&train, 0.4, PREDICTED));
         let model = Model::fit(&train, opts.config, opts.seed, |_| {})?;
         let train_windows = model.windows();
         let learned = Learned::new(model, "learned")?;

@@ -100,8 +100,7 @@ use rand_pcg::Pcg64Mcg;
 use crate::data::Track;
 use crate::kdtree::{KdTree, Neighbour};
 use crate::predict::{
-    CV_SPEED_THRESHOLD, ConstantVelocity, Cov, CvNoise, ForecastSpec, PredictError, Predictor,
-    Query, Samples,
+    ConstantVelocity, Cov, CvNoise, ForecastSpec, PredictError, Predictor, Query, Samples,
 };
 use crate::sim::fnv1a;
 
@@ -304,8 +303,7 @@ impl Model {
             ));
         }
         m.shuffle(seed);
-        let sets: Vec<&[Track]> = track_sets.iter().map(|(_, t)| t.as_slice()).collect();
-        m.cv = Some(CvNoise::fit(&sets, DT, HORIZON, CV_SPEED_THRESHOLD));
+        m.cv = Some(CvNoise::fit_named(track_sets, DT, HORIZON));
         Ok(m)
     }
 

@@ -207,6 +207,14 @@ impl CvNoise {
 }
 
 impl CvNoise {
+    /// [`CvNoise::fit`] on named track sets (one per training file, as
+    /// [`crate::forecast_eval::load_tracks`] returns them) with [`CV_SPEED_THRESHOLD`]: the fit
+    /// that the `cv` forecaster, the benchmark and the learned model's CV component share.
+    pub fn fit_named(sets: &[(String, Vec<Track>)], dt: f64, steps: usize) -> Self {
+        let tracks: Vec<&[Track]> = sets.iter().map(|(_, t)| t.as_slice()).collect();
+        Self::fit(&tracks, dt, steps, CV_SPEED_THRESHOLD)
+    }
+
     /// The same model with every standard deviation multiplied by `s` (covariances by `s²`).
     pub fn scaled(&self, s: f64) -> Self {
         self.scaled_apart(s, s)

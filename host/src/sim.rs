@@ -374,10 +374,15 @@ impl StepSums {
         }
     }
 
+    /// Samples per forecast, on average (`NaN` without forecasts).
+    pub fn mean_samples(&self) -> f64 {
+        self.samples as f64 / self.forecasts as f64
+    }
+
     /// The 1-σ and 2-σ coverage of a right Gaussian forecast with the mean sample count
     /// (`NaN` without forecasts).
     pub fn reference(&self) -> (f64, f64) {
-        let m = self.samples as f64 / self.forecasts as f64;
+        let m = self.mean_samples();
         (
             crate::forecast_eval::gaussian_coverage(1.0, m),
             crate::forecast_eval::gaussian_coverage(2.0, m),
