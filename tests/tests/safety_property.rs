@@ -123,6 +123,30 @@ proptest! {
         let p = c.robot(phi, rho);
         prop_assert!(core_value(RiskModel::Tight, &c, p) <= core_value(RiskModel::Paper, &c, p));
     }
+
+    /// The paper's bound is linear in `Σ`: a forecast whose spread is scaled by `τ` (covariance
+    /// by `τ²`) gives at `ε` the constraint values of the unscaled forecast at `ε/τ²`. So a
+    /// forecaster that is over- or under-confident by a factor acts on the controller as a
+    /// change of `ε` (README, "Forecasters and forecast quality").
+    #[test]
+    fn paper_spread_and_epsilon_trade_one_for_one(
+        (c, phi, slack) in cases(),
+        tau in 0.3..3.0f64,
+    ) {
+        let p = c.robot(phi, 0.05 + c.rc * (1.0 + slack.abs()) + slack.abs());
+        let t2 = tau * tau;
+        let wider = Case { cov: (c.cov.0 * t2, c.cov.1 * t2, c.cov.2 * t2), ..c }.rounded();
+        let looser = Case { eps: c.eps / t2, ..c }.rounded();
+        // Independent f64 oracle: the closed form of either case, which are equal in exact
+        // arithmetic up to the f32 rounding of the inputs.
+        let want = paper_value(&wider, p);
+        let a = f64::from(core_value(RiskModel::Paper, &wider, p));
+        let b = f64::from(core_value(RiskModel::Paper, &looser, p));
+        let cap = f64::from(drcc_core::risk::RISK_CAP);
+        let tol = 1e-4 * want.abs().max(1.0);
+        prop_assert!((a - want.min(cap)).abs() <= tol, "scaled Σ: core {a} vs oracle {want}");
+        prop_assert!((b - want.min(cap)).abs() <= tol, "ε/τ²: core {b} vs oracle {want}");
+    }
 }
 
 /// Runs the harness on cases accepted by `bound` (robot on its boundary) and returns the first
