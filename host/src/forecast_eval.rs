@@ -221,7 +221,8 @@ pub struct Accuracy {
     pub inside_1sigma: Vec<f64>,
     /// Per step: fraction inside the 2-σ ellipse.
     pub inside_2sigma: Vec<f64>,
-    /// Per step: mean of `√tr Σ̂ₕ` (m), the spread the controller sees (sharpness).
+    /// Per step: `√(mean tr Σ̂ₕ)` (m), the spread the controller sees (sharpness); the same
+    /// definition as the closed loop's [`crate::sim::StepSums`], whose sums these come from.
     pub spread: Vec<f64>,
 }
 
@@ -259,9 +260,8 @@ struct Acc {
     fde10: f64,
     mean_ade: f64,
     mean_fde: f64,
-    in1: Vec<usize>,
-    in2: Vec<usize>,
-    spread: Vec<f64>,
+    /// Coverage and spread sums of the `samples`-sample forecasts.
+    cal: crate::sim::StepSums,
 }
 
 impl Acc {
@@ -273,20 +273,17 @@ impl Acc {
         self.fde10 += o.fde10;
         self.mean_ade += o.mean_ade;
         self.mean_fde += o.mean_fde;
-        self.in1.resize(PREDICTED, 0);
-        self.in2.resize(PREDICTED, 0);
-        self.spread.resize(PREDICTED, 0.0);
-        for h in 0..o.in1.len() {
-            self.in1[h] += o.in1[h];
-            self.in2[h] += o.in2[h];
-            self.spread[h] += o.spread[h];
-        }
+        self.cal.merge(&o.cal);
         self
     }
 
     fn finish(&self) -> Accuracy {
         let n = self.n.max(1) as f64;
-        let frac = |v: &Vec<usize>| v.iter().map(|&c| c as f64 / n).collect();
+        let per_step = |pick: fn((f64, f64, f64, f64)) -> f64| -> Vec<f64> {
+            (1..=PREDICTED)
+                .map(|h| self.cal.at(h).map_or(f64::NAN, pick))
+                .collect()
+        };
         Accuracy {
             ade12: self.ade12 / n,
             fde12: self.fde12 / n,
@@ -294,9 +291,9 @@ impl Acc {
             fde10: self.fde10 / n,
             mean_ade12: self.mean_ade / n,
             mean_fde12: self.mean_fde / n,
-            inside_1sigma: frac(&self.in1),
-            inside_2sigma: frac(&self.in2),
-            spread: self.spread.iter().map(|v| v / n).collect(),
+            inside_1sigma: per_step(|a| a.2),
+            inside_2sigma: per_step(|a| a.3),
+            spread: per_step(|a| a.1),
         }
     }
 }
@@ -416,20 +413,14 @@ fn score(
                 fde12,
                 ade10,
                 fde10,
-                in1: vec![0; PREDICTED],
-                in2: vec![0; PREDICTED],
-                spread: vec![0.0; PREDICTED],
                 ..Acc::default()
             };
+            a.cal.add(&c, |h| w.future.get(h).copied());
             let mut pts = Vec::with_capacity(c.len());
             for h in 0..PREDICTED {
                 pts.clear();
                 pts.extend(c.iter().map(|x| x[h]));
-                let (mu, cov) = sample_mean_cov(&pts);
-                let d2 = mahalanobis2_of(mu, cov, w.future[h]);
-                a.in1[h] += usize::from(d2 <= 1.0);
-                a.in2[h] += usize::from(d2 <= 4.0);
-                a.spread[h] += (cov[0] + cov[2]).sqrt();
+                let mu = sample_mean_cov(&pts).0;
                 let d = dist(mu, w.future[h]);
                 a.mean_ade += d / PREDICTED as f64;
                 if h == PREDICTED - 1 {
@@ -732,7 +723,7 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
     s.push_str(&format!(
         "\n## Calibration ({} samples): fraction of truths inside the predicted ellipse\n\n\
          Gaussian reference with the covariance of {} samples: 1-σ {:.3}, 2-σ {:.3} (with the true covariance 0.393, 0.865). Sample mean and unbiased covariance per step.\n\n\
-         | scene | forecaster | 1-σ @0.4 s | 1-σ @2.0 s | 1-σ @4.0 s | 2-σ @0.4 s | 2-σ @2.0 s | 2-σ @4.0 s | spread √tr Σ̂ @2.0 s / @4.0 s (m) |\n|---|---|---:|---:|---:|---:|---:|---:|---|\n",
+         | scene | forecaster | 1-σ @0.4 s | 1-σ @2.0 s | 1-σ @4.0 s | 2-σ @0.4 s | 2-σ @2.0 s | 2-σ @4.0 s | spread √(mean tr Σ̂) @2.0 s / @4.0 s (m) |\n|---|---|---:|---:|---:|---:|---:|---:|---|\n",
         opts.samples,
         opts.samples,
         gaussian_coverage(1.0, opts.samples as f64),
