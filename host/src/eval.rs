@@ -10,7 +10,9 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::baselines::Method;
 use crate::data::{self, DataDir, SceneName};
-use crate::predict::{ConstantVelocity, CvNoise, FileForecasts, ForecastSpec, Oracle, Predictor};
+use crate::predict::{
+    ConstantVelocity, CvNoise, FileForecasts, ForecastSpec, Oracle, Predictor, SpreadScaled,
+};
 use crate::replay::{Clock, Crowd, Interpolation};
 use crate::sim::{self, Metrics, RunSetup};
 
@@ -155,6 +157,24 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// Parses `--spread-scale S` or `S,F` (pedestrians observed at least twice, first sightings):
+/// positive, finite factors.
+pub fn parse_spread_scale(s: &str) -> Result<(f64, f64), String> {
+    let parse = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| *v > 0.0 && v.is_finite())
+            .ok_or_else(|| {
+                format!("bad --spread-scale {s:?} (S or S,F with positive, finite factors)")
+            })
+    };
+    match s.split_once(',') {
+        Some((a, b)) => Ok((parse(a)?, parse(b)?)),
+        None => parse(s).map(|v| (v, v)),
+    }
+}
+
 /// Options of an evaluation.
 #[derive(Clone, Debug)]
 pub struct EvalOptions {
@@ -182,10 +202,11 @@ pub struct EvalOptions {
     pub progress: bool,
     /// Override the start index of every scene (on the 0.4 s grid).
     pub start_index: Option<i64>,
-    /// Factor on the CV forecaster's calibrated standard deviations (1 = as fitted).
-    pub cv_scale: f64,
-    /// The factor for first sightings (the `fresh` regime); `cv_scale` unless set apart.
-    pub cv_scale_fresh: f64,
+    /// Factor on the forecast's spread about its mean for pedestrians observed at least twice
+    /// ([`crate::predict::SpreadScaled`]; 1 = as forecast).
+    pub spread_scale: f64,
+    /// The factor for first sightings (one observed position); `spread_scale` unless set apart.
+    pub spread_scale_fresh: f64,
     /// CPU or GPU candidate evaluation.
     pub backend: sim::Backend,
     /// The controller: DRCC-MPC (with `model`, `allocation`, each ε) or a baseline, which is run
@@ -208,8 +229,8 @@ impl Default for EvalOptions {
             shard: None,
             progress: true,
             start_index: None,
-            cv_scale: 1.0,
-            cv_scale_fresh: 1.0,
+            spread_scale: 1.0,
+            spread_scale_fresh: 1.0,
             backend: sim::Backend::Cpu,
             method: Method::Drcc,
         }
@@ -234,13 +255,13 @@ impl EvalOptions {
             m.push_str("/zoh");
         }
         if self.method.uses_forecasts() {
-            if (self.cv_scale_fresh - self.cv_scale).abs() > 1e-12 {
+            if (self.spread_scale_fresh - self.spread_scale).abs() > 1e-12 {
                 m.push_str(&format!(
-                    "/cv-scale×{},first×{}",
-                    self.cv_scale, self.cv_scale_fresh
+                    "/spread×{},first×{}",
+                    self.spread_scale, self.spread_scale_fresh
                 ));
-            } else if (self.cv_scale - 1.0).abs() > 1e-12 {
-                m.push_str(&format!("/cv-scale×{}", self.cv_scale));
+            } else if (self.spread_scale - 1.0).abs() > 1e-12 {
+                m.push_str(&format!("/spread×{}", self.spread_scale));
             }
         }
         if (self.eth_time_scale - 1.0).abs() > 1e-12 {
@@ -532,13 +553,14 @@ pub fn evaluate_set(
             ..Clock::default()
         };
         let sc = load_scene(data, s, opts.start_index, clock, opts.interpolation)?;
-        let pr: Box<dyn Predictor> = match opts.predictor {
-            PredictorChoice::Cv => Box::new(ConstantVelocity::new(
-                fit_cv_noise(data, sc.name, &spec)?
-                    .scaled_apart(opts.cv_scale, opts.cv_scale_fresh),
-            )),
-            _ => build_predictor(data, &opts.predictor, &sc, &spec)?,
-        };
+        let mut pr = build_predictor(data, &opts.predictor, &sc, &spec)?;
+        if opts.spread_scale != 1.0 || opts.spread_scale_fresh != 1.0 {
+            pr = Box::new(SpreadScaled::new(
+                pr,
+                opts.spread_scale,
+                opts.spread_scale_fresh,
+            )?);
+        }
         scenes.push((sc, pr));
     }
     let runs: Vec<usize> = match opts.shard {

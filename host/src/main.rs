@@ -204,10 +204,11 @@ struct Common {
     /// Forecast samples M.
     #[arg(long, default_value_t = 30)]
     samples: usize,
-    /// Multiply the CV forecaster's calibrated standard deviations by this factor: `S`, or
-    /// `S,F` for factor F on first sightings (one observed position) and S on the rest.
+    /// Scale every forecast's spread about its mean (covariance × S²): `S`, or `S,F` for
+    /// factor F on first sightings (one observed position) and S on the rest. For the paper's
+    /// bound, spread × S at ε is the same as ε/S² (README, "Forecasters").
     #[arg(long, default_value = "1")]
-    cv_scale: String,
+    spread_scale: String,
     /// Output folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
@@ -344,24 +345,9 @@ fn data_dir(c: &Common) -> Result<DataDir, String> {
     locate(c.data.as_deref())
 }
 
-/// `--cv-scale`: `S` or `S,F` (tracked, first sightings), each positive and finite.
-fn parse_cv_scale(s: &str) -> Result<(f64, f64), String> {
-    let parse = |t: &str| {
-        t.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| *v > 0.0 && v.is_finite())
-            .ok_or_else(|| format!("--cv-scale {s:?}: expected S or S,F with positive factors"))
-    };
-    match s.split_once(',') {
-        Some((a, b)) => Ok((parse(a)?, parse(b)?)),
-        None => parse(s).map(|v| (v, v)),
-    }
-}
-
 fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, String> {
     let c = &a.common;
-    let cv_scale = parse_cv_scale(&c.cv_scale)?;
+    let spread = eval::parse_spread_scale(&c.spread_scale)?;
     Ok(EvalOptions {
         runs: match &a.runs {
             Some(r) => eval::parse_runs(r)?,
@@ -384,8 +370,8 @@ fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, Stri
         shard: a.shard.as_deref().map(eval::parse_shard).transpose()?,
         progress: !a.quiet,
         start_index: a.start_index,
-        cv_scale: cv_scale.0,
-        cv_scale_fresh: cv_scale.1,
+        spread_scale: spread.0,
+        spread_scale_fresh: spread.1,
         backend: sim::Backend::parse(&c.backend)?,
         method: eval::Method::parse(&c.method)?,
     })

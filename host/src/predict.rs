@@ -214,26 +214,81 @@ impl CvNoise {
         let tracks: Vec<&[Track]> = sets.iter().map(|(_, t)| t.as_slice()).collect();
         Self::fit(&tracks, dt, steps, CV_SPEED_THRESHOLD)
     }
+}
 
-    /// The same model with every standard deviation multiplied by `s` (covariances by `s²`).
-    pub fn scaled(&self, s: f64) -> Self {
-        self.scaled_apart(s, s)
+/// Any forecaster with its spread scaled: at every step the samples are moved about their sample
+/// mean, `x' = x̄ + s·(x − x̄)`, with `s = tracked` for a pedestrian observed at least twice and
+/// `s = fresh` for a first sighting (one position). The sample mean is kept and the sample
+/// covariance becomes `s²·Σ̂` (eq. S1). For the paper's bound, which is linear in `Σ`, a spread
+/// scaled by `s` at level `ε` gives the constraint values of the unscaled forecast at `ε/s²`
+/// (tested in `tests/tests/safety_property.rs`). A factor of exactly 1 leaves the samples
+/// bit-identical.
+pub struct SpreadScaled {
+    inner: Box<dyn Predictor>,
+    tracked: f64,
+    fresh: f64,
+}
+
+impl SpreadScaled {
+    /// Wraps `inner`; the factors must be positive and finite.
+    pub fn new(inner: Box<dyn Predictor>, tracked: f64, fresh: f64) -> Result<Self, String> {
+        for (what, v) in [("tracked", tracked), ("first-sighting", fresh)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!(
+                    "spread factor ({what}) = {v}: must be positive and finite"
+                ));
+            }
+        }
+        Ok(Self {
+            inner,
+            tracked,
+            fresh,
+        })
+    }
+}
+
+/// Moves every step's samples about their mean by the factor `s` (eq. S1 of [`SpreadScaled`]).
+pub fn scale_spread(samples: &mut Samples, s: f64) {
+    if s == 1.0 || samples.is_empty() {
+        return;
+    }
+    let steps = samples.iter().map(Vec::len).min().unwrap_or(0);
+    let n = samples.len() as f64;
+    for h in 0..steps {
+        let mut mean = [0.0f64; 2];
+        for x in samples.iter() {
+            mean[0] += x[h][0];
+            mean[1] += x[h][1];
+        }
+        mean = [mean[0] / n, mean[1] / n];
+        for x in samples.iter_mut() {
+            x[h] = [
+                mean[0] + s * (x[h][0] - mean[0]),
+                mean[1] + s * (x[h][1] - mean[1]),
+            ];
+        }
+    }
+}
+
+impl Predictor for SpreadScaled {
+    fn name(&self) -> String {
+        self.inner.name()
     }
 
-    /// The same model with the standard deviations of the `moving` and `slow` regimes multiplied
-    /// by `tracked` and those of `fresh` (first sightings) by `fresh`.
-    pub fn scaled_apart(&self, tracked: f64, fresh: f64) -> Self {
-        let f = |v: &Vec<Cov>, s: f64| {
-            v.iter()
-                .map(|c| [c[0] * s * s, c[1] * s * s, c[2] * s * s])
-                .collect()
+    fn predict(
+        &self,
+        query: &Query<'_>,
+        spec: &ForecastSpec,
+        rng: &mut Pcg64Mcg,
+    ) -> Result<Samples, PredictError> {
+        let mut out = self.inner.predict(query, spec, rng)?;
+        let s = if query.history.len() >= 2 {
+            self.tracked
+        } else {
+            self.fresh
         };
-        Self {
-            moving: f(&self.moving, tracked),
-            slow: f(&self.slow, tracked),
-            fresh: f(&self.fresh, fresh),
-            ..self.clone()
-        }
+        scale_spread(&mut out, s);
+        Ok(out)
     }
 }
 

@@ -190,13 +190,13 @@ fn the_recorded_future_has_no_error_in_the_closed_loop() {
 
 #[test]
 fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
-    // Two Hotel runs of 10 s through the CLI, CV with σ × 2 on tracked pedestrians only.
+    // Two Hotel runs of 10 s through the CLI, CV with its spread × 2 on tracked pedestrians only.
     let dir = std::env::temp_dir().join(format!("drcc-fcheck-{}", std::process::id()));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
         .args([
             "eval", "--scenes", "hotel", "--eps", "0.05", "--runs", "1,2", "--quiet",
         ])
-        .args(["--cv-scale", "2,1", "--out"])
+        .args(["--spread-scale", "2,1", "--out"])
         .arg(&dir)
         .output()
         .unwrap();
@@ -206,7 +206,7 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
         String::from_utf8_lossy(&out.stderr)
     );
     let md = std::fs::read_to_string(dir.join("eval.md")).unwrap();
-    assert!(md.contains("cv-scale×2,first×1"), "{md}");
+    assert!(md.contains("spread×2,first×1"), "{md}");
     let table = &md[md
         .find("### Forecasts given to the controller")
         .expect("table")..];
@@ -237,13 +237,13 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
         svg.contains("right Gaussian, 30 samples, 2-σ (0.827)"),
         "reference line"
     );
-    assert!(svg.contains("cv-scale×2,first×1, Hotel"), "data line");
+    assert!(svg.contains("spread×2,first×1, Hotel"), "data line");
     std::fs::remove_dir_all(&dir).ok();
     // A zero factor is refused before anything runs.
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args(["eval", "--runs", "1", "--cv-scale", "1,0", "--quiet"])
+        .args(["eval", "--runs", "1", "--spread-scale", "1,0", "--quiet"])
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("--cv-scale"));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--spread-scale"));
 }

@@ -69,20 +69,76 @@ fn noise() -> CvNoise {
     }
 }
 
-#[test]
-fn cv_noise_scales_tracked_and_first_sightings_apart() {
-    // σ × 2 on moving and slow is Σ × 4; σ × 3 on fresh is Σ × 9; counts and threshold kept.
-    let n = noise();
-    let s = n.scaled_apart(2.0, 3.0);
-    for h in 0..10 {
-        for k in 0..3 {
-            assert_eq!(s.moving[h][k], 4.0 * n.moving[h][k]);
-            assert_eq!(s.slow[h][k], 4.0 * n.slow[h][k]);
-            assert!((s.fresh[h][k] - 9.0 * n.fresh[h][k]).abs() <= 1e-14 * n.fresh[h][k].abs());
-        }
+/// Sample mean and sample covariance (`1/(M−1)`) of step `h`, in plain `f64` loops.
+fn moments_at(s: &predict::Samples, h: usize) -> ([f64; 2], [f64; 3]) {
+    let n = s.len() as f64;
+    let m = [
+        s.iter().map(|x| x[h][0]).sum::<f64>() / n,
+        s.iter().map(|x| x[h][1]).sum::<f64>() / n,
+    ];
+    let mut c = [0.0; 3];
+    for x in s {
+        let d = [x[h][0] - m[0], x[h][1] - m[1]];
+        c[0] += d[0] * d[0] / (n - 1.0);
+        c[1] += d[0] * d[1] / (n - 1.0);
+        c[2] += d[1] * d[1] / (n - 1.0);
     }
-    assert_eq!((s.counts, s.speed_threshold), (n.counts, n.speed_threshold));
-    assert_eq!(n.scaled(1.5), n.scaled_apart(1.5, 1.5));
+    (m, c)
+}
+
+#[test]
+fn spread_scaling_keeps_the_mean_and_scales_the_covariance() {
+    // Eq. S1: mean kept, sample covariance × s², with s = 2 for a tracked pedestrian and s = 3
+    // for a first sighting; a factor of 1 is bit-identical; bad factors are refused.
+    let spec = ForecastSpec {
+        samples: 40,
+        steps: 10,
+        dt: 0.4,
+    };
+    let wrapped =
+        predict::SpreadScaled::new(Box::new(ConstantVelocity::new(noise())), 2.0, 3.0).unwrap();
+    let plain = ConstantVelocity::new(noise());
+    for (hist, s) in [(vec![[1.0, 2.0], [1.0, 1.6]], 2.0), (vec![[1.0, 2.0]], 3.0)] {
+        let q = Query {
+            id: 3,
+            time: 0.0,
+            grid: 0.0,
+            history: &hist,
+        };
+        let a = plain
+            .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(5))
+            .unwrap();
+        let b = wrapped
+            .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(5))
+            .unwrap();
+        for h in 0..10 {
+            let (ma, ca) = moments_at(&a, h);
+            let (mb, cb) = moments_at(&b, h);
+            for k in 0..2 {
+                assert!(
+                    (ma[k] - mb[k]).abs() < 1e-12,
+                    "step {h}: mean {ma:?} vs {mb:?}"
+                );
+            }
+            for k in 0..3 {
+                let want = s * s * ca[k];
+                assert!(
+                    (cb[k] - want).abs() <= 1e-10 * (1.0 + want.abs()),
+                    "step {h}, s = {s}: cov {cb:?} vs {want}"
+                );
+            }
+            // Not a no-op: the samples moved.
+            assert!((cb[0] - ca[0]).abs() > 0.5 * ca[0], "step {h}");
+        }
+        let mut same = a.clone();
+        predict::scale_spread(&mut same, 1.0);
+        assert_eq!(same, a);
+    }
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(
+            predict::SpreadScaled::new(Box::new(ConstantVelocity::new(noise())), 1.0, bad).is_err()
+        );
+    }
 }
 
 #[test]
