@@ -942,6 +942,44 @@ pub fn forecast_lines(summaries: &[Summary]) -> Vec<crate::plot::CoverageLine> {
     lines
 }
 
+/// The lines of the trade-off figure ([`crate::plot::frontier_svg`]): every (method, scene) run
+/// at two or more ε, its points in increasing ε. Empty when there is none, or more than
+/// [`MAX_FORECAST_LINES`] lines.
+pub fn frontier_lines(summaries: &[Summary]) -> Vec<crate::plot::FrontierLine> {
+    let mut lines: Vec<crate::plot::FrontierLine> = Vec::new();
+    for s in summaries.iter().filter(|s| s.runs > 0) {
+        let n = s.runs as f64;
+        let p = s.success_pct / 100.0;
+        let point = crate::plot::FrontierPoint {
+            epsilon: s.epsilon,
+            cost: s.positional_cost.0,
+            cost_se: s.positional_cost.1 / n.sqrt(),
+            success_pct: s.success_pct,
+            success_se: 100.0 * (p * (1.0 - p) / n).sqrt(),
+        };
+        let scene = title(&s.scene);
+        match lines
+            .iter_mut()
+            .find(|l| l.label == s.method && l.scene == scene)
+        {
+            Some(l) => l.points.push(point),
+            None => lines.push(crate::plot::FrontierLine {
+                label: s.method.clone(),
+                scene,
+                points: vec![point],
+            }),
+        }
+    }
+    lines.retain(|l| l.points.len() >= 2);
+    for l in &mut lines {
+        l.points.sort_by(|a, b| a.epsilon.total_cmp(&b.epsilon));
+    }
+    if lines.len() > MAX_FORECAST_LINES {
+        lines.clear();
+    }
+    lines
+}
+
 /// Forecast steps (of 0.4 s) the forecast table reports: 2 s and 4 s.
 pub const CHECK_STEPS: [usize; 2] = [5, 10];
 
@@ -1191,6 +1229,17 @@ pub fn write_reports(
         )
         .map_err(|e| format!("forecast figure: {e}"))?;
         let path = dir.join(format!("{stem}-forecasts.svg"));
+        write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        paths.push(path);
+    }
+    let lines = frontier_lines(&summaries);
+    if !lines.is_empty() {
+        let svg = crate::plot::frontier_svg(
+            "Safety against positional cost, one point per ε (±1 standard error)",
+            &lines,
+        )
+        .map_err(|e| format!("trade-off figure: {e}"))?;
+        let path = dir.join(format!("{stem}-frontier.svg"));
         write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
         paths.push(path);
     }

@@ -1,4 +1,5 @@
-//! SVG figures (plotters, SVG backend only): the demo run and the ε sweep.
+//! SVG figures (plotters, SVG backend only): the demo run, the ε sweep, the safety–cost
+//! trade-off and the forecast calibration.
 
 use drcc_core::{Moments, Sym2};
 use plotters::prelude::*;
@@ -378,6 +379,161 @@ pub fn sweep_svg(title: &str, lines: &[SweepLine]) -> PlotResult<String> {
             }
             chart
                 .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// One point of the trade-off figure: a method on a scene at one ε.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrontierPoint {
+    /// ε.
+    pub epsilon: f64,
+    /// Mean positional cost over the runs.
+    pub cost: f64,
+    /// Its standard error `std/√n`.
+    pub cost_se: f64,
+    /// Success rate (%).
+    pub success_pct: f64,
+    /// Its binomial standard error `100·√(p(1−p)/n)` (%).
+    pub success_se: f64,
+}
+
+/// One line of the trade-off figure: one method on one scene, points in increasing ε.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrontierLine {
+    /// Legend label (the method).
+    pub label: String,
+    /// Scene (one panel per scene).
+    pub scene: String,
+    /// The points, in increasing ε.
+    pub points: Vec<FrontierPoint>,
+}
+
+/// The safety–efficiency trade-off: success rate against mean positional cost, one point per
+/// ε (labelled), ±1 standard error both ways, one line per method and one panel per scene. A
+/// line above and left of another is better at every level of caution, whatever ε each needs
+/// to get there.
+pub fn frontier_svg(title: &str, lines: &[FrontierLine]) -> PlotResult<String> {
+    let mut scenes: Vec<&str> = Vec::new();
+    for l in lines {
+        if !scenes.contains(&l.scene.as_str()) {
+            scenes.push(&l.scene);
+        }
+    }
+    let mut svg = String::new();
+    {
+        let width = 120 + 560 * scenes.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut svg, (width, 500)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
+        let panels = root.split_evenly((1, scenes.len().max(1)));
+        let palette = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(150, 0, 180)];
+        // One colour per method, the same in every panel.
+        let mut methods: Vec<&str> = Vec::new();
+        for l in lines {
+            if !methods.contains(&l.label.as_str()) {
+                methods.push(&l.label);
+            }
+        }
+        for (panel, scene) in panels.iter().zip(&scenes) {
+            let mine: Vec<(usize, &FrontierLine)> = lines
+                .iter()
+                .filter(|l| l.scene == *scene)
+                .map(|l| (methods.iter().position(|m| *m == l.label).unwrap_or(0), l))
+                .collect();
+            let pts = || mine.iter().flat_map(|(_, l)| l.points.iter());
+            let span = |lo: f64, hi: f64| {
+                let pad = 0.08 * (hi - lo).max(1e-9);
+                (lo - pad, hi + pad)
+            };
+            let (x0, x1) = span(
+                pts()
+                    .map(|p| p.cost - p.cost_se)
+                    .fold(f64::INFINITY, f64::min),
+                pts()
+                    .map(|p| p.cost + p.cost_se)
+                    .fold(f64::NEG_INFINITY, f64::max),
+            );
+            // At least two percentage points tall, so that a scene where every run succeeds
+            // still has a readable axis.
+            let y_hi = pts()
+                .map(|p| p.success_pct + p.success_se)
+                .fold(100.0, f64::max);
+            let y_lo = pts()
+                .map(|p| p.success_pct - p.success_se)
+                .fold(f64::INFINITY, f64::min)
+                .min(y_hi - 2.0);
+            let (y0, y1) = span(y_lo, y_hi);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(*scene, ("sans-serif", 16))
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(55)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("positional cost (mean over runs)")
+                .y_desc("success (% of runs without collision)")
+                .draw()
+                .map_err(err)?;
+            for (li, l) in mine {
+                let col = palette[li % palette.len()];
+                let xy: Vec<(f64, f64)> =
+                    l.points.iter().map(|p| (p.cost, p.success_pct)).collect();
+                chart
+                    .draw_series(LineSeries::new(xy.iter().copied(), col.stroke_width(2)))
+                    .map_err(err)?
+                    .label(l.label.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                    });
+                chart
+                    .draw_series(l.points.iter().map(|p| {
+                        ErrorBar::new_vertical(
+                            p.cost,
+                            p.success_pct - p.success_se,
+                            p.success_pct,
+                            p.success_pct + p.success_se,
+                            col.stroke_width(1),
+                            6,
+                        )
+                    }))
+                    .map_err(err)?;
+                chart
+                    .draw_series(l.points.iter().map(|p| {
+                        ErrorBar::new_horizontal(
+                            p.success_pct,
+                            p.cost - p.cost_se,
+                            p.cost,
+                            p.cost + p.cost_se,
+                            col.stroke_width(1),
+                            6,
+                        )
+                    }))
+                    .map_err(err)?;
+                chart
+                    .draw_series(xy.iter().map(|&p| Circle::new(p, 4, col.filled())))
+                    .map_err(err)?;
+                chart
+                    .draw_series(l.points.iter().map(|p| {
+                        Text::new(
+                            format!("ε {}", p.epsilon),
+                            (p.cost, p.success_pct),
+                            ("sans-serif", 12).into_font().color(&col),
+                        )
+                    }))
+                    .map_err(err)?;
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .draw()

@@ -306,3 +306,60 @@ fn oracle_collides_only_with_pedestrians_it_could_not_see() {
         }
     }
 }
+
+#[test]
+fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
+    // ETH runs 91 and 96 collide with the CV forecaster at ε = 0.05 (README), so the success
+    // rates are not all 100 %.
+    let d = common::data();
+    let opts = EvalOptions {
+        runs: vec![91, 96, 97, 98],
+        scenes: vec![SceneName::Eth],
+        epsilons: vec![0.3, 0.05],
+        progress: false,
+        ..EvalOptions::default()
+    };
+    let recs = eval::evaluate(&d, &opts).unwrap();
+    let lines = eval::frontier_lines(&eval::summarize(&recs));
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    let l = &lines[0];
+    assert_eq!(
+        (l.scene.as_str(), l.label.as_str()),
+        ("ETH", "DRCC-MPC cv/paper/per-step")
+    );
+    let eps: Vec<f64> = l.points.iter().map(|p| p.epsilon).collect();
+    assert_eq!(eps, [0.05, 0.3], "sorted by ε");
+    for p in &l.points {
+        // Recomputed from the per-run records: mean and population std of the cost, the
+        // success fraction and its binomial standard error.
+        let m: Vec<&sim::Metrics> = recs
+            .iter()
+            .filter(|r| r.epsilon == p.epsilon)
+            .filter_map(|r| r.metrics.as_ref())
+            .collect();
+        let n = m.len() as f64;
+        assert_eq!(n, 4.0);
+        let mean = m.iter().map(|x| x.positional_cost).sum::<f64>() / n;
+        let sd = (m
+            .iter()
+            .map(|x| (x.positional_cost - mean).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        let ok = m.iter().filter(|x| x.success).count() as f64 / n;
+        assert!((p.cost - mean).abs() < 1e-9 * mean, "{p:?} vs {mean}");
+        assert!((p.cost_se - sd / 2.0).abs() < 1e-9 * mean, "{p:?} vs {sd}");
+        assert!((p.success_pct - 100.0 * ok).abs() < 1e-9, "{p:?} vs {ok}");
+        let se = 100.0 * (ok * (1.0 - ok) / n).sqrt();
+        assert!((p.success_se - se).abs() < 1e-9, "{p:?} vs {se}");
+    }
+    // Lower ε, more caution: a higher positional cost.
+    assert!(l.points[0].cost > l.points[1].cost, "{:?}", l.points);
+    let svg = drcc_host::plot::frontier_svg("trade-off", &lines).unwrap();
+    for want in ["ε 0.05", "ε 0.3", "DRCC-MPC cv/paper/per-step", "ETH"] {
+        assert!(svg.contains(want), "{want}");
+    }
+    // One ε per method and scene: no line, so no figure.
+    let one: Vec<_> = recs.iter().filter(|r| r.epsilon == 0.05).cloned().collect();
+    assert!(eval::frontier_lines(&eval::summarize(&one)).is_empty());
+}
