@@ -629,6 +629,19 @@ fn pair(a: f64, b: f64) -> String {
     format!("{a:.2}/{b:.2}")
 }
 
+/// The CV and learned cells of a table row, the one that is lower on both ADE and FDE in bold
+/// (neither when each wins one).
+fn cv_and_learned(cv: (f64, f64), learned: (f64, f64)) -> (String, String) {
+    let (c, l) = (pair(cv.0, cv.1), pair(learned.0, learned.1));
+    if learned.0 < cv.0 && learned.1 < cv.1 {
+        (c, format!("**{l}**"))
+    } else if cv.0 < learned.0 && cv.1 < learned.1 {
+        (format!("**{c}**"), l)
+    } else {
+        (c, l)
+    }
+}
+
 /// The Markdown report.
 pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &str) -> String {
     let mut s = String::new();
@@ -657,13 +670,15 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
             idx.map(|i| pair(p.scores[i].0, p.scores[i].1))
                 .unwrap_or_else(|| "n/a".into())
         };
+        let (cv, learned) =
+            cv_and_learned((r.cv.ade12, r.cv.fde12), (r.learned.ade12, r.learned.fde12));
         s.push_str(&format!(
-            "| {} | {} | {} | {} | **{}** | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.scene,
             r.windows,
             pair(r.cv.mean_ade12, r.cv.mean_fde12),
-            pair(r.cv.ade12, r.cv.fde12),
-            pair(r.learned.ade12, r.learned.fde12),
+            cv,
+            learned,
             pubcell(&TRAJECTRON_PP),
             pubcell(&TRAJECTRON_PP_FIXED),
             pubcell(&SOCIAL_GAN),
@@ -692,11 +707,15 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
     }
     let n = results.len().max(1) as f64;
     let np = n_pub.max(1) as f64;
+    let (cv, learned) = cv_and_learned(
+        (avg[1][0] / n, avg[1][1] / n),
+        (avg[2][0] / n, avg[2][1] / n),
+    );
     s.push_str(&format!(
-        "| **average** | | {} | {} | **{}** | {} | {} | {} |\n\n",
+        "| **average** | | {} | {} | {} | {} | {} | {} |\n\n",
         pair(avg[0][0] / n, avg[0][1] / n),
-        pair(avg[1][0] / n, avg[1][1] / n),
-        pair(avg[2][0] / n, avg[2][1] / n),
+        cv,
+        learned,
         pair(avg[3][0] / np, avg[3][1] / np),
         pair(avg[4][0] / np, avg[4][1] / np),
         pair(avg[5][0] / np, avg[5][1] / np),
@@ -706,19 +725,16 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
          best-of-20; its preprocessing used future positions in the last observed acceleration, \
          and the rerun with the fix posted in StanfordASL/Trajectron-plus-plus issue #53 is the \
          'fixed' column. Social-GAN — Gupta et al., CVPR 2018 (arXiv:1803.10892), Table 1, \
-         SGAN-20VP-20. 'CV (mean only)' is the mean of the CV samples, a single forecast.\n\n",
+         SGAN-20VP-20. 'CV (mean only)' is the mean of the CV samples, a single forecast. Bold: the lower of CV and learned on both ADE and FDE (neither when each wins one).\n\n",
     );
     s.push_str(&format!(
         "## The controller's horizon: best-of-{} ADE/FDE (m), 10 steps (4.0 s)\n\n| scene | CV | learned |\n|---|---|---|\n",
         opts.best_of
     ));
     for r in results {
-        s.push_str(&format!(
-            "| {} | {} | **{}** |\n",
-            r.scene,
-            pair(r.cv.ade10, r.cv.fde10),
-            pair(r.learned.ade10, r.learned.fde10)
-        ));
+        let (cv, learned) =
+            cv_and_learned((r.cv.ade10, r.cv.fde10), (r.learned.ade10, r.learned.fde10));
+        s.push_str(&format!("| {} | {cv} | {learned} |\n", r.scene));
     }
     s.push_str(&format!(
         "\n## Calibration ({} samples): fraction of truths inside the predicted ellipse\n\n\
@@ -883,4 +899,27 @@ pub fn export_forecasts(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cv_and_learned;
+
+    #[test]
+    fn bold_marks_the_forecaster_lower_on_both_ade_and_fde() {
+        // Univ on the test split: CV 0.2726/0.5183, learned 0.2828/0.5283 — CV is the better.
+        assert_eq!(
+            cv_and_learned((0.2726, 0.5183), (0.2828, 0.5283)),
+            ("**0.27/0.52**".to_string(), "0.28/0.53".to_string())
+        );
+        assert_eq!(
+            cv_and_learned((0.6118, 1.1571), (0.5418, 0.8799)),
+            ("0.61/1.16".to_string(), "**0.54/0.88**".to_string())
+        );
+        // Each wins one: neither is bold.
+        assert_eq!(
+            cv_and_learned((0.22, 0.40), (0.21, 0.41)),
+            ("0.22/0.40".to_string(), "0.21/0.41".to_string())
+        );
+    }
 }
