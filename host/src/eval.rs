@@ -719,6 +719,9 @@ pub struct Summary {
     pub capped_runs: usize,
     /// Runs with a collision, with their indices.
     pub colliding_runs: Vec<usize>,
+    /// The pedestrians the robot came within `r_c` of, with the number of runs in which it did,
+    /// most often hit first (then by id).
+    pub pedestrians_hit: Vec<(u32, usize)>,
     /// The forecasts of every run pooled ([`sim::ForecastCheck`]).
     pub forecast_check: sim::ForecastCheck,
 }
@@ -777,6 +780,7 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
                     .filter(|r| r.metrics.as_ref().is_some_and(|m| !m.success))
                     .map(|r| r.run)
                     .collect(),
+                pedestrians_hit: pedestrians_hit(&ok),
                 forecast_check: ok.iter().fold(sim::ForecastCheck::default(), |mut a, r| {
                     a.merge(&r.forecast_check);
                     a
@@ -784,6 +788,36 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
             }
         })
         .collect()
+}
+
+/// Each pedestrian id in the runs' collision events with the number of runs it appears in,
+/// sorted by that number (descending), then id.
+fn pedestrians_hit(runs: &[&RunRecord]) -> Vec<(u32, usize)> {
+    let mut counts: Vec<(u32, usize)> = Vec::new();
+    for r in runs {
+        let mut ids: Vec<u32> = r.collision_events.iter().map(|e| e.id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        for id in ids {
+            match counts.iter_mut().find(|c| c.0 == id) {
+                Some(c) => c.1 += 1,
+                None => counts.push((id, 1)),
+            }
+        }
+    }
+    counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    counts
+}
+
+/// `96 (11), 97 (1)`: pedestrian ids with their run counts; `–` for none.
+fn hit_list(hits: &[(u32, usize)]) -> String {
+    if hits.is_empty() {
+        return "–".into();
+    }
+    hits.iter()
+        .map(|(id, n)| format!("{id} ({n})"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn pm(v: (f64, f64), digits: usize) -> String {
@@ -887,10 +921,10 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
         }
     }
     out.push_str("\nPaper rows: means only, as quoted in DESIGN §4; cells marked n/a are not available to this project.\n");
-    out.push_str("\n### Diagnostics\n\n| Method | Scene | ε | runs | excluded | failed | colliding runs | infeasible steps | comp p99 / max (ms) | runs over capacity |\n|---|---|---|---:|---|---|---|---:|---:|---:|\n");
+    out.push_str("\n### Diagnostics\n\n| Method | Scene | ε | runs | excluded | failed | colliding runs | pedestrians hit (runs) | infeasible steps | comp p99 / max (ms) | runs over capacity |\n|---|---|---|---:|---|---|---|---|---:|---:|---:|\n");
     for s in summaries {
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {} {:?} | {} | {} {:?} | {:.2} % | {:.2} / {:.2} | {} |\n",
+            "| {} | {} | {} | {} | {} {:?} | {} | {} {:?} | {} | {:.2} % | {:.2} / {:.2} | {} |\n",
             s.method,
             s.scene,
             eps_label(s.epsilon),
@@ -900,6 +934,7 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
             s.failed.len(),
             s.colliding_runs.len(),
             s.colliding_runs,
+            hit_list(&s.pedestrians_hit),
             100.0 * s.infeasible_fraction,
             s.comp.p99,
             s.comp.max,

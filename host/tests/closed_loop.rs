@@ -361,5 +361,31 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
     }
     // One ε per method and scene: no line, so no figure.
     let one: Vec<_> = recs.iter().filter(|r| r.epsilon == 0.05).cloned().collect();
-    assert!(eval::frontier_lines(&eval::summarize(&one)).is_empty());
+    let sums = eval::summarize(&one);
+    assert!(eval::frontier_lines(&sums).is_empty());
+    // The diagnostics name the pedestrians hit, with the number of runs: recounted from the
+    // collision events of the colliding runs (README: ETH's ε = 0.05 contacts are with 241/242).
+    let mut want: Vec<(u32, usize)> = Vec::new();
+    for r in &one {
+        let mut ids: Vec<u32> = r.collision_events.iter().map(|e| e.id).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        for id in ids {
+            match want.iter().position(|w| w.0 == id) {
+                Some(i) => want[i].1 += 1,
+                None => want.push((id, 1)),
+            }
+        }
+    }
+    want.sort_by_key(|&(id, n)| (std::cmp::Reverse(n), id));
+    assert!(!want.is_empty(), "runs 91 and 96 collide at ε = 0.05");
+    assert!(want.iter().all(|w| w.0 == 241 || w.0 == 242), "{want:?}");
+    assert_eq!(sums[0].pedestrians_hit, want);
+    let md = eval::markdown(&sums, "## t");
+    let cell = want
+        .iter()
+        .map(|(id, n)| format!("{id} ({n})"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    assert!(md.contains(&format!("| {cell} |")), "{md}");
 }
