@@ -553,14 +553,11 @@ pub fn evaluate_set(
             ..Clock::default()
         };
         let sc = load_scene(data, s, opts.start_index, clock, opts.interpolation)?;
-        let mut pr = build_predictor(data, &opts.predictor, &sc, &spec)?;
-        if opts.spread_scale != 1.0 || opts.spread_scale_fresh != 1.0 {
-            pr = Box::new(SpreadScaled::new(
-                pr,
-                opts.spread_scale,
-                opts.spread_scale_fresh,
-            )?);
-        }
+        let pr = SpreadScaled::wrap(
+            build_predictor(data, &opts.predictor, &sc, &spec)?,
+            opts.spread_scale,
+            opts.spread_scale_fresh,
+        )?;
         scenes.push((sc, pr));
     }
     let runs: Vec<usize> = match opts.shard {

@@ -499,6 +499,7 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
         return Err("--eps must be in (0, 1)".into());
     }
     let config = eval::controller_config(model, allocation, a.eps);
+    let spread = eval::parse_spread_scale(&c.spread_scale)?;
     let data = DataDir::locate(c.data.as_deref());
     let real = !a.synthetic && demo::data_available(data.as_ref());
     let (crowd, predictor, start, label): (
@@ -525,7 +526,11 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
             },
             interp(&c.interp)?,
         )?;
-        let pr = eval::build_predictor(data, &PredictorChoice::parse(&c.forecaster)?, &sc, &spec)?;
+        let pr = drcc_host::predict::SpreadScaled::wrap(
+            eval::build_predictor(data, &PredictorChoice::parse(&c.forecaster)?, &sc, &spec)?,
+            spread.0,
+            spread.1,
+        )?;
         let starts = drcc_host::data::load_start_positions(&data.start_positions())
             .map_err(|e| e.to_string())?;
         let start = *starts
@@ -544,7 +549,11 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
         eprintln!("demo: using the synthetic crowd (no data folder found, or --synthetic)");
         (
             demo::synthetic_crowd(),
-            Box::new(demo::synthetic_predictor(&spec)),
+            drcc_host::predict::SpreadScaled::wrap(
+                Box::new(demo::synthetic_predictor(&spec)),
+                spread.0,
+                spread.1,
+            )?,
             [-5.0, -1.0],
             format!("synthetic crowd, ε = {}, cv", a.eps),
         )

@@ -245,6 +245,19 @@ impl SpreadScaled {
             fresh,
         })
     }
+
+    /// `inner` itself when both factors are 1, else `inner` wrapped (errors as [`Self::new`]).
+    pub fn wrap(
+        inner: Box<dyn Predictor>,
+        tracked: f64,
+        fresh: f64,
+    ) -> Result<Box<dyn Predictor>, String> {
+        if tracked == 1.0 && fresh == 1.0 {
+            Ok(inner)
+        } else {
+            Ok(Box::new(Self::new(inner, tracked, fresh)?))
+        }
+    }
 }
 
 /// Moves every step's samples about their mean by the factor `s` (eq. S1 of [`SpreadScaled`]).
@@ -272,7 +285,16 @@ pub fn scale_spread(samples: &mut Samples, s: f64) {
 
 impl Predictor for SpreadScaled {
     fn name(&self) -> String {
-        self.inner.name()
+        if self.tracked == self.fresh {
+            format!("{}, spread ×{}", self.inner.name(), self.tracked)
+        } else {
+            format!(
+                "{}, spread ×{}, first sightings ×{}",
+                self.inner.name(),
+                self.tracked,
+                self.fresh
+            )
+        }
     }
 
     fn predict(

@@ -247,3 +247,31 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--spread-scale"));
 }
+
+#[test]
+fn the_demo_applies_the_spread_scale_too() {
+    // `--spread-scale` is a common flag: the demo must use it (its title names the forecaster)
+    // and refuse a bad factor, not ignore it.
+    let dir = std::env::temp_dir().join(format!("drcc-demo-spread-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args(["demo", "--scene", "hotel", "--run", "2", "--at", "0"])
+        .args(["--spread-scale", "2,1", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(dir.join("demo.svg")).unwrap();
+    assert!(svg.contains("cv, spread ×2, first sightings ×1"), "title");
+    std::fs::remove_dir_all(&dir).ok();
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args(["demo", "--synthetic", "--spread-scale", "0", "--out"])
+        .arg(std::env::temp_dir().join("drcc-demo-spread-bad"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--spread-scale"));
+}
