@@ -175,52 +175,34 @@ fn results_do_not_depend_on_threads_or_shards() {
 fn risk_command_matches_closed_form() {
     // μ = 0, Σ = diag(0.1, 0.2), robot (1.4, 0): d = 1, n = (1, 0),
     // tr(ΣE) = 0.1/1² + 0.2/100² = 0.10002, DR-CVaR = −1 + 0.10002/0.05 = 1.0004.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args([
-            "risk",
-            "--mean",
-            "0,0",
-            "--cov",
-            "0.1,0,0.2",
-            "--robot",
-            "1.4,0",
-            "--eps",
-            "0.05",
-        ])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
+    let pair = [
+        "risk",
+        "--mean",
+        "0,0",
+        "--cov",
+        "0.1,0,0.2",
+        "--robot",
+        "1.4,0",
+        "--eps",
+        "0.05",
+    ];
+    let out = common::drcc_ok(&pair, None);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((v["clearance"].as_f64().unwrap() - 1.0).abs() < 1e-6);
     assert!((v["bound"].as_f64().unwrap() - 0.10002).abs() < 1e-6);
     assert!((v["dr_cvar"].as_f64().unwrap() - 1.0004).abs() < 1e-5);
     assert_eq!(v["feasible"], serde_json::json!(false));
     // Tight: σ² = 0.1, −1 + 0.95·0.1/(0.05·1) = 0.9.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args([
-            "risk",
-            "--mean",
-            "0,0",
-            "--cov",
-            "0.1,0,0.2",
-            "--robot",
-            "1.4,0",
-            "--eps",
-            "0.05",
-            "--model",
-            "tight",
-        ])
-        .output()
-        .unwrap();
+    let out = common::drcc_ok(&[&pair[..], &["--model", "tight"]].concat(), None);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((v["dr_cvar"].as_f64().unwrap() - 0.9).abs() < 1e-5);
     // A bad covariance is an error, not a panic.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args([
+    let out = common::drcc(
+        &[
             "risk", "--mean", "0,0", "--cov", "-1,0,0.2", "--robot", "1.4,0",
-        ])
-        .output()
-        .unwrap();
+        ],
+        None,
+    );
     assert!(!out.status.success());
 }
 

@@ -18,3 +18,24 @@ pub fn data() -> DataDir {
 pub fn paper_scene(d: &DataDir, scene: SceneName) -> LoadedScene {
     eval::load_scene(d, scene, None, Clock::default(), Interpolation::Linear).unwrap()
 }
+
+/// Runs the `drcc` binary with `args` (and `--out out` when given) and returns its output.
+pub fn drcc(args: &[&str], out: Option<&std::path::Path>) -> std::process::Output {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"));
+    c.args(args);
+    if let Some(dir) = out {
+        c.arg("--out").arg(dir);
+    }
+    c.output().expect("the drcc binary runs")
+}
+
+/// [`drcc`], failing the test with its stderr unless it succeeds.
+pub fn drcc_ok(args: &[&str], out: Option<&std::path::Path>) -> std::process::Output {
+    let o = drcc(args, out);
+    assert!(
+        o.status.success(),
+        "drcc {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}

@@ -192,18 +192,20 @@ fn the_recorded_future_has_no_error_in_the_closed_loop() {
 fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
     // Two Hotel runs of 10 s through the CLI, CV with its spread × 2 on tracked pedestrians only.
     let dir = std::env::temp_dir().join(format!("drcc-fcheck-{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args([
-            "eval", "--scenes", "hotel", "--eps", "0.05", "--runs", "1,2", "--quiet",
-        ])
-        .args(["--spread-scale", "2,1", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::drcc_ok(
+        &[
+            "eval",
+            "--scenes",
+            "hotel",
+            "--eps",
+            "0.05",
+            "--runs",
+            "1,2",
+            "--quiet",
+            "--spread-scale",
+            "2,1",
+        ],
+        Some(&dir),
     );
     let md = std::fs::read_to_string(dir.join("eval.md")).unwrap();
     assert!(md.contains("spread×2,first×1"), "{md}");
@@ -240,10 +242,10 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
     assert!(svg.contains("spread×2,first×1, Hotel"), "data line");
     std::fs::remove_dir_all(&dir).ok();
     // A zero factor is refused before anything runs.
-    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args(["eval", "--runs", "1", "--spread-scale", "1,0", "--quiet"])
-        .output()
-        .unwrap();
+    let bad = common::drcc(
+        &["eval", "--runs", "1", "--spread-scale", "1,0", "--quiet"],
+        None,
+    );
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--spread-scale"));
 }
@@ -253,25 +255,27 @@ fn the_demo_applies_the_spread_scale_too() {
     // `--spread-scale` is a common flag: the demo must use it (its title names the forecaster)
     // and refuse a bad factor, not ignore it.
     let dir = std::env::temp_dir().join(format!("drcc-demo-spread-{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args(["demo", "--scene", "hotel", "--run", "2", "--at", "0"])
-        .args(["--spread-scale", "2,1", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    common::drcc_ok(
+        &[
+            "demo",
+            "--scene",
+            "hotel",
+            "--run",
+            "2",
+            "--at",
+            "0",
+            "--spread-scale",
+            "2,1",
+        ],
+        Some(&dir),
     );
     let svg = std::fs::read_to_string(dir.join("demo.svg")).unwrap();
     assert!(svg.contains("cv, spread ×2, first sightings ×1"), "title");
     std::fs::remove_dir_all(&dir).ok();
-    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
-        .args(["demo", "--synthetic", "--spread-scale", "0", "--out"])
-        .arg(std::env::temp_dir().join("drcc-demo-spread-bad"))
-        .output()
-        .unwrap();
+    let bad = common::drcc(
+        &["demo", "--synthetic", "--spread-scale", "0"],
+        Some(&std::env::temp_dir().join("drcc-demo-spread-bad")),
+    );
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--spread-scale"));
 }
