@@ -942,13 +942,13 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
     out
 }
 
-/// Most lines the forecast figure draws; a report with more (method, scene) groups that forecast
-/// (e.g. `--all-methods`) has the table only.
-pub const MAX_FORECAST_LINES: usize = 8;
+/// Most lines the forecast and trade-off figures draw; a report with more (method, scene)
+/// groups (e.g. `--all-methods`) has the tables only.
+pub const MAX_FIGURE_LINES: usize = 8;
 
 /// The lines of the forecast figure: for each (method, scene) that forecast (its first ε; every
 /// ε sees the same pedestrians), the 2-σ coverage of the tracked pedestrians' forecasts per
-/// step. Empty when there are none or more than [`MAX_FORECAST_LINES`].
+/// step. Empty when there are none or more than [`MAX_FIGURE_LINES`].
 pub fn forecast_lines(summaries: &[Summary]) -> Vec<crate::plot::CoverageLine> {
     let dt = ForecastSpec::default().dt;
     let mut seen: Vec<(&str, &str)> = Vec::new();
@@ -968,7 +968,7 @@ pub fn forecast_lines(summaries: &[Summary]) -> Vec<crate::plot::CoverageLine> {
             colour: lines.len(),
         });
     }
-    if lines.len() > MAX_FORECAST_LINES {
+    if lines.len() > MAX_FIGURE_LINES {
         lines.clear();
     }
     lines
@@ -976,7 +976,7 @@ pub fn forecast_lines(summaries: &[Summary]) -> Vec<crate::plot::CoverageLine> {
 
 /// The lines of the trade-off figure ([`crate::plot::frontier_svg`]): every (method, scene) run
 /// at two or more ε, its points in increasing ε. Empty when there is none, or more than
-/// [`MAX_FORECAST_LINES`] lines.
+/// [`MAX_FIGURE_LINES`] lines.
 pub fn frontier_lines(summaries: &[Summary]) -> Vec<crate::plot::FrontierLine> {
     let mut lines: Vec<crate::plot::FrontierLine> = Vec::new();
     for s in summaries.iter().filter(|s| s.runs > 0) {
@@ -1006,7 +1006,7 @@ pub fn frontier_lines(summaries: &[Summary]) -> Vec<crate::plot::FrontierLine> {
     for l in &mut lines {
         l.points.sort_by(|a, b| a.epsilon.total_cmp(&b.epsilon));
     }
-    if lines.len() > MAX_FORECAST_LINES {
+    if lines.len() > MAX_FIGURE_LINES {
         lines.clear();
     }
     lines

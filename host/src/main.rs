@@ -526,38 +526,28 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
             },
             interp(&c.interp)?,
         )?;
-        let pr = drcc_host::predict::SpreadScaled::wrap(
-            eval::build_predictor(data, &PredictorChoice::parse(&c.forecaster)?, &sc, &spec)?,
-            spread.0,
-            spread.1,
-        )?;
+        let pr = eval::build_predictor(data, &PredictorChoice::parse(&c.forecaster)?, &sc, &spec)?;
         let starts = drcc_host::data::load_start_positions(&data.start_positions())
             .map_err(|e| e.to_string())?;
         let start = *starts
             .get(a.run.wrapping_sub(1))
             .ok_or_else(|| format!("run {} out of range", a.run))?;
         let label = format!(
-            "{} run {} (start index {}), ε = {}, {}",
-            scene,
-            a.run,
-            sc.crowd.start,
-            a.eps,
-            pr.name()
+            "{} run {} (start index {}), ε = {}",
+            scene, a.run, sc.crowd.start, a.eps
         );
         (sc.crowd, pr, start, label)
     } else {
         eprintln!("demo: using the synthetic crowd (no data folder found, or --synthetic)");
         (
             demo::synthetic_crowd(),
-            drcc_host::predict::SpreadScaled::wrap(
-                Box::new(demo::synthetic_predictor(&spec)),
-                spread.0,
-                spread.1,
-            )?,
+            Box::new(demo::synthetic_predictor(&spec)),
             [-5.0, -1.0],
-            format!("synthetic crowd, ε = {}, cv", a.eps),
+            format!("synthetic crowd, ε = {}", a.eps),
         )
     };
+    let predictor = drcc_host::predict::SpreadScaled::wrap(predictor, spread.0, spread.1)?;
+    let label = format!("{label}, {}", predictor.name());
     let goal = [-start[0], -start[1]];
     let seed = sim::run_seed(if real { &a.scene } else { "synthetic" }, a.run, a.eps);
     let setup = sim::RunSetup {

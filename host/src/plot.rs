@@ -56,6 +56,9 @@ pub struct DemoFigure<'a> {
 
 type PlotResult<T> = Result<T, String>;
 
+/// Line colours of the sweep, trade-off and calibration figures, in order.
+const PALETTE: [RGBColor; 4] = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(150, 0, 180)];
+
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plot: {e:?}")
 }
@@ -315,7 +318,6 @@ pub fn sweep_svg(title: &str, lines: &[SweepLine]) -> PlotResult<String> {
                 (a.min(x), b.max(x))
             });
         let pad = ((e1 - e0) * 0.08).max(0.005);
-        let palette = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(150, 0, 180)];
         for (pi, (panel, name)) in panels
             .iter()
             .zip(["Minimum distance (m)", "Positional cost"])
@@ -356,7 +358,7 @@ pub fn sweep_svg(title: &str, lines: &[SweepLine]) -> PlotResult<String> {
                 .draw()
                 .map_err(err)?;
             for (li, l) in lines.iter().enumerate() {
-                let col = palette[li % palette.len()];
+                let col = PALETTE[li % PALETTE.len()];
                 let pts = get(l);
                 chart
                     .draw_series(LineSeries::new(
@@ -433,7 +435,6 @@ pub fn frontier_svg(title: &str, lines: &[FrontierLine]) -> PlotResult<String> {
         root.fill(&WHITE).map_err(err)?;
         let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
         let panels = root.split_evenly((1, scenes.len().max(1)));
-        let palette = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(150, 0, 180)];
         // One colour per method, the same in every panel.
         let mut methods: Vec<&str> = Vec::new();
         for l in lines {
@@ -484,7 +485,7 @@ pub fn frontier_svg(title: &str, lines: &[FrontierLine]) -> PlotResult<String> {
                 .draw()
                 .map_err(err)?;
             for (li, l) in mine {
-                let col = palette[li % palette.len()];
+                let col = PALETTE[li % PALETTE.len()];
                 let xy: Vec<(f64, f64)> =
                     l.points.iter().map(|p| (p.cost, p.success_pct)).collect();
                 chart
@@ -603,9 +604,8 @@ pub fn calibration_svg(title: &str, samples: usize, lines: &[CoverageLine]) -> P
                 .label(name)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
         }
-        let palette = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(150, 0, 180)];
         for l in lines {
-            let col = palette[l.colour % palette.len()];
+            let col = PALETTE[l.colour % PALETTE.len()];
             let style = col.stroke_width(2);
             let series = if l.dashed {
                 chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 3, style))
