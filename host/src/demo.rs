@@ -4,6 +4,19 @@ use crate::data::{DataDir, Track};
 use crate::predict::{ConstantVelocity, CvNoise, ForecastSpec};
 use crate::replay::{Clock, Crowd, Interpolation};
 
+/// The control steps `round(t/Δt)` at which the demo figure draws forecasts, from `--at`'s
+/// comma-separated times `t` (s), each within the run, `0 ≤ t ≤ duration`.
+pub fn moments(at: &str, duration: f64, dt: f64) -> Result<Vec<usize>, String> {
+    at.split(',')
+        .map(|x| match x.trim().parse::<f64>() {
+            Ok(t) if (0.0..=duration).contains(&t) => Ok((t / dt).round() as usize),
+            _ => Err(format!(
+                "--at: {x:?} is not a time within the run (0 to {duration} s)"
+            )),
+        })
+        .collect()
+}
+
 /// A synthetic crowd that needs no files: six pedestrians on straight lines at 1.0–1.4 m/s
 /// crossing the square `[−6, 6]²` on a 0.4 s grid (40 rows = 16 s), some of them across the
 /// robot's straight line from `(−5, −1)` to `(5, 1)`.
@@ -57,4 +70,24 @@ pub fn synthetic_predictor(spec: &ForecastSpec) -> ConstantVelocity {
 /// Whether the shared data folder is usable.
 pub fn data_available(data: Option<&DataDir>) -> bool {
     data.is_some_and(|d| d.all_data("biwi_hotel").is_file() && d.start_positions().is_file())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::moments;
+
+    #[test]
+    fn moments_are_the_control_steps_of_times_within_the_run() {
+        // The control step as the controller holds it (0.1 in f32), as the demo passes it.
+        let dt = f64::from(0.1f32);
+        assert_eq!(moments("0,2.4,4.8,7.2", 10.0, dt).unwrap(), [0, 24, 48, 72]);
+        assert_eq!(moments(" 10 ", 10.0, dt).unwrap(), [100], "the last check");
+        for bad in ["10.05", "-0.1", "20", "x", "", "1,,2", "NaN", "inf"] {
+            let e = moments(bad, 10.0, dt).unwrap_err();
+            assert!(
+                e.starts_with("--at:") && e.contains("0 to 10 s"),
+                "{bad}: {e}"
+            );
+        }
+    }
 }

@@ -661,7 +661,7 @@ fn run_one(
     let setup = RunSetup {
         start,
         goal: [-start[0], -start[1]],
-        duration: 10.0,
+        duration: sim::RUN_DURATION,
         config,
         spec: *spec,
         seed,

@@ -553,13 +553,15 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
     let setup = sim::RunSetup {
         start,
         goal,
-        duration: 10.0,
+        duration: sim::RUN_DURATION,
         config,
         spec,
         seed,
         trace: true,
         backend: sim::Backend::parse(&a.common.backend)?,
     };
+    let dt = f64::from(config.plant.dt);
+    let moments_at = demo::moments(&a.at, setup.duration, dt)?;
     let excluded = sim::starts_in_collision(&crowd, start, f64::from(config.risk.collision_radius));
     let method = eval::Method::parse(&c.method)?;
     let out = sim::run_method(&crowd, predictor.as_ref(), &setup, &method)?;
@@ -600,11 +602,7 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
         stats.mean, stats.std, stats.p99, stats.max
     );
     let trace = out.trace.as_ref().ok_or("no trace")?;
-    let moments_at: Vec<usize> = floats(&a.at, a.at.split(',').count(), "at")?
-        .iter()
-        .map(|t| (f64::from(*t) / 0.1).round().max(0.0) as usize)
-        .collect();
-    let tracks = crowd.sampled_tracks(0.0, 10.0, 0.1);
+    let tracks = crowd.sampled_tracks(0.0, setup.duration, dt);
     let fig = plot::DemoFigure {
         title: format!("{}: {label}", method.label()),
         trace,

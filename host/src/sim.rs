@@ -181,7 +181,7 @@ pub struct RunSetup {
     pub start: [f64; 2],
     /// Goal (m).
     pub goal: [f64; 2],
-    /// Run length (s) (paper: 10).
+    /// Run length (s) (paper: [`RUN_DURATION`]).
     pub duration: f64,
     /// Controller configuration (its `plant.dt` is the control step, 0.1 s).
     pub config: ControllerConfig,
@@ -237,6 +237,10 @@ pub struct Trace {
     /// One snapshot per control step.
     pub snapshots: Vec<Snapshot>,
 }
+
+/// Length of an evaluation run (s): the paper's protocol (DESIGN §4), 101 checks at
+/// t = 0.0 … 10.0.
+pub const RUN_DURATION: f64 = 10.0;
 
 /// One (check, pedestrian) pair closer than `r_c`, with what the controller knew.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

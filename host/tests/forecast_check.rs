@@ -278,4 +278,11 @@ fn the_demo_applies_the_spread_scale_too() {
     );
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--spread-scale"));
+    // A moment after the end of the run is refused before the run, and nothing is written.
+    let late = std::env::temp_dir().join(format!("drcc-demo-late-{}", std::process::id()));
+    let bad = common::drcc(&["demo", "--synthetic", "--at", "2,11"], Some(&late));
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("--at: \"11\""), "{err}");
+    assert!(!late.join("demo.svg").exists() && !late.join("demo.csv").exists());
 }
