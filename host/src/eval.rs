@@ -387,10 +387,20 @@ pub fn build_predictor(
                 ),
                 Some(p) => {
                     let path = PathBuf::from(p.replace("{scene}", scene.name.as_str()));
-                    (
-                        crate::learned::Model::load(&path).map_err(|e| e.to_string())?,
-                        format!("learned:{}", path.display()),
-                    )
+                    let model = crate::learned::Model::load(&path).map_err(|e| e.to_string())?;
+                    let own = model.sources_from(scene.name);
+                    if !own.is_empty() {
+                        return Err(format!(
+                            "{}: fitted on {}, from the {} recording this run replays, so it \
+                             would forecast futures it was fitted on; fit one without it: \
+                             drcc fit-forecaster --scene {} --out FILE",
+                            path.display(),
+                            own.join(", "),
+                            scene.name,
+                            scene.name
+                        ));
+                    }
+                    (model, format!("learned:{}", path.display()))
                 }
             };
             Box::new(crate::learned::Learned::new(model, label)?)

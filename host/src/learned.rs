@@ -97,7 +97,7 @@ use drcc_core::rng::{Normal, uniform};
 use rand_core::Rng;
 use rand_pcg::Pcg64Mcg;
 
-use crate::data::Track;
+use crate::data::{SceneName, Track};
 use crate::kdtree::{KdTree, Neighbour};
 use crate::predict::{
     ConstantVelocity, Cov, CvNoise, ForecastSpec, PredictError, Predictor, Query, Samples,
@@ -326,6 +326,23 @@ impl Model {
                 self.future.swap(i * 2 * HORIZON + c, j * 2 * HORIZON + c);
             }
         }
+    }
+
+    /// The training sources recorded in `scene`'s own sequences ([`SceneName::test_sequences`],
+    /// e.g. `biwi_hotel_train.txt` for Hotel). A closed loop on `scene` with such a model
+    /// forecasts pedestrians whose recorded futures it holds: not leave-one-scene-out.
+    pub fn sources_from(&self, scene: SceneName) -> Vec<&str> {
+        self.sources
+            .iter()
+            .map(String::as_str)
+            .filter(|s| {
+                let name = s.rsplit(['/', '\\']).next().unwrap_or(s);
+                scene.test_sequences().iter().any(|seq| {
+                    name.strip_prefix(seq)
+                        .is_some_and(|rest| rest.is_empty() || rest.starts_with(['_', '.']))
+                })
+            })
+            .collect()
     }
 
     /// Number of windows.

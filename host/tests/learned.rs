@@ -648,3 +648,52 @@ fn a_model_file_written_from_the_documented_format_reads_back() {
     assert_eq!(m.speed, vec![1.0, 2.0, 0.0]);
     assert_eq!(Model::from_bytes(&m.to_bytes(), "x").unwrap(), m);
 }
+
+#[test]
+fn a_model_fitted_on_the_replayed_recording_is_refused() {
+    // A closed loop replays a scene's whole recording (`all_data`), so a model whose training
+    // sources include that recording's train part would forecast futures it holds.
+    use drcc_host::eval::{self, PredictorChoice};
+    let tracks = straight_walkers(20, 1.0, 3);
+    let fit = |sources: &[&str]| {
+        let sets: Vec<(String, Vec<Track>)> = sources
+            .iter()
+            .map(|s| (s.to_string(), tracks.clone()))
+            .collect();
+        Model::fit(&sets, exact(), 1, |_| {}).unwrap()
+    };
+    let m = fit(&["crowds_zara01_train.txt", "biwi_hotel_train.txt"]);
+    assert_eq!(m.sources_from(SceneName::Hotel), ["biwi_hotel_train.txt"]);
+    assert!(m.sources_from(SceneName::Eth).is_empty());
+    assert_eq!(
+        m.sources_from(SceneName::Zara1),
+        ["crowds_zara01_train.txt"]
+    );
+    // A sequence name is matched whole: students0010 is not students001, and a folder is no
+    // part of the name.
+    let m2 = fit(&[
+        "students0010_train.txt",
+        "data/students003.txt",
+        "x/biwi_eth",
+    ]);
+    assert_eq!(m2.sources_from(SceneName::Univ), ["data/students003.txt"]);
+    assert_eq!(m2.sources_from(SceneName::Eth), ["x/biwi_eth"]);
+    assert!(m2.sources_from(SceneName::Hotel).is_empty());
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.dfm");
+    m.save(&path).unwrap();
+    let data = common::data();
+    let spec = ForecastSpec::default();
+    let choice = PredictorChoice::Learned(Some(path.display().to_string()));
+    let hotel = common::paper_scene(&data, SceneName::Hotel);
+    let err = eval::build_predictor(&data, &choice, &hotel, &spec)
+        .err()
+        .expect("refused on Hotel");
+    assert!(
+        err.contains("biwi_hotel_train.txt") && err.contains("--scene hotel"),
+        "{err}"
+    );
+    let eth = common::paper_scene(&data, SceneName::Eth);
+    assert!(eval::build_predictor(&data, &choice, &eth, &spec).is_ok());
+}
