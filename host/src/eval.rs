@@ -1146,6 +1146,151 @@ pub fn comparison_markdown(summaries: &[Summary], header: &str) -> String {
     out
 }
 
+/// One method against a reference method on the same runs of one scene and ε (same start, and
+/// the same seed: run seeds depend on scene, run and ε only): what the two rows of means do not
+/// show, whether the difference holds run by run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Paired {
+    /// The method.
+    pub method: String,
+    /// The reference method (the report's first).
+    pub reference: String,
+    /// Scene.
+    pub scene: String,
+    /// ε.
+    pub epsilon: f64,
+    /// Runs that both completed from the same start.
+    pub runs: usize,
+    /// Positional cost, method − reference: mean over the runs and its standard error
+    /// (population std / √n, as in the trade-off figure).
+    pub cost_diff: (f64, f64),
+    /// Runs in which the method's positional cost is the lower.
+    pub cost_lower: usize,
+    /// Runs in which only the method collides (`b`).
+    pub only_method_collides: usize,
+    /// Runs in which only the reference collides (`c`).
+    pub only_reference_collides: usize,
+    /// Exact two-sided McNemar p-value of the success difference ([`mcnemar_exact`]).
+    pub p_success: f64,
+}
+
+/// Exact two-sided McNemar test: with `b` and `c` the runs where only one of two methods
+/// collides, `p = min(1, 2·P(X ≤ min(b, c)))`, `X ~ Bin(b + c, ½)`; 1 when `b + c = 0`. Below
+/// 0.05, a split as uneven as this one is unlikely if both methods were equally safe.
+pub fn mcnemar_exact(b: usize, c: usize) -> f64 {
+    let n = b + c;
+    let ln_half_n = -(n as f64) * std::f64::consts::LN_2;
+    // ln C(n, i), accumulated: C(n, i) = C(n, i − 1)·(n − i + 1)/i.
+    let mut ln_choose = 0.0;
+    let mut tail = 0.0;
+    for i in 0..=b.min(c) {
+        if i > 0 {
+            ln_choose += ((n - i + 1) as f64).ln() - (i as f64).ln();
+        }
+        tail += (ln_choose + ln_half_n).exp();
+    }
+    (2.0 * tail).min(1.0)
+}
+
+/// Every method after the first against the first (the reference), per scene and ε, on the
+/// runs both completed from the same start. Empty with one method.
+pub fn paired(records: &[RunRecord]) -> Vec<Paired> {
+    let mut methods: Vec<&str> = Vec::new();
+    for r in records {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
+    }
+    let Some((&reference, others)) = methods.split_first() else {
+        return Vec::new();
+    };
+    let done = |r: &&RunRecord| r.metrics.is_some();
+    let refs: Vec<&RunRecord> = records
+        .iter()
+        .filter(|r| r.method == reference)
+        .filter(done)
+        .collect();
+    let mut out = Vec::new();
+    for &m in others {
+        let mut keys: Vec<(&str, f64)> = Vec::new();
+        for r in records.iter().filter(|r| r.method == m) {
+            if !keys.contains(&(r.scene.as_str(), r.epsilon)) {
+                keys.push((&r.scene, r.epsilon));
+            }
+        }
+        for (scene, epsilon) in keys {
+            let pairs: Vec<(&Metrics, &Metrics)> = records
+                .iter()
+                .filter(|r| r.method == m && r.scene == scene && r.epsilon == epsilon)
+                .filter(done)
+                .filter_map(|r| {
+                    let q = refs
+                        .iter()
+                        .find(|q| q.scene == scene && q.epsilon == epsilon && q.run == r.run)?;
+                    (q.start == r.start).then_some((r.metrics.as_ref()?, q.metrics.as_ref()?))
+                })
+                .collect();
+            if pairs.is_empty() {
+                continue;
+            }
+            let d: Vec<f64> = pairs
+                .iter()
+                .map(|(a, b)| a.positional_cost - b.positional_cost)
+                .collect();
+            let (mean, sd) = mean_std(&d);
+            let b = pairs
+                .iter()
+                .filter(|(a, q)| !a.success && q.success)
+                .count();
+            let c = pairs
+                .iter()
+                .filter(|(a, q)| a.success && !q.success)
+                .count();
+            out.push(Paired {
+                method: m.to_string(),
+                reference: reference.to_string(),
+                scene: scene.to_string(),
+                epsilon,
+                runs: pairs.len(),
+                cost_diff: (mean, sd / (pairs.len() as f64).sqrt()),
+                cost_lower: d.iter().filter(|&&x| x < 0.0).count(),
+                only_method_collides: b,
+                only_reference_collides: c,
+                p_success: mcnemar_exact(b, c),
+            });
+        }
+    }
+    out
+}
+
+/// The table of [`paired`] (empty string when there is nothing to pair).
+pub fn paired_markdown(pairs: &[Paired]) -> String {
+    let Some(first) = pairs.first() else {
+        return String::new();
+    };
+    let mut out = format!(
+        "\n### Paired against {}\n\nThe same runs (same start and seed), method minus reference. McNemar p: exact two-sided test of the success difference from the runs where only one of the two collides; below 0.05 the split is unlikely to be chance.\n\n| Method | Scene | ε | paired runs | pos. cost, method − reference | lower cost in | collide: method only / reference only | McNemar p |\n|---|---|---|---:|---:|---:|---:|---:|\n",
+        first.reference
+    );
+    for p in pairs {
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {:+.2} ± {:.2} | {} of {} | {} / {} | {:.3} |\n",
+            p.method,
+            title(&p.scene),
+            eps_label(p.epsilon),
+            p.runs,
+            p.cost_diff.0,
+            p.cost_diff.1,
+            p.cost_lower,
+            p.runs,
+            p.only_method_collides,
+            p.only_reference_collides,
+            p.p_success
+        ));
+    }
+    out
+}
+
 /// `ε` for a table: `–` for the ε-free methods' `0`.
 fn eps_label(e: f64) -> String {
     if e == 0.0 {
@@ -1237,7 +1382,7 @@ pub fn write_reports(
     let mut methods: Vec<&str> = summaries.iter().map(|s| s.method.as_str()).collect();
     methods.dedup();
     let md = if methods.len() > 1 {
-        comparison_markdown(&summaries, header)
+        comparison_markdown(&summaries, header) + &paired_markdown(&paired(records))
     } else {
         markdown(&summaries, header)
     };
@@ -1289,12 +1434,15 @@ pub fn write_reports(
 }
 
 /// Reads shard JSON files and combines their runs (a run present in several files — same
-/// method, scene, ε and run — is kept once, the first seen). Runs are sorted by method order of
-/// appearance, scene, ε and run.
+/// method, scene, ε and run — is kept once, the first seen). Runs are deterministic, so two
+/// copies of a run must agree on start, seed, outcome and metrics (timings may differ). Copies
+/// that disagree come from different code or options under one method label: an error.
+/// Runs are sorted by method order of appearance, scene, ε and run.
 pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, String> {
     let mut all: Vec<RunRecord> = Vec::new();
-    let mut seen = std::collections::HashSet::new();
-    for f in files {
+    let mut seen: std::collections::HashMap<(String, String, u64, usize), (usize, usize)> =
+        std::collections::HashMap::new();
+    for (fi, f) in files.iter().enumerate() {
         let text = std::fs::read_to_string(f).map_err(|e| format!("{}: {e}", f.display()))?;
         let ef: EvalFile =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", f.display()))?;
@@ -1305,8 +1453,29 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, String> {
                 r.epsilon.to_bits(),
                 r.run,
             );
-            if seen.insert(key) {
-                all.push(r);
+            match seen.get(&key) {
+                None => {
+                    seen.insert(key, (fi, all.len()));
+                    all.push(r);
+                }
+                Some(&(first, i)) => {
+                    let q = &all[i];
+                    let same = (q.start, q.seed, q.excluded, &q.error, &q.metrics)
+                        == (r.start, r.seed, r.excluded, &r.error, &r.metrics);
+                    if !same {
+                        return Err(format!(
+                            "{}: {} run {} at ε {} of {:?} differs from the same run in {} \
+                             (another code version or options under one method label); \
+                             merge only files of one configuration",
+                            f.display(),
+                            r.scene,
+                            r.run,
+                            r.epsilon,
+                            r.method,
+                            files[first].display()
+                        ));
+                    }
+                }
             }
         }
     }

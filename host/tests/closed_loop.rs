@@ -371,3 +371,129 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
         .join(", ");
     assert!(md.contains(&format!("| {cell} |")), "{md}");
 }
+
+/// `C(n, k)` in integers (n ≤ 120 fits in u128).
+fn choose(n: u128, k: u128) -> u128 {
+    (0..k).fold(1u128, |acc, i| acc * (n - i) / (i + 1))
+}
+
+#[test]
+fn the_exact_mcnemar_p_value_matches_integer_binomials() {
+    // Oracle: 2·Σ_{i ≤ min(b,c)} C(b+c, i) / 2^(b+c), capped at 1, in exact integers.
+    let oracle = |b: u128, c: u128| {
+        let n = b + c;
+        let tail: u128 = (0..=b.min(c)).map(|i| choose(n, i)).sum();
+        (2.0 * tail as f64 / 2f64.powi(n as i32)).min(1.0)
+    };
+    assert_eq!(eval::mcnemar_exact(0, 0), 1.0);
+    assert!((eval::mcnemar_exact(10, 3) - 756.0 / 8192.0).abs() < 1e-15);
+    assert!((eval::mcnemar_exact(0, 7) - 1.0 / 64.0).abs() < 1e-15);
+    for (b, c) in [
+        (3, 3),
+        (4, 5),
+        (1, 12),
+        (40, 60),
+        (55, 45),
+        (0, 100),
+        (17, 30),
+    ] {
+        let p = eval::mcnemar_exact(b, c);
+        let want = oracle(b as u128, c as u128);
+        assert!(
+            (p - want).abs() <= 1e-12 * want.max(1e-300),
+            "{b}/{c}: {p} vs {want}"
+        );
+        assert_eq!(p, eval::mcnemar_exact(c, b), "symmetric");
+    }
+}
+
+#[test]
+fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing_copies() {
+    // CV and CV with its spread doubled (the paper's bound at ε/4) on the same ETH runs; 91 and
+    // 96 collide with CV at ε = 0.05 (README).
+    let d = common::data();
+    let base = EvalOptions {
+        runs: vec![91, 96, 97, 98, 99],
+        scenes: vec![SceneName::Eth],
+        epsilons: vec![0.05],
+        progress: false,
+        ..EvalOptions::default()
+    };
+    let wide = EvalOptions {
+        spread_scale: 2.0,
+        spread_scale_fresh: 2.0,
+        ..base.clone()
+    };
+    let mut recs = eval::evaluate(&d, &base).unwrap();
+    let wide_recs = eval::evaluate(&d, &wide).unwrap();
+    recs.extend(wide_recs.iter().cloned());
+    let pairs = eval::paired(&recs);
+    assert_eq!(pairs.len(), 1, "{pairs:?}");
+    let p = &pairs[0];
+    assert_eq!(
+        (p.method.as_str(), p.reference.as_str()),
+        (wide.method().as_str(), base.method().as_str())
+    );
+    // Recomputed run by run.
+    let mut diffs = Vec::new();
+    let (mut b, mut c) = (0, 0);
+    for w in &wide_recs {
+        let r = recs
+            .iter()
+            .find(|r| r.method == base.method() && r.run == w.run)
+            .unwrap();
+        let (mw, mr) = (w.metrics.as_ref().unwrap(), r.metrics.as_ref().unwrap());
+        diffs.push(mw.positional_cost - mr.positional_cost);
+        b += usize::from(!mw.success && mr.success);
+        c += usize::from(mw.success && !mr.success);
+    }
+    let n = diffs.len() as f64;
+    let mean = diffs.iter().sum::<f64>() / n;
+    let sd = (diffs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+    assert_eq!(p.runs, 5);
+    assert!(
+        (p.cost_diff.0 - mean).abs() < 1e-9 * mean.abs().max(1.0),
+        "{p:?}"
+    );
+    assert!(
+        (p.cost_diff.1 - sd / n.sqrt()).abs() < 1e-9 * sd.max(1.0),
+        "{p:?}"
+    );
+    assert_eq!(p.cost_lower, diffs.iter().filter(|&&x| x < 0.0).count());
+    assert_eq!((p.only_method_collides, p.only_reference_collides), (b, c));
+    assert_eq!(p.p_success, eval::mcnemar_exact(b, c));
+    // Twice the spread is four times the caution: the detour costs more in every run here.
+    assert!(mean > 0.0, "{diffs:?}");
+    // The table is in the multi-method report.
+    let md = eval::paired_markdown(&pairs);
+    assert!(
+        md.contains("### Paired against DRCC-MPC cv/paper/per-step"),
+        "{md}"
+    );
+    assert!(
+        md.contains(&format!("{:+.2} ± {:.2}", mean, sd / n.sqrt())),
+        "{md}"
+    );
+    assert!(
+        eval::paired(&wide_recs).is_empty(),
+        "one method: nothing to pair"
+    );
+
+    // merge: a copy of a run that agrees is kept once; one that disagrees is refused.
+    let dir = tempfile::tempdir().unwrap();
+    let write = |stem: &str, recs: &[eval::RunRecord]| {
+        eval::write_reports(dir.path(), stem, recs, serde_json::json!({}), "## t").unwrap();
+        dir.path().join(format!("{stem}.json"))
+    };
+    let a = write("a", &recs[..5]);
+    let same = write("same", &recs[..5]);
+    assert_eq!(eval::merge(&[a.clone(), same]).unwrap(), recs[..5].to_vec());
+    let mut other = recs[..5].to_vec();
+    other[2].metrics.as_mut().unwrap().positional_cost += 1.0;
+    let other = write("other", &other);
+    let err = eval::merge(&[a, other]).unwrap_err();
+    assert!(
+        err.contains("other.json") && err.contains("run 97") && err.contains("a.json"),
+        "{err}"
+    );
+}
