@@ -151,6 +151,9 @@ impl Default for ForecastEvalOptions {
 /// One test window: 8 observed positions (newest first) and the 12 that followed.
 #[derive(Clone, Debug)]
 pub struct Window {
+    /// Index of the pedestrian's track in the list given to [`windows`] (windows of one
+    /// pedestrian overlap, so they are not independent: [`clustered_mean_se`]).
+    pub track: usize,
     /// Observed positions, newest first.
     pub history: Vec<[f64; 2]>,
     /// Recorded future.
@@ -160,13 +163,14 @@ pub struct Window {
 /// Every window of 8 + 12 consecutive positions in `tracks` (stride one row).
 pub fn windows(tracks: &[Track]) -> Vec<Window> {
     let mut out = Vec::new();
-    for tr in tracks {
+    for (track, tr) in tracks.iter().enumerate() {
         let p = &tr.points;
         if p.len() < OBSERVED + PREDICTED {
             continue;
         }
         for i in (OBSERVED - 1)..(p.len() - PREDICTED) {
             out.push(Window {
+                track,
                 history: (0..OBSERVED).map(|j| p[i - j]).collect(),
                 future: p[i + 1..=i + PREDICTED].to_vec(),
             });
@@ -181,8 +185,10 @@ pub fn windows(tracks: &[Track]) -> Vec<Window> {
 pub fn young_windows(tracks: &[Track], len: usize) -> Vec<Window> {
     tracks
         .iter()
-        .filter(|tr| len >= 1 && tr.points.len() >= len + PREDICTED)
-        .map(|tr| Window {
+        .enumerate()
+        .filter(|(_, tr)| len >= 1 && tr.points.len() >= len + PREDICTED)
+        .map(|(track, tr)| Window {
+            track,
             history: (0..len).rev().map(|j| tr.points[j]).collect(),
             future: tr.points[len..len + PREDICTED].to_vec(),
         })
@@ -239,6 +245,8 @@ pub struct SceneResult {
     pub cv: Accuracy,
     /// The learned forecaster.
     pub learned: Accuracy,
+    /// Learned − CV on the same windows, with standard errors.
+    pub learned_minus_cv: PairedDiff,
     /// Time to forecast all pedestrians of a frame (ms), learned.
     pub frame_ms_learned: TimeStats,
     /// The same for constant velocity.
@@ -380,6 +388,16 @@ fn score(
     scene_seed: u64,
     opts: &ForecastEvalOptions,
 ) -> Result<Accuracy, String> {
+    score_windows(pr, wins, scene_seed, opts).map(|(a, _)| a)
+}
+
+/// [`score`], with each window's best-of-N `[ADE, FDE]` over 12 steps, in window order.
+fn score_windows(
+    pr: &dyn Predictor,
+    wins: &[Window],
+    scene_seed: u64,
+    opts: &ForecastEvalOptions,
+) -> Result<(Accuracy, Vec<[f64; 2]>), String> {
     let best_spec = ForecastSpec {
         samples: opts.best_of,
         steps: PREDICTED,
@@ -389,7 +407,7 @@ fn score(
         samples: opts.samples.max(2),
         ..best_spec
     };
-    let acc = wins
+    let accs = wins
         .par_iter()
         .enumerate()
         .map(|(i, w)| -> Result<Acc, String> {
@@ -429,11 +447,72 @@ fn score(
             }
             Ok(a)
         })
-        .collect::<Result<Vec<Acc>, String>>()?
-        // Summed in window order, so the report is bit-identical whatever the thread count.
-        .into_iter()
-        .fold(Acc::default(), Acc::merge);
-    Ok(acc.finish())
+        .collect::<Result<Vec<Acc>, String>>()?;
+    let each = accs.iter().map(|a| [a.ade12, a.fde12]).collect();
+    // Summed in window order, so the report is bit-identical whatever the thread count.
+    let acc = accs.into_iter().fold(Acc::default(), Acc::merge);
+    Ok((acc.finish(), each))
+}
+
+/// Mean of `values` and its standard error when the values come in correlated clusters
+/// (`cluster[i]` is value `i`'s): the cluster-robust ("sandwich") variance
+///
+/// ```text
+/// d̄ = Σᵢ dᵢ / N,   Var(d̄) = C/(C − 1) · Σ_c (Σ_{i∈c} (dᵢ − d̄))² / N²
+/// ```
+///
+/// with `C` clusters; for one value per cluster it is the usual `s²/N`. Returns `(d̄, SE, C)`;
+/// the SE is NaN with fewer than two clusters.
+pub fn clustered_mean_se(values: &[f64], cluster: &[usize]) -> (f64, f64, usize) {
+    let n = values.len().min(cluster.len());
+    if n == 0 {
+        return (f64::NAN, f64::NAN, 0);
+    }
+    let mean = values[..n].iter().sum::<f64>() / n as f64;
+    let mut sums: Vec<(usize, f64)> = Vec::new();
+    for (&v, &c) in values[..n].iter().zip(&cluster[..n]) {
+        match sums.last_mut() {
+            Some(last) if last.0 == c => last.1 += v - mean,
+            _ => match sums.iter_mut().find(|s| s.0 == c) {
+                Some(s) => s.1 += v - mean,
+                None => sums.push((c, v - mean)),
+            },
+        }
+    }
+    let k = sums.len();
+    if k < 2 {
+        return (mean, f64::NAN, k);
+    }
+    let ss: f64 = sums.iter().map(|s| s.1 * s.1).sum();
+    let var = k as f64 / (k - 1) as f64 * ss / (n as f64 * n as f64);
+    (mean, var.sqrt(), k)
+}
+
+/// Learned minus CV on the same windows: best-of-N ADE and FDE (12 steps), each `(mean, SE)`
+/// with the SE clustered by pedestrian ([`clustered_mean_se`]: a pedestrian's windows overlap).
+#[derive(Clone, Debug, Serialize)]
+pub struct PairedDiff {
+    /// ADE, learned − CV (m): mean and standard error.
+    pub ade12: (f64, f64),
+    /// FDE, learned − CV (m).
+    pub fde12: (f64, f64),
+    /// Pedestrians (clusters) the windows come from.
+    pub pedestrians: usize,
+}
+
+impl PairedDiff {
+    fn of(learned: &[[f64; 2]], cv: &[[f64; 2]], wins: &[Window]) -> Self {
+        let cluster: Vec<usize> = wins.iter().map(|w| w.track).collect();
+        let diff =
+            |k: usize| -> Vec<f64> { learned.iter().zip(cv).map(|(l, c)| l[k] - c[k]).collect() };
+        let (a, sa, n) = clustered_mean_se(&diff(0), &cluster);
+        let (f, sf, _) = clustered_mean_se(&diff(1), &cluster);
+        PairedDiff {
+            ade12: (a, sa),
+            fde12: (f, sf),
+            pedestrians: n,
+        }
+    }
 }
 
 /// Frame timings (ms): every frame of `tracks`, all pedestrians present with their history
@@ -554,7 +633,16 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
             }
             Split::Val => load_tracks(data, &scene.train_sequences(), false)?,
         };
-        let wins: Vec<Window> = test.iter().flat_map(|(_, t)| windows(t)).collect();
+        // Track indices made distinct across the scene's sequences (one cluster per pedestrian).
+        let mut wins: Vec<Window> = Vec::new();
+        let mut offset = 0;
+        for (_, t) in &test {
+            wins.extend(windows(t).into_iter().map(|mut w| {
+                w.track += offset;
+                w
+            }));
+            offset += t.len();
+        }
         if wins.is_empty() {
             return Err(format!("{}: no test window", scene.as_str()));
         }
@@ -564,7 +652,7 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
             scene.as_str(),
             wins.len()
         ));
-        let cv_acc = score(&cv, &wins, seed, opts)?;
+        let (cv_acc, cv_each) = score_windows(&cv, &wins, seed, opts)?;
         let mut young = Vec::new();
         for len in 1..OBSERVED {
             let yw: Vec<Window> = test
@@ -587,7 +675,8 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
             scene.as_str(),
             wins.len()
         ));
-        let learned_acc = score(&learned, &wins, seed, opts)?;
+        let (learned_acc, learned_each) = score_windows(&learned, &wins, seed, opts)?;
+        let learned_minus_cv = PairedDiff::of(&learned_each, &cv_each, &wins);
         pb.inc(1);
         pb.set_message(format!("{}: frame timing", scene.as_str()));
         let (mut tl, mut counts, mut tc) = (Vec::new(), Vec::new(), Vec::new());
@@ -610,6 +699,7 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
             train_windows,
             cv: cv_acc,
             learned: learned_acc,
+            learned_minus_cv,
             frame_ms_learned: TimeStats::of(&tl),
             frame_ms_cv: TimeStats::of(&tc),
             max_frame_pedestrians: counts.iter().copied().max().unwrap_or(0),
@@ -727,6 +817,18 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
          'fixed' column. Social-GAN — Gupta et al., CVPR 2018 (arXiv:1803.10892), Table 1, \
          SGAN-20VP-20. 'CV (mean only)' is the mean of the CV samples, a single forecast. Bold: the lower of CV and learned on both ADE and FDE (neither when each wins one).\n\n",
     );
+    s.push_str(&format!(
+        "## Learned − CV on the same windows, best-of-{} (m), 12 steps\n\nMean difference ± standard error, clustered by pedestrian (a pedestrian's windows overlap, so they are not independent); negative: learned better. Two standard errors either way is a difference unlikely to be chance.\n\n| scene | windows | pedestrians | ADE, learned − CV | FDE, learned − CV |\n|---|---:|---:|---:|---:|\n",
+        opts.best_of
+    ));
+    for r in results {
+        let d = &r.learned_minus_cv;
+        s.push_str(&format!(
+            "| {} | {} | {} | {:+.4} ± {:.4} | {:+.4} ± {:.4} |\n",
+            r.scene, r.windows, d.pedestrians, d.ade12.0, d.ade12.1, d.fde12.0, d.fde12.1
+        ));
+    }
+    s.push('\n');
     s.push_str(&format!(
         "## The controller's horizon: best-of-{} ADE/FDE (m), 10 steps (4.0 s)\n\n| scene | CV | learned |\n|---|---|---|\n",
         opts.best_of
@@ -903,7 +1005,27 @@ pub fn export_forecasts(
 
 #[cfg(test)]
 mod tests {
-    use super::cv_and_learned;
+    use super::{clustered_mean_se, cv_and_learned};
+
+    #[test]
+    fn the_clustered_standard_error_matches_hand_computation() {
+        // Two pedestrians with two windows each: mean 4, cluster sums of deviations −5 and +5,
+        // Var = 2/(2 − 1) · 50 / 4² = 6.25, SE = 2.5; the order of the windows does not matter.
+        let (m, se, k) = clustered_mean_se(&[1.0, 2.0, 3.0, 10.0], &[0, 0, 1, 1]);
+        assert_eq!((m, se, k), (4.0, 2.5, 2));
+        let (m, se, k) = clustered_mean_se(&[1.0, 3.0, 2.0, 10.0], &[7, 9, 7, 9]);
+        assert_eq!((m, se, k), (4.0, 2.5, 2));
+        // One window per pedestrian: the usual s/√n, with s the (n − 1) sample deviation.
+        let v = [0.3, -1.2, 2.5, 0.7, 0.1];
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let s2 = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        let (m, se, k) = clustered_mean_se(&v, &[0, 1, 2, 3, 4]);
+        assert!((m - mean).abs() < 1e-15 && (se - (s2 / n).sqrt()).abs() < 1e-15 && k == 5);
+        // A single pedestrian gives no error estimate; no window, no mean.
+        assert!(clustered_mean_se(&v, &[3; 5]).1.is_nan());
+        assert!(clustered_mean_se(&[], &[]).0.is_nan());
+    }
 
     #[test]
     fn bold_marks_the_forecaster_lower_on_both_ade_and_fde() {

@@ -562,6 +562,21 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
     let r = forecast_eval::run(&common::data(), &opts).unwrap();
     for s in &r {
         assert!(s.windows > 1000, "{}: {}", s.scene, s.windows);
+        // The paired difference is the difference of the two means (summed another way), and
+        // the learned forecaster's lead is more than two clustered standard errors.
+        let d = &s.learned_minus_cv;
+        for (diff, l, c) in [
+            (d.ade12, s.learned.ade12, s.cv.ade12),
+            (d.fde12, s.learned.fde12, s.cv.fde12),
+        ] {
+            assert!((diff.0 - (l - c)).abs() < 1e-12, "{}: {diff:?}", s.scene);
+            assert!(
+                diff.1 > 0.0 && diff.0 + 2.0 * diff.1 < 0.0,
+                "{}: {diff:?}",
+                s.scene
+            );
+        }
+        assert!(d.pedestrians > 100 && d.pedestrians < s.windows, "{d:?}");
         assert!(
             s.learned.ade12 < s.cv.ade12,
             "{}: {} vs {}",
