@@ -1205,10 +1205,11 @@ pub fn paired(records: &[RunRecord]) -> Vec<Paired> {
         return Vec::new();
     };
     let done = |r: &&RunRecord| r.metrics.is_some();
-    let refs: Vec<&RunRecord> = records
+    let refs: std::collections::HashMap<(&str, u64, usize), &RunRecord> = records
         .iter()
         .filter(|r| r.method == reference)
         .filter(done)
+        .map(|r| ((r.scene.as_str(), r.epsilon.to_bits(), r.run), r))
         .collect();
     let mut out = Vec::new();
     for &m in others {
@@ -1224,9 +1225,7 @@ pub fn paired(records: &[RunRecord]) -> Vec<Paired> {
                 .filter(|r| r.method == m && r.scene == scene && r.epsilon == epsilon)
                 .filter(done)
                 .filter_map(|r| {
-                    let q = refs
-                        .iter()
-                        .find(|q| q.scene == scene && q.epsilon == epsilon && q.run == r.run)?;
+                    let q = refs.get(&(scene, epsilon.to_bits(), r.run))?;
                     (q.start == r.start).then_some((r.metrics.as_ref()?, q.metrics.as_ref()?))
                 })
                 .collect();
