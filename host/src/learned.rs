@@ -48,22 +48,28 @@
 //! Multimodality comes from the data: the neighbours of a pedestrian approaching a junction
 //! include those who turned either way. Interactions with neighbours are not modelled.
 //!
-//! # Defensive mixture (eq. F4)
+//! # Defensive mixture (eqs. F4, F4')
 //! Fitting also fits the calibrated constant-velocity noise ([`CvNoise::fit`], the `cv`
 //! forecaster's model) on the same tracks, and a forecast of `M` samples is the mixture
 //!
 //! ```text
-//! n_cv = round(ρ·M) samples from constant velocity + (M − n_cv) retrieval samples,
+//! n_cv = round(ρ·M) if s_query ≤ s₉₅, else 0                                  (F4')
+//! n_cv samples from constant velocity + (M − n_cv) retrieval samples,          (F4)
 //! ```
 //!
-//! `ρ` = [`Config::cv_weight`]. Retrieval draws only futures that happened in the training
+//! `ρ` = [`Config::cv_weight`] (default 0.35), `s_query` the query's current speed and `s₉₅`
+//! the [`CV_SPEED_QUANTILE`] quantile of the training windows' speeds
+//! ([`Learned::cv_max_speed`]). Retrieval draws only futures that happened in the training
 //! scenes; the constant-velocity component keeps mass on "keeps walking, with the training
-//! scenes' error spread" when a test scene's crowd behaves unlike any of them. On the
-//! validation parts of the training sequences every `ρ` in 0.2 … 0.5 gives a lower best-of-20
-//! ADE than either component alone, and `ρ = 0.35` makes the benchmark better than constant
-//! velocity on every scene; but in the closed loop on ETH the mixture lowers DRCC-MPC's
-//! success (README, "Forecasters and forecast quality"), so the default is `ρ = 0`
-//! (retrieval only) and the mixture is an option.
+//! scenes' error spread" when a test scene's crowd behaves unlike any of them. That spread is
+//! calibrated on the training walkers, so the component serves only queries within their
+//! speeds (F4'): a pedestrian faster than 95 % of them (ETH's walkers under its compressed
+//! clock) is forecast by retrieval alone, whose futures are scaled to the query's speed (F3).
+//! On the validation parts of the training sequences every `ρ` in 0.2 … 0.5 gives a lower
+//! best-of-20 ADE than either component alone, and the speed limit at the 0.9 or 0.95 quantile
+//! lowers the average FDE further (0.4050 and 0.4052 against 0.4075 without it and 0.4097 for
+//! retrieval alone; ADE 0.2257 / 0.2255 / 0.2257 / 0.2290). Without the limit the mixture lowers
+//! DRCC-MPC's closed-loop success on ETH (README, "Forecasters and forecast quality").
 //!
 //! # Model file (`.dfm`, little-endian)
 //! ```text
@@ -116,6 +122,9 @@ const STILL: f64 = 1e-3;
 pub const MAX_WINDOWS: usize = 20_000_000;
 /// Largest `k`.
 pub const MAX_K: usize = 4096;
+/// Eq. F4': the constant-velocity component serves queries no faster than this quantile of
+/// the training windows' speeds (chosen on the validation split, module docs).
+pub const CV_SPEED_QUANTILE: f64 = 0.95;
 
 const MAGIC: &[u8; 8] = b"DRCCFCM1";
 const VERSION: u32 = 2;
@@ -157,7 +166,7 @@ impl Default for Config {
             speed_correct: true,
             normalize: true,
             mirror: true,
-            cv_weight: 0.0,
+            cv_weight: 0.35,
         }
     }
 }
@@ -671,7 +680,17 @@ pub struct Learned {
     weights: [f32; PAST],
     normal: Normal,
     cv: Option<ConstantVelocity>,
+    cv_max_speed: f64,
     label: String,
+}
+
+/// The `q` quantile (nearest rank below, `0 ≤ q ≤ 1`) of the speeds of the windows that moved
+/// (speed > 0; one-position windows have none); +∞ when there are none.
+pub fn speed_quantile(model: &Model, q: f64) -> f64 {
+    let mut sp: Vec<f32> = model.speed.iter().copied().filter(|&x| x > 0.0).collect();
+    sp.sort_by(f32::total_cmp);
+    let i = ((q.clamp(0.0, 1.0) * sp.len() as f64) as usize).min(sp.len().saturating_sub(1));
+    sp.get(i).map_or(f64::INFINITY, |&v| f64::from(v))
 }
 
 impl Learned {
@@ -702,12 +721,14 @@ impl Learned {
             trees.push((KdTree::build(&pts, dim)?, members));
         }
         let cv = model.cv.clone().map(ConstantVelocity::coherent);
+        let cv_max_speed = speed_quantile(&model, CV_SPEED_QUANTILE);
         Ok(Self {
             model,
             trees,
             weights,
             normal: Normal::new(),
             cv,
+            cv_max_speed,
             label: label.into(),
         })
     }
@@ -715,6 +736,11 @@ impl Learned {
     /// The model.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// `s₉₅` of eq. F4' (m/s): the fastest query the constant-velocity component serves.
+    pub fn cv_max_speed(&self) -> f64 {
+        self.cv_max_speed
     }
 
     /// `samples` forecasts of [`HORIZON`] steps in the world frame for `history` (newest first,
@@ -880,10 +906,15 @@ impl Predictor for Learned {
         }
         let steps = spec.steps.min(HORIZON);
         // Eq. F4: round(ρ·M) samples from the constant-velocity component, in f32, the
-        // precision ρ is stored in (0.35 · 30 = 10.5 → 11).
-        let n_cv = self.cv.as_ref().map_or(0, |_| {
-            ((self.model.config.cv_weight * spec.samples as f32).round() as usize).min(spec.samples)
-        });
+        // precision ρ is stored in (0.35 · 30 = 10.5 → 11); none above s₉₅ (F4').
+        let n_cv = self
+            .cv
+            .as_ref()
+            .filter(|_| speed_of(query.history) <= self.cv_max_speed)
+            .map_or(0, |_| {
+                ((self.model.config.cv_weight * spec.samples as f32).round() as usize)
+                    .min(spec.samples)
+            });
         let mut scratch = Vec::with_capacity(self.model.config.k);
         let mut out: Samples = Vec::with_capacity(spec.samples);
         if spec.samples > n_cv {
@@ -916,8 +947,8 @@ pub fn describe_config(c: &Config) -> String {
         if c.mirror { "on" } else { "off" },
         if c.cv_weight > 0.0 {
             format!(
-                ", mixed with constant velocity (ρ = {}, eq. F4)",
-                c.cv_weight
+                ", mixed with constant velocity (ρ = {}, eq. F4) up to the {} quantile of the training speeds (F4')",
+                c.cv_weight, CV_SPEED_QUANTILE
             )
         } else {
             String::new()

@@ -172,6 +172,33 @@ fn the_cv_share_of_the_mixture_is_round_rho_m_and_is_the_cv_forecaster() {
             .count();
         assert_eq!(on_line, m - n_cv, "M = {m}");
     }
+    // Eq. F4': the CV component serves no query faster than the 0.95 quantile of the
+    // training speeds (here the straight walkers' 1 m/s): at 1.5 m/s every sample is retrieval,
+    // the straight walkers' line scaled to the query's speed (F3).
+    let s95 = drcc_host::learned::speed_quantile(&model, drcc_host::learned::CV_SPEED_QUANTILE);
+    assert!((s95 - 1.0).abs() < 1e-6, "{s95}");
+    assert_eq!(f.cv_max_speed(), s95);
+    let fast = [1.2, 0.9];
+    let s = forecast(&f, &history(p0, fast, 8), 30, 9);
+    for x in &s {
+        for (k, p) in x.iter().enumerate() {
+            let t = 0.4 * (k + 1) as f64;
+            assert!(
+                (p[0] - p0[0] - fast[0] * t).abs() < 1e-5
+                    && (p[1] - p0[1] - fast[1] * t).abs() < 1e-5,
+                "step {k}: {p:?}"
+            );
+        }
+    }
+    // The quantile by hand: the moving speeds sorted are 1, 2, 3, 4 (zeros have no velocity);
+    // rank ⌊q·4⌋, at most the last.
+    let mut m = model.clone();
+    m.speed = vec![0.0, 3.0, 1.0, 2.0, 0.0, 4.0];
+    for (q, want) in [(0.95, 4.0), (0.5, 3.0), (0.0, 1.0), (1.0, 4.0), (0.3, 2.0)] {
+        assert_eq!(drcc_host::learned::speed_quantile(&m, q), want, "q = {q}");
+    }
+    m.speed = vec![0.0; 3];
+    assert_eq!(drcc_host::learned::speed_quantile(&m, 0.95), f64::INFINITY);
     // ρ = 1: exactly the coherent CV forecaster with the same seed.
     let all_cv = Learned::new(
         Model {
