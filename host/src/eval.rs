@@ -1452,12 +1452,13 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, String> {
                 r.epsilon.to_bits(),
                 r.run,
             );
-            match seen.get(&key) {
-                None => {
-                    seen.insert(key, (fi, all.len()));
+            match seen.entry(key) {
+                std::collections::hash_map::Entry::Vacant(v) => {
+                    v.insert((fi, all.len()));
                     all.push(r);
                 }
-                Some(&(first, i)) => {
+                std::collections::hash_map::Entry::Occupied(o) => {
+                    let (first, i) = *o.get();
                     let q = &all[i];
                     let same = (q.start, q.seed, q.excluded, &q.error, &q.metrics)
                         == (r.start, r.seed, r.excluded, &r.error, &r.metrics);

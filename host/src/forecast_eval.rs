@@ -469,21 +469,16 @@ pub fn clustered_mean_se(values: &[f64], cluster: &[usize]) -> (f64, f64, usize)
         return (f64::NAN, f64::NAN, 0);
     }
     let mean = values[..n].iter().sum::<f64>() / n as f64;
-    let mut sums: Vec<(usize, f64)> = Vec::new();
+    // Per cluster, the sum of deviations from the mean (in cluster order: deterministic).
+    let mut sums: std::collections::BTreeMap<usize, f64> = std::collections::BTreeMap::new();
     for (&v, &c) in values[..n].iter().zip(&cluster[..n]) {
-        match sums.last_mut() {
-            Some(last) if last.0 == c => last.1 += v - mean,
-            _ => match sums.iter_mut().find(|s| s.0 == c) {
-                Some(s) => s.1 += v - mean,
-                None => sums.push((c, v - mean)),
-            },
-        }
+        *sums.entry(c).or_insert(0.0) += v - mean;
     }
     let k = sums.len();
     if k < 2 {
         return (mean, f64::NAN, k);
     }
-    let ss: f64 = sums.iter().map(|s| s.1 * s.1).sum();
+    let ss: f64 = sums.values().map(|s| s * s).sum();
     let var = k as f64 / (k - 1) as f64 * ss / (n as f64 * n as f64);
     (mean, var.sqrt(), k)
 }

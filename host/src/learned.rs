@@ -779,8 +779,9 @@ impl Learned {
         }
         let u = heading(&history[..len]);
         let p0 = history[0];
+        let s_q = speed_of(history);
         let mut q = [0f32; 2 * LAGS.len() + 1];
-        let norm = feature_scale(cfg, speed_of(history));
+        let norm = feature_scale(cfg, s_q);
         let lags = lags_for(len);
         for (c, &j) in lags.iter().enumerate() {
             let l = to_local(u, p0, history[j]);
@@ -788,7 +789,7 @@ impl Learned {
             q[2 * c] = l[0] as f32 * w;
             q[2 * c + 1] = l[1] as f32 * w;
         }
-        q[2 * lags.len()] = speed_of(history) as f32 * cfg.speed_weight;
+        q[2 * lags.len()] = s_q as f32 * cfg.speed_weight;
         let (tree, members) = &self.trees[len - 2];
         tree.nearest(&q[..2 * lags.len() + 1], cfg.k, scratch);
         if scratch.is_empty() {
@@ -802,7 +803,6 @@ impl Learned {
             .map(|nb| (-f64::from(nb.dist2) / (2.0 * h2)).exp())
             .collect();
         let total: f64 = w.iter().sum();
-        let s_q = speed_of(history);
         // Systematic resampling.
         let offset = uniform(rng);
         let mut acc = 0.0;
