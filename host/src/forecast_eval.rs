@@ -223,6 +223,10 @@ pub struct Accuracy {
     pub mean_ade12: f64,
     /// FDE of the sample mean.
     pub mean_fde12: f64,
+    /// Mean energy score of the calibration forecasts' 10-step paths (m, [`energy_score`]):
+    /// a proper score, lower is better, that rewards neither spread nor sharpness for its own
+    /// sake (best-of-N rewards spread).
+    pub energy10: f64,
     /// Per step `h = 1 … 12`: fraction of truths inside the 1-σ ellipse.
     pub inside_1sigma: Vec<f64>,
     /// Per step: fraction inside the 2-σ ellipse.
@@ -268,6 +272,7 @@ struct Acc {
     fde10: f64,
     mean_ade: f64,
     mean_fde: f64,
+    energy: f64,
     /// Coverage and spread sums of the `samples`-sample forecasts.
     cal: crate::sim::StepSums,
 }
@@ -281,6 +286,7 @@ impl Acc {
         self.fde10 += o.fde10;
         self.mean_ade += o.mean_ade;
         self.mean_fde += o.mean_fde;
+        self.energy += o.energy;
         self.cal.merge(&o.cal);
         self
     }
@@ -299,6 +305,7 @@ impl Acc {
             fde10: self.fde10 / n,
             mean_ade12: self.mean_ade / n,
             mean_fde12: self.mean_fde / n,
+            energy10: self.energy / n,
             inside_1sigma: per_step(|a| a.2),
             inside_2sigma: per_step(|a| a.3),
             spread: per_step(|a| a.1),
@@ -319,6 +326,50 @@ pub fn best_of(samples: &[Vec<[f64; 2]>], truth: &[[f64; 2]], h: usize) -> (f64,
         best.1 = best.1.min(dist(s[h - 1], truth[h - 1]));
     }
     best
+}
+
+/// The energy score of an `M`-sample path forecast against the truth, the paths' positions at
+/// the steps `steps` (0-based indices into each sample; `truth(h)` the true position at step
+/// `h`) stacked into vectors of `2·|steps|` coordinates (Gneiting & Raftery 2007, JASA 102(477), eq. 22 with
+/// β = 1; the "fair" ensemble estimator, unbiased for the score of the distribution the
+/// samples come from):
+///
+/// ```text
+/// ES = (1/M) Σₘ ‖xₘ − y‖ − 1/(2M(M−1)) Σ_{m≠m'} ‖xₘ − xₘ'‖      (m)
+/// ```
+///
+/// Strictly proper: its expectation over the truth is lowest when the forecast distribution is
+/// the truth's. Lower is better; over one step it is the 2-D analogue of the CRPS (and in 1-D,
+/// the CRPS). `NaN` for fewer than 2 samples, an empty range, or a sample shorter than the
+/// range.
+pub fn energy_score(
+    samples: &[Vec<[f64; 2]>],
+    steps: std::ops::Range<usize>,
+    truth: impl Fn(usize) -> [f64; 2],
+) -> f64 {
+    let m = samples.len();
+    if m < 2 || steps.is_empty() || samples.iter().any(|x| x.len() < steps.end) {
+        return f64::NAN;
+    }
+    let norm = |a: &dyn Fn(usize) -> [f64; 2], b: &dyn Fn(usize) -> [f64; 2]| -> f64 {
+        steps
+            .clone()
+            .map(|h| {
+                let (p, q) = (a(h), b(h));
+                (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)
+            })
+            .sum::<f64>()
+            .sqrt()
+    };
+    let to_truth: f64 = samples.iter().map(|x| norm(&|h| x[h], &truth)).sum::<f64>() / m as f64;
+    let mut between = 0.0;
+    for (i, a) in samples.iter().enumerate() {
+        for b in &samples[i + 1..] {
+            between += norm(&|h| a[h], &|h| b[h]);
+        }
+    }
+    // Σ over ordered pairs m ≠ m' is twice the sum over i < j.
+    to_truth - between / (m * (m - 1)) as f64
 }
 
 /// Sample mean `μ̂ = (1/M) Σ xₘ` and unbiased sample covariance
@@ -391,13 +442,14 @@ fn score(
     score_windows(pr, wins, scene_seed, opts).map(|(a, _)| a)
 }
 
-/// [`score`], with each window's best-of-N `[ADE, FDE]` over 12 steps, in window order.
+/// [`score`], with each window's best-of-N `[ADE, FDE]` over 12 steps and energy score over
+/// 10 ([`energy_score`]), in window order.
 fn score_windows(
     pr: &dyn Predictor,
     wins: &[Window],
     scene_seed: u64,
     opts: &ForecastEvalOptions,
-) -> Result<(Accuracy, Vec<[f64; 2]>), String> {
+) -> Result<(Accuracy, Vec<[f64; 3]>), String> {
     let best_spec = ForecastSpec {
         samples: opts.best_of,
         steps: PREDICTED,
@@ -431,6 +483,7 @@ fn score_windows(
                 fde12,
                 ade10,
                 fde10,
+                energy: energy_score(&c, 0..CONTROL_STEPS, |h| w.future[h]),
                 ..Acc::default()
             };
             a.cal.add(&c, |h| w.future.get(h).copied());
@@ -448,7 +501,7 @@ fn score_windows(
             Ok(a)
         })
         .collect::<Result<Vec<Acc>, String>>()?;
-    let each = accs.iter().map(|a| [a.ade12, a.fde12]).collect();
+    let each = accs.iter().map(|a| [a.ade12, a.fde12, a.energy]).collect();
     // Summed in window order, so the report is bit-identical whatever the thread count.
     let acc = accs.into_iter().fold(Acc::default(), Acc::merge);
     Ok((acc.finish(), each))
@@ -483,28 +536,32 @@ pub fn clustered_mean_se(values: &[f64], cluster: &[usize]) -> (f64, f64, usize)
     (mean, var.sqrt(), k)
 }
 
-/// Learned minus CV on the same windows: best-of-N ADE and FDE (12 steps), each `(mean, SE)`
-/// with the SE clustered by pedestrian ([`clustered_mean_se`]: a pedestrian's windows overlap).
+/// Learned minus CV on the same windows: best-of-N ADE and FDE (12 steps) and the energy score
+/// (10 steps), each `(mean, SE)` with the SE clustered by pedestrian ([`clustered_mean_se`]: a pedestrian's windows overlap).
 #[derive(Clone, Debug, Serialize)]
 pub struct PairedDiff {
     /// ADE, learned − CV (m): mean and standard error.
     pub ade12: (f64, f64),
     /// FDE, learned − CV (m).
     pub fde12: (f64, f64),
+    /// Energy score over the controller's 10 steps, learned − CV (m, [`energy_score`]).
+    pub energy10: (f64, f64),
     /// Pedestrians (clusters) the windows come from.
     pub pedestrians: usize,
 }
 
 impl PairedDiff {
-    fn of(learned: &[[f64; 2]], cv: &[[f64; 2]], wins: &[Window]) -> Self {
+    fn of(learned: &[[f64; 3]], cv: &[[f64; 3]], wins: &[Window]) -> Self {
         let cluster: Vec<usize> = wins.iter().map(|w| w.track).collect();
         let diff =
             |k: usize| -> Vec<f64> { learned.iter().zip(cv).map(|(l, c)| l[k] - c[k]).collect() };
         let (a, sa, n) = clustered_mean_se(&diff(0), &cluster);
         let (f, sf, _) = clustered_mean_se(&diff(1), &cluster);
+        let (e, se, _) = clustered_mean_se(&diff(2), &cluster);
         PairedDiff {
             ade12: (a, sa),
             fde12: (f, sf),
+            energy10: (e, se),
             pedestrians: n,
         }
     }
@@ -813,25 +870,37 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
          SGAN-20VP-20. 'CV (mean only)' is the mean of the CV samples, a single forecast. Bold: the lower of CV and learned on both ADE and FDE (neither when each wins one).\n\n",
     );
     s.push_str(&format!(
-        "## Learned − CV on the same windows, best-of-{} (m), 12 steps\n\nMean difference ± standard error, clustered by pedestrian (a pedestrian's windows overlap, so they are not independent); negative: learned better. Two standard errors either way is a difference unlikely to be chance.\n\n| scene | windows | pedestrians | ADE, learned − CV | FDE, learned − CV |\n|---|---:|---:|---:|---:|\n",
-        opts.best_of
+        "## Learned − CV on the same windows, best-of-{} (m), 12 steps\n\nMean difference ± standard error, clustered by pedestrian (a pedestrian's windows overlap, so they are not independent); negative: learned better. Two standard errors either way is a difference unlikely to be chance. The energy score (of the {}-sample forecasts' 10-step paths, Gneiting & Raftery 2007) is a proper score: unlike best-of-N, it does not reward spread for its own sake.\n\n| scene | windows | pedestrians | ADE, learned − CV | FDE, learned − CV | energy score (10 steps), learned − CV |\n|---|---:|---:|---:|---:|---:|\n",
+        opts.best_of,
+        opts.samples
     ));
     for r in results {
         let d = &r.learned_minus_cv;
         s.push_str(&format!(
-            "| {} | {} | {} | {:+.4} ± {:.4} | {:+.4} ± {:.4} |\n",
-            r.scene, r.windows, d.pedestrians, d.ade12.0, d.ade12.1, d.fde12.0, d.fde12.1
+            "| {} | {} | {} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | {:+.4} ± {:.4} |\n",
+            r.scene,
+            r.windows,
+            d.pedestrians,
+            d.ade12.0,
+            d.ade12.1,
+            d.fde12.0,
+            d.fde12.1,
+            d.energy10.0,
+            d.energy10.1
         ));
     }
     s.push('\n');
     s.push_str(&format!(
-        "## The controller's horizon: best-of-{} ADE/FDE (m), 10 steps (4.0 s)\n\n| scene | CV | learned |\n|---|---|---|\n",
-        opts.best_of
+        "## The controller's horizon: best-of-{} ADE/FDE and energy score ({} samples) (m), 10 steps (4.0 s)\n\n| scene | CV | learned | CV energy score | learned energy score |\n|---|---|---|---:|---:|\n",
+        opts.best_of, opts.samples
     ));
     for r in results {
         let (cv, learned) =
             cv_and_learned((r.cv.ade10, r.cv.fde10), (r.learned.ade10, r.learned.fde10));
-        s.push_str(&format!("| {} | {cv} | {learned} |\n", r.scene));
+        s.push_str(&format!(
+            "| {} | {cv} | {learned} | {:.3} | {:.3} |\n",
+            r.scene, r.cv.energy10, r.learned.energy10
+        ));
     }
     s.push_str(&format!(
         "\n## Calibration ({} samples): fraction of truths inside the predicted ellipse\n\n\
@@ -862,7 +931,7 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
     }
     s.push_str(
         "\n## Pedestrians just seen (the closed loop's new arrivals), pooled over scenes\n\n\
-         | observations | windows | CV best-of-N ADE/FDE | learned best-of-N ADE/FDE | CV 2-σ @4.0 s | learned 2-σ @4.0 s | CV spread @4.0 s (m) | learned spread @4.0 s (m) |\n|---:|---:|---|---|---:|---:|---:|---:|\n",
+         | observations | windows | CV best-of-N ADE/FDE | learned best-of-N ADE/FDE | CV 2-σ @4.0 s | learned 2-σ @4.0 s | CV spread @4.0 s (m) | learned spread @4.0 s (m) | CV energy score | learned energy score |\n|---:|---:|---|---|---:|---:|---:|---:|---:|---:|\n",
     );
     for len in 1..OBSERVED {
         let rows: Vec<&YoungResult> = results
@@ -877,13 +946,15 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
             rows.iter().map(|y| f(y) * y.windows as f64).sum::<f64>() / n as f64
         };
         s.push_str(&format!(
-            "| {len} | {n} | {} | {} | {:.3} | {:.3} | {:.2} | {:.2} |\n",
+            "| {len} | {n} | {} | {} | {:.3} | {:.3} | {:.2} | {:.2} | {:.3} | {:.3} |\n",
             pair(avg(&|y| y.cv.ade12), avg(&|y| y.cv.fde12)),
             pair(avg(&|y| y.learned.ade12), avg(&|y| y.learned.fde12)),
             avg(&|y| y.cv.inside_2sigma[9]),
             avg(&|y| y.learned.inside_2sigma[9]),
             avg(&|y| y.cv.spread[9]),
             avg(&|y| y.learned.spread[9]),
+            avg(&|y| y.cv.energy10),
+            avg(&|y| y.learned.energy10),
         ));
     }
     s.push_str(&format!(

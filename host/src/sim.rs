@@ -326,6 +326,15 @@ pub struct StepSums {
     pub inside1: Vec<u64>,
     /// Forecasts with the truth inside the 2-σ ellipse.
     pub inside2: Vec<u64>,
+    /// `Σ ES` (m): the energy score of the step's position
+    /// ([`crate::forecast_eval::energy_score`], a proper score; absent in files written before
+    /// it was added, then empty).
+    #[serde(default)]
+    pub energy: Vec<f64>,
+    /// Forecasts summed in `energy` at each step (fewer than `n` once sums from such a file
+    /// are merged in; then the step has no energy score).
+    #[serde(default)]
+    pub energy_n: Vec<u64>,
 }
 
 impl StepSums {
@@ -336,6 +345,10 @@ impl StepSums {
             self.spread2.resize(steps, 0.0);
             self.inside1.resize(steps, 0);
             self.inside2.resize(steps, 0);
+        }
+        if self.energy.len() < steps {
+            self.energy.resize(steps, 0.0);
+            self.energy_n.resize(steps, 0);
         }
     }
 
@@ -361,6 +374,8 @@ impl StepSums {
             self.spread2[h] += cov[0] + cov[2];
             self.inside1[h] += u64::from(d2 <= 1.0);
             self.inside2[h] += u64::from(d2 <= 4.0);
+            self.energy[h] += crate::forecast_eval::energy_score(samples, h..h + 1, |_| x);
+            self.energy_n[h] += 1;
         }
     }
 
@@ -375,6 +390,10 @@ impl StepSums {
             self.spread2[h] += other.spread2[h];
             self.inside1[h] += other.inside1[h];
             self.inside2[h] += other.inside2[h];
+        }
+        for (h, (e, n)) in other.energy.iter().zip(&other.energy_n).enumerate() {
+            self.energy[h] += e;
+            self.energy_n[h] += n;
         }
     }
 
@@ -391,6 +410,14 @@ impl StepSums {
             crate::forecast_eval::gaussian_coverage(1.0, m),
             crate::forecast_eval::gaussian_coverage(2.0, m),
         )
+    }
+
+    /// The mean energy score at step `h` (1-based, m): `None` without data, or when some of the
+    /// step's forecasts come from a file written before the score was added.
+    pub fn energy_at(&self, h: usize) -> Option<f64> {
+        let i = h.checked_sub(1)?;
+        let n = *self.n.get(i).filter(|&&n| n > 0)?;
+        (self.energy_n.get(i) == Some(&n)).then(|| self.energy[i] / n as f64)
     }
 
     /// `(RMSE, spread, 1-σ coverage, 2-σ coverage)` at step `h` (1-based), `None` without data.

@@ -27,6 +27,12 @@ fn hand_worked_sums() {
     assert!((rmse - 2f64.sqrt()).abs() < 1e-12, "{rmse}");
     assert!((spread - (4.0f64 / 3.0).sqrt()).abs() < 1e-12, "{spread}");
     assert_eq!((c1, c2), (0.0, 1.0));
+    // Energy score: distances to the truth √5, 1, 1, √5 (mean (1 + √5)/2); the six pairs
+    // 2, √2, √2, √2, √2, 2, each counted twice over the M(M − 1) = 12 ordered pairs and halved.
+    let es = (1.0 + 5f64.sqrt()) / 2.0 - (4.0 + 4.0 * 2f64.sqrt()) / 12.0;
+    let got = c.tracked.energy_at(1).unwrap();
+    assert!((got - es).abs() < 1e-12, "{got} vs {es}");
+    assert!(c.tracked.energy_at(2).is_none());
     assert!(c.tracked.at(2).is_none());
     assert!(c.tracked.at(0).is_none());
     // A first sighting goes to its own group; merging adds counts and keeps the ratios.
@@ -38,9 +44,84 @@ fn hand_worked_sums() {
     two.merge(&c);
     assert_eq!(two.tracked.n, vec![2, 0]);
     assert_eq!(two.tracked.at(1), c.tracked.at(1));
+    assert_eq!(two.tracked.energy_at(1), c.tracked.energy_at(1));
+    // Sums from a file written before the energy score have none, and a merge with them has
+    // none either (rather than a mean over part of the forecasts).
+    let mut old: serde_json::Value = serde_json::to_value(&c).unwrap();
+    for group in ["tracked", "first_seen"] {
+        let g = old[group].as_object_mut().unwrap();
+        g.remove("energy");
+        g.remove("energy_n");
+    }
+    let old: ForecastCheck = serde_json::from_value(old).unwrap();
+    assert_eq!(old.tracked.at(1), c.tracked.at(1));
+    assert!(old.tracked.energy_at(1).is_none());
+    let mut mixed = c.clone();
+    mixed.merge(&old);
+    assert!(mixed.tracked.energy_at(1).is_none());
     // Fewer than two samples have no covariance and are not counted.
     c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
     assert_eq!(c.tracked.n, vec![1, 0]);
+}
+
+#[test]
+fn energy_score_hand_worked_and_gaussian_closed_forms() {
+    use drcc_host::forecast_eval::energy_score;
+    // Three samples at (0, 0), (3, 0), (0, 4) and the truth at the origin: mean distance 7/3,
+    // pairwise 3, 4, 5, so ES = 7/3 − (2·12)/(2·3·2) = 1/3.
+    let pts: Samples = vec![
+        vec![[0.0, 0.0], [0.0, 0.0]],
+        vec![[3.0, 0.0], [0.0, 4.0]],
+        vec![[0.0, 4.0], [0.0, 0.0]],
+    ];
+    let es = energy_score(&pts, 0..1, |_| [0.0, 0.0]);
+    assert!((es - 1.0 / 3.0).abs() < 1e-12, "{es}");
+    // Both steps stacked: distances to the truth 0, 5, 4; pairs 5, 4, √(9 + 16 + 16) = √41.
+    let es2 = energy_score(&pts, 0..2, |_| [0.0, 0.0]);
+    let want = 9.0 / 3.0 - (9.0 + 41f64.sqrt()) / 6.0;
+    assert!((es2 - want).abs() < 1e-12, "{es2} vs {want}");
+    // The second step alone: distances 0, 4, 0; pairs 4, 0, 4: ES = 4/3 − 8/6 = 0. Moving the
+    // truth to (0, 4) gives distances 4, 0, 4: 8/3 − 8/6 = 4/3.
+    let es3 = energy_score(&pts, 1..2, |_| [0.0, 0.0]);
+    assert!(es3.abs() < 1e-12, "{es3}");
+    let es4 = energy_score(&pts, 1..2, |_| [0.0, 4.0]);
+    assert!((es4 - 4.0 / 3.0).abs() < 1e-12, "{es4}");
+    assert!(energy_score(&pts[..1], 0..1, |_| [0.0, 0.0]).is_nan());
+    assert!(energy_score(&pts, 0..3, |_| [0.0, 0.0]).is_nan());
+    assert!(energy_score(&pts, 1..1, |_| [0.0, 0.0]).is_nan());
+
+    // Truth ~ N(0, I₂), forecast M draws of N(0, s² I₂). X − Y ~ N(0, (1 + s²) I) and
+    // X − X' ~ N(0, 2s² I), and E|Z| = σ √(π/2) for Z ~ N(0, σ² I₂) (Rayleigh), so the fair
+    // estimator's expectation is √(π/2) (√(1 + s²) − s/√2): 0.8862 at s = 1, larger at 0.5
+    // (0.9579) and 2 (1.0302). Properness: the right spread scores best.
+    let m = 20usize;
+    let reps = 20_000;
+    let mut rng = Pcg64Mcg::seed_from_u64(11);
+    let mut means = Vec::new();
+    for s in [0.5, 1.0, 2.0] {
+        let (mut sum, mut sum2) = (0.0, 0.0);
+        for _ in 0..reps {
+            let samples: Samples = (0..m)
+                .map(|_| {
+                    let z = normal_pair(&mut rng);
+                    vec![[s * z[0], s * z[1]]]
+                })
+                .collect();
+            let y = normal_pair(&mut rng);
+            let e = energy_score(&samples, 0..1, |_| y);
+            sum += e;
+            sum2 += e * e;
+        }
+        let mean = sum / reps as f64;
+        let se = ((sum2 / reps as f64 - mean * mean) / reps as f64).sqrt();
+        let want = (std::f64::consts::PI / 2.0).sqrt() * ((1.0 + s * s).sqrt() - s / 2f64.sqrt());
+        assert!(
+            (mean - want).abs() < 5.0 * se,
+            "s = {s}: ES {mean} ± {se} vs {want}"
+        );
+        means.push(mean);
+    }
+    assert!(means[1] < means[0] && means[1] < means[2], "{means:?}");
 }
 
 fn normal_pair(rng: &mut Pcg64Mcg) -> [f64; 2] {

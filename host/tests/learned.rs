@@ -590,11 +590,14 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
     for s in &r {
         assert!(s.windows > 1000, "{}: {}", s.scene, s.windows);
         // The paired difference is the difference of the two means (summed another way), and
-        // the learned forecaster's lead is more than two clustered standard errors.
+        // the learned forecaster's lead is more than two clustered standard errors: in
+        // best-of-20, and in the energy score, a proper score that does not reward spread
+        // (measured: Hotel −0.044 ± 0.010, Zara2 −0.134 ± 0.014).
         let d = &s.learned_minus_cv;
         for (diff, l, c) in [
             (d.ade12, s.learned.ade12, s.cv.ade12),
             (d.fde12, s.learned.fde12, s.cv.fde12),
+            (d.energy10, s.learned.energy10, s.cv.energy10),
         ] {
             assert!((diff.0 - (l - c)).abs() < 1e-12, "{}: {diff:?}", s.scene);
             assert!(
