@@ -270,7 +270,11 @@ pub struct CollisionEvent {
 /// RMSE_h   = √( Σ |x − μ̂|² / n_h )           error of the mean the constraint is built on
 /// spread_h = √( Σ tr Σ̂ / n_h )               the spread it sees
 /// cover_h(c) = #{ (x − μ̂)ᵀ Σ̂⁻¹ (x − μ̂) ≤ c² } / n_h     c-σ ellipse coverage
+/// ES_h     = Σ ES(samples at h, x) / n_h     energy score, a proper score
 /// ```
+///
+/// (`ES` of [`crate::forecast_eval::energy_score`]: lower is better, lowest in expectation for
+/// the truth's own distribution, so it ranks forecasts without favouring wide or narrow ones).
 ///
 /// A Gaussian forecast of `M` samples with the right moments has `spread = RMSE·√(M/(M+1))`.
 /// It covers `1 − e^{−c²/2}` with its true covariance (39.3 % at 1 σ, 86.5 % at 2 σ), but with
