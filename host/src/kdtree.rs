@@ -1,7 +1,12 @@
 //! A static k-d tree for exact k-nearest-neighbour queries in a few dimensions (`f32`).
 //!
 //! Built once (median splits on the dimension of widest spread, buckets of [`LEAF`] points),
-//! queried many times. Exact: the result is the `k` points of smallest squared Euclidean
+//! queried many times. A subtree is searched only if it can hold a point as near as the
+//! current `k`-th: the query's squared distance to the subtree's bounding box (stored per
+//! node), and before that to its cell, from the offsets to the splitting planes on the way down
+//! (Arya & Mount 1993), not only to the last plane. Both bounds are sums of per-dimension
+//! squares that are each at most the point's own, added in the same order, so in floating
+//! point too they never exceed a point's computed distance: the pruning is exact. Exact: the result is the `k` points of smallest squared Euclidean
 //! distance, ties broken by the smaller point index, so queries are deterministic and agree
 //! with a brute-force scan (tested in `host/tests/learned.rs`).
 
@@ -18,6 +23,26 @@ pub struct KdTree {
     ids: Vec<u32>,
     /// Split dimension of the node whose median sits at this tree position.
     split: Vec<u8>,
+    /// Index of the node whose median sits at this tree position into `boxes` (`u32::MAX`
+    /// for points in leaves).
+    node: Vec<u32>,
+    /// Bounding box of each node's subtree: `dim` lower then `dim` upper corners.
+    boxes: Vec<f32>,
+}
+
+/// `Σ (p_d − q_d)²` over `N` dimensions, summed in order (as the general loop does).
+#[inline(always)]
+fn dist2_n<const N: usize>(p: &[f32], q: &[f32]) -> f32 {
+    match (<&[f32; N]>::try_from(p), <&[f32; N]>::try_from(q)) {
+        (Ok(p), Ok(q)) => {
+            let mut acc = 0f32;
+            for d in 0..N {
+                acc += (p[d] - q[d]) * (p[d] - q[d]);
+            }
+            acc
+        }
+        _ => p.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum(),
+    }
 }
 
 /// One neighbour: squared distance and the point's original index.
@@ -45,7 +70,9 @@ impl KdTree {
         }
         let mut ids: Vec<u32> = (0..n as u32).collect();
         let mut split = vec![0u8; n];
-        Self::build_range(points, dim, &mut ids, &mut split, 0);
+        let mut node = vec![u32::MAX; n];
+        let mut boxes = Vec::new();
+        Self::build_range(points, dim, &mut ids, &mut split, &mut node, &mut boxes, 0);
         let mut coords = Vec::with_capacity(points.len());
         for &i in &ids {
             let i = i as usize;
@@ -56,17 +83,29 @@ impl KdTree {
             coords,
             ids,
             split,
+            node,
+            boxes,
         })
     }
 
     /// Builds the subtree of `ids` (tree positions `off..off + ids.len()`).
-    fn build_range(points: &[f32], dim: usize, ids: &mut [u32], split: &mut [u8], off: usize) {
+    fn build_range(
+        points: &[f32],
+        dim: usize,
+        ids: &mut [u32],
+        split: &mut [u8],
+        node: &mut [u32],
+        boxes: &mut Vec<f32>,
+        off: usize,
+    ) {
         let n = ids.len();
         if n <= LEAF {
             return;
         }
-        // Dimension of widest spread.
+        // Dimension of widest spread, and the bounding box.
         let mut best = (0usize, -1.0f32);
+        let at = boxes.len();
+        boxes.resize(at + 2 * dim, 0.0);
         for d in 0..dim {
             let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
             for &i in ids.iter() {
@@ -74,6 +113,8 @@ impl KdTree {
                 lo = lo.min(v);
                 hi = hi.max(v);
             }
+            boxes[at + d] = lo;
+            boxes[at + dim + d] = hi;
             if hi - lo > best.1 {
                 best = (d, hi - lo);
             }
@@ -86,9 +127,18 @@ impl KdTree {
                 .then(a.cmp(&b))
         });
         split[off + m] = d as u8;
+        node[off + m] = (at / (2 * dim)) as u32;
         let (left, right) = ids.split_at_mut(m);
-        Self::build_range(points, dim, left, split, off);
-        Self::build_range(points, dim, &mut right[1..], split, off + m + 1);
+        Self::build_range(points, dim, left, split, node, boxes, off);
+        Self::build_range(
+            points,
+            dim,
+            &mut right[1..],
+            split,
+            node,
+            boxes,
+            off + m + 1,
+        );
     }
 
     /// Number of points.
@@ -113,17 +163,46 @@ impl KdTree {
         if k == 0 || query.len() != self.dim {
             return;
         }
-        self.search(query, k, 0, self.ids.len(), out);
+        let mut off = vec![0f32; self.dim];
+        self.search(query, k, 0, self.ids.len(), out, &mut off, 0.0);
+    }
+
+    /// `Σ_d max(lo_d − q_d, 0, q_d − hi_d)²` for node `b`'s box, summed in dimension order.
+    fn box_dist2(&self, b: usize, q: &[f32]) -> f32 {
+        let lo = &self.boxes[2 * self.dim * b..][..self.dim];
+        let hi = &self.boxes[2 * self.dim * b + self.dim..][..self.dim];
+        let mut acc = 0f32;
+        for ((&l, &h), &x) in lo.iter().zip(hi).zip(q) {
+            let e = if x < l {
+                l - x
+            } else if x > h {
+                x - h
+            } else {
+                0.0
+            };
+            acc += e * e;
+        }
+        acc
     }
 
     fn dist2(&self, pos: usize, q: &[f32]) -> f32 {
         let p = &self.coords[pos * self.dim..(pos + 1) * self.dim];
-        p.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum()
+        // The learned forecaster's dimensions, unrolled (the same sum, in the same order).
+        match self.dim {
+            3 => dist2_n::<3>(p, q),
+            5 => dist2_n::<5>(p, q),
+            7 => dist2_n::<7>(p, q),
+            9 => dist2_n::<9>(p, q),
+            11 => dist2_n::<11>(p, q),
+            13 => dist2_n::<13>(p, q),
+            _ => p.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum(),
+        }
     }
 
     fn offer(&self, pos: usize, q: &[f32], k: usize, out: &mut Vec<Neighbour>) {
+        let dist2 = self.dist2(pos, q);
         let cand = Neighbour {
-            dist2: self.dist2(pos, q),
+            dist2,
             index: self.ids[pos],
         };
         let worse = |a: &Neighbour, b: &Neighbour| {
@@ -143,7 +222,19 @@ impl KdTree {
         out.insert(at, cand);
     }
 
-    fn search(&self, q: &[f32], k: usize, lo: usize, hi: usize, out: &mut Vec<Neighbour>) {
+    /// Searches tree positions `lo..hi`, whose cell lies `|off[d]|` from the query along each
+    /// dimension `d` (0 inside), about `rd = Σ off[d]²` in all (kept incrementally).
+    #[allow(clippy::too_many_arguments)]
+    fn search(
+        &self,
+        q: &[f32],
+        k: usize,
+        lo: usize,
+        hi: usize,
+        out: &mut Vec<Neighbour>,
+        off: &mut [f32],
+        rd: f32,
+    ) {
         let n = hi - lo;
         if n <= LEAF {
             for pos in lo..hi {
@@ -160,11 +251,27 @@ impl KdTree {
         } else {
             ((m + 1, hi), (lo, m))
         };
-        self.search(q, k, near.0, near.1, out);
+        self.search(q, k, near.0, near.1, out, off, rd);
         let bound = out.last().map_or(f32::INFINITY, |w| w.dist2);
-        // `<=` keeps equal-distance points on the far side reachable for the index tie-break.
-        if out.len() < k || diff * diff <= bound {
-            self.search(q, k, far.0, far.1, out);
+        // The far cell is `|diff|` away along `d`, instead of `off[d]` (`|diff| ≥ |off[d]|`,
+        // so the sum only grows on the way down and its rounding error stays below 1e-5 of
+        // it). Within that margin of the bound, the sum is taken afresh in dimension order,
+        // which never exceeds a point's computed distance.
+        let old = off[d];
+        off[d] = diff;
+        let far_rd = rd - old * old + diff * diff;
+        let cell_ok = far_rd <= bound
+            || (far_rd <= bound + 1e-5 * far_rd && off.iter().map(|o| o * o).sum::<f32>() <= bound);
+        // `<=` keeps equal-distance points on the far side reachable for the index tie-break;
+        // a far subtree that passes the plane test is tried against its bounding box too.
+        let far_n = far.1 - far.0;
+        if out.len() < k
+            || (cell_ok
+                && (far_n <= LEAF
+                    || self.box_dist2(self.node[far.0 + far_n / 2] as usize, q) <= bound))
+        {
+            self.search(q, k, far.0, far.1, out, off, far_rd);
         }
+        off[d] = old;
     }
 }
