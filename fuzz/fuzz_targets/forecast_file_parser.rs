@@ -40,6 +40,7 @@ fuzz_target!(|data: &[u8]| {
         time: ts * spec.dt,
         grid: ts,
         history: &history,
+        neighbours: &[],
     };
     let mut rng = Pcg64Mcg::seed_from_u64(7);
     if let Ok(samples) = f.predict(&q, &spec, &mut rng) {

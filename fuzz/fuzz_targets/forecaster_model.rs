@@ -34,6 +34,7 @@ fuzz_target!(|data: &[u8]| {
             time: 0.0,
             grid: 0.0,
             history,
+            neighbours: &[[1.5, 2.5, -1.0, 0.0]],
         };
         let s = f
             .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(3))

@@ -158,10 +158,14 @@ pub struct Window {
     pub history: Vec<[f64; 2]>,
     /// Recorded future.
     pub future: Vec<[f64; 2]>,
+    /// The other pedestrians of the recording at the forecast time, `[x, y, vx, vy]`
+    /// ([`learned::frame_states`]).
+    pub neighbours: Vec<[f64; 4]>,
 }
 
 /// Every window of 8 + 12 consecutive positions in `tracks` (stride one row).
 pub fn windows(tracks: &[Track]) -> Vec<Window> {
+    let states = learned::frame_states(tracks);
     let mut out = Vec::new();
     for (track, tr) in tracks.iter().enumerate() {
         let p = &tr.points;
@@ -173,6 +177,7 @@ pub fn windows(tracks: &[Track]) -> Vec<Window> {
                 track,
                 history: (0..OBSERVED).map(|j| p[i - j]).collect(),
                 future: p[i + 1..=i + PREDICTED].to_vec(),
+                neighbours: learned::neighbours_at(&states, tr.first + i as i64, tr.id),
             });
         }
     }
@@ -183,6 +188,7 @@ pub fn windows(tracks: &[Track]) -> Vec<Window> {
 /// the window whose history is the first `len` positions (newest first). These are the
 /// forecasts the closed loop makes for pedestrians that have just appeared.
 pub fn young_windows(tracks: &[Track], len: usize) -> Vec<Window> {
+    let states = learned::frame_states(tracks);
     tracks
         .iter()
         .enumerate()
@@ -191,6 +197,7 @@ pub fn young_windows(tracks: &[Track], len: usize) -> Vec<Window> {
             track,
             history: (0..len).rev().map(|j| tr.points[j]).collect(),
             future: tr.points[len..len + PREDICTED].to_vec(),
+            neighbours: learned::neighbours_at(&states, tr.first + len as i64 - 1, tr.id),
         })
         .collect()
 }
@@ -469,6 +476,7 @@ fn score_windows(
                 time: 0.0,
                 grid: 0.0,
                 history: &w.history,
+                neighbours: &w.neighbours,
             };
             let s = pr.predict(&q, &best_spec, &mut rng).map_err(|e| e.0)?;
             if s.is_empty() || s.iter().any(|x| x.len() < PREDICTED) {
@@ -605,12 +613,29 @@ fn frame_times(
         let mut reps = [0.0f64; 3];
         for r in &mut reps {
             let t0 = Instant::now();
+            // The frame's state, and each query's neighbours, are part of the work timed.
+            let states: Vec<[f64; 4]> = histories
+                .iter()
+                .map(|h| {
+                    let v = h.get(1).map_or([0.0; 2], |q| {
+                        [(h[0][0] - q[0]) / 0.4, (h[0][1] - q[1]) / 0.4]
+                    });
+                    [h[0][0], h[0][1], v[0], v[1]]
+                })
+                .collect();
             for (id, h) in histories.iter().enumerate() {
+                let neighbours: Vec<[f64; 4]> = states
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != id)
+                    .map(|(_, s)| *s)
+                    .collect();
                 let q = Query {
                     id: id as u32,
                     time: 0.0,
                     grid: 0.0,
                     history: h,
+                    neighbours: &neighbours,
                 };
                 let s = pr.predict(&q, &spec, &mut rng).map_err(|e| e.0)?;
                 std::hint::black_box(&s);
@@ -1045,13 +1070,20 @@ pub fn export_forecasts(
     for r in 0..=rows {
         let t = r as f64 * spec.dt;
         let timestep = crowd.start + r;
+        let states = crowd.states(t, spec.dt);
         for (id, p) in crowd.present(t) {
             let history = crowd.history(id, p, t, spec.dt, crate::sim::HISTORY);
+            let neighbours: Vec<[f64; 4]> = states
+                .iter()
+                .filter(|(i, _)| *i != id)
+                .map(|(_, s)| *s)
+                .collect();
             let q = Query {
                 id,
                 time: t,
                 grid: crowd.grid(t),
                 history: &history,
+                neighbours: &neighbours,
             };
             let seed = combine(combine(hash_str("export"), timestep as u64), u64::from(id));
             let mut rng = Pcg64Mcg::seed_from_u64(seed);

@@ -46,7 +46,27 @@
 //! each rotated by a uniform random angle.
 //!
 //! Multimodality comes from the data: the neighbours of a pedestrian approaching a junction
-//! include those who turned either way. Interactions with neighbours are not modelled.
+//! include those who turned either way.
+//!
+//! # Neighbours (eq. F5)
+//! With [`Config::social_weight`] `w_n > 0` the feature also holds the nearest other pedestrian
+//! within 4 m ([`social_feature`]), in the query's frame: its position / 2 m and its velocity
+//! relative to the query's, divided by the query's speed (floored at 0.3 m/s),
+//!
+//! ```text
+//! f ← ( f,  w_n · ( local(p_n)/2 m,  (u·Δv, u⊥·Δv)/max(s, 0.3 m/s) ) )                  (F5)
+//! ```
+//!
+//! (with no one in range, `(2, 0, 0, 0)`: someone 4 m ahead walking alongside). A window is
+//! then a situation, not only a path: a walker closing on someone ahead retrieves the futures
+//! of walkers who were closing on someone ahead. Fitting computes the feature of every window
+//! from the others present in the same recording at that row (the velocity from the previous
+//! row), and queries take it from [`crate::predict::Query::neighbours`]. The mirrored copy
+//! mirrors it too. On the validation split `w_n` = 0.5 and 1 tie (average best-of-20
+//! ADE/FDE 0.2219/0.3997 and 0.2217/0.4003, energy score 0.9929 and 0.9925 m, against
+//! 0.2255/0.4052 and 1.0067 without neighbours; 0.25: 0.2228/0.4000, 0.9988; 2: 0.2232/0.4017,
+//! 0.9955), and 0.5 searches faster (a smaller weight keeps the k-d tree's cells tighter), so
+//! 0.5 is the default. `w_n = 0` is the forecaster without neighbours.
 //!
 //! # Defensive mixture (eqs. F4, F4')
 //! Fitting also fits the calibrated constant-velocity noise ([`CvNoise::fit`], the `cv`
@@ -74,20 +94,24 @@
 //! # Model file (`.dfm`, little-endian)
 //! ```text
 //! magic      8 bytes  "DRCCFCM1"
-//! version    u32      2 (version 1 files, without ρ and the CV block, still load with ρ = 0)
+//! version    u32      3 (version 1 files, without ρ and the CV block, load with ρ = 0;
+//!                     versions 1 and 2, without w_n and the neighbour block, with w_n = 0)
 //! k          u32      neighbours per query (1 … 4096)
 //! history    u32      8        horizon  u32  12
 //! flags      u32      bit 0: windows include mirrored copies; bit 1: speed ratio (F3);
-//!                     bit 2: shape-normalised features (F2'); bit 3: the CV block is present
+//!                     bit 2: shape-normalised features (F2'); bit 3: the CV block is present;
+//!                     bit 4: the neighbour block is present
 //! gamma      f32      feature weight exponent γ      jitter f32   bandwidth f32
 //! speed_w    f32      speed feature weight (per m/s)  dt f32 (0.4 s)
-//! cv_weight  f32      ρ of eq. F4, 0 … 1 (version 2 only; > 0 needs the CV block)
+//! cv_weight  f32      ρ of eq. F4, 0 … 1 (version ≥ 2; > 0 needs the CV block)
+//! social_w   f32      w_n of eq. F5, 0 … 100 (version 3; > 0 needs the neighbour block)
 //! sources    u32 count, then per source: u32 byte length + UTF-8 name (≤ 4096 bytes)
 //! windows    u32 n (≤ 20 000 000)
 //! hist_len   n × u8            (1 … history)
 //! past       n × (history−1) × 2 × f32   local positions p₋₁ … p₋₇ (0 where absent)
 //! future     n × horizon × 2 × f32       local positions p₁ … p₁₂
 //! speed      n × f32           |p₀ − p₋₁|/dt (0 when hist_len = 1)
+//! neighbour  (flag bit 4) n × 4 × f32   the unweighted F5 feature of each window
 //! CV block   (flag bit 3) threshold f64 (m/s); steps u32 (= horizon); then moving, slow and
 //!            fresh, each steps × [xx, xy, yy] f64 (m²); counts 3 × u64   (see `CvNoise`)
 //! checksum   u64      FNV-1a of every byte before it
@@ -127,7 +151,7 @@ pub const MAX_K: usize = 4096;
 pub const CV_SPEED_QUANTILE: f64 = 0.95;
 
 const MAGIC: &[u8; 8] = b"DRCCFCM1";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
 const PAST: usize = HISTORY - 1;
 
 /// Hyperparameters of the forecaster.
@@ -151,6 +175,8 @@ pub struct Config {
     pub mirror: bool,
     /// Share `ρ` of the samples drawn from the constant-velocity component (eq. F4).
     pub cv_weight: f32,
+    /// Weight `w_n` of the nearest neighbour's features (eq. F5; 0: neighbours ignored).
+    pub social_weight: f32,
 }
 
 impl Default for Config {
@@ -167,6 +193,7 @@ impl Default for Config {
             normalize: true,
             mirror: true,
             cv_weight: 0.35,
+            social_weight: 0.5,
         }
     }
 }
@@ -191,6 +218,12 @@ impl Config {
         }
         if !(self.cv_weight.is_finite() && (0.0..=1.0).contains(&self.cv_weight)) {
             return Err(format!("cv weight = {} outside 0..=1", self.cv_weight));
+        }
+        if !(self.social_weight.is_finite() && (0.0..=100.0).contains(&self.social_weight)) {
+            return Err(format!(
+                "social weight = {} outside 0..=100",
+                self.social_weight
+            ));
         }
         if !(self.bandwidth.is_finite() && (0.01..=1000.0).contains(&self.bandwidth)) {
             return Err(format!(
@@ -217,6 +250,9 @@ pub struct Model {
     pub future: Vec<f32>,
     /// Speed at the forecast time (m/s).
     pub speed: Vec<f32>,
+    /// The nearest neighbour's features of eq. F5, [`SOCIAL`] per window (empty in files
+    /// before version 3; then `config.social_weight` is 0).
+    pub social: Vec<f32>,
     /// The constant-velocity component of eq. F4, fitted on the same tracks (`None` in
     /// version 1 files; then `config.cv_weight` is 0).
     pub cv: Option<CvNoise>,
@@ -254,6 +290,89 @@ fn speed_of(history: &[[f64; 2]]) -> f64 {
     }
 }
 
+/// Features of the nearest neighbour per window (eq. F5).
+pub const SOCIAL: usize = 4;
+/// Eq. F5: only a neighbour within this distance (m) counts.
+pub const SOCIAL_RADIUS: f64 = 4.0;
+/// Eq. F5: the position scale (m).
+pub const SOCIAL_POSITION_SCALE: f64 = 2.0;
+/// Eq. F5: the floor of the velocity scale (m/s).
+pub const SOCIAL_SPEED_FLOOR: f64 = 0.3;
+
+/// Eq. F5, the nearest other pedestrian within [`SOCIAL_RADIUS`] of the query, in the query's
+/// frame (F1, heading `u`), with `Δv = v_n − v` its velocity relative to the query's
+/// (`v = (p₀ − p₋₁)/Δt`, zero for a history of one):
+///
+/// ```text
+/// n = ( local(p_n)/2 m,  (u·Δv, u⊥·Δv) / max(|v|, 0.3 m/s) )
+/// ```
+///
+/// The velocity is relative to the query's own speed, as the shape features of F2' are, so it
+/// transfers between scenes whose clocks differ. With no one in range, `n = (R/2 m, 0, 0, 0)`:
+/// a neighbour at the edge of the range, straight ahead, walking alongside, the least
+/// constraining one there is. `neighbours` are `[x, y, vx, vy]` (the query itself excluded).
+pub fn social_feature(u: [f64; 2], history: &[[f64; 2]], neighbours: &[[f64; 4]]) -> [f64; SOCIAL] {
+    let p0 = history[0];
+    let v = match history {
+        [a, b, ..] => [(a[0] - b[0]) / DT, (a[1] - b[1]) / DT],
+        _ => [0.0; 2],
+    };
+    let mut best: Option<(f64, &[f64; 4])> = None;
+    for n in neighbours {
+        let d2 = (n[0] - p0[0]).powi(2) + (n[1] - p0[1]).powi(2);
+        if d2 <= SOCIAL_RADIUS * SOCIAL_RADIUS && best.is_none_or(|(b, _)| d2 < b) {
+            best = Some((d2, n));
+        }
+    }
+    match best {
+        None => [SOCIAL_RADIUS / SOCIAL_POSITION_SCALE, 0.0, 0.0, 0.0],
+        Some((_, n)) => {
+            let l = to_local(u, p0, [n[0], n[1]]);
+            let scale = (v[0] * v[0] + v[1] * v[1]).sqrt().max(SOCIAL_SPEED_FLOOR);
+            let dv = [(n[2] - v[0]) / scale, (n[3] - v[1]) / scale];
+            [
+                l[0] / SOCIAL_POSITION_SCALE,
+                l[1] / SOCIAL_POSITION_SCALE,
+                u[0] * dv[0] + u[1] * dv[1],
+                -u[1] * dv[0] + u[0] * dv[1],
+            ]
+        }
+    }
+}
+
+/// The pedestrians of one recording at each grid step, `step → [(id, [x, y, vx, vy])]`, the
+/// velocity from the previous row of the track (zero at its first row): the neighbours that
+/// training windows and benchmark queries see ([`neighbours_at`]).
+pub fn frame_states(tracks: &[Track]) -> std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>> {
+    let mut m: std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>> = Default::default();
+    for tr in tracks {
+        for (i, p) in tr.points.iter().enumerate() {
+            let v = match i.checked_sub(1).map(|j| tr.points[j]) {
+                Some(q) => [(p[0] - q[0]) / DT, (p[1] - q[1]) / DT],
+                None => [0.0; 2],
+            };
+            m.entry(tr.first + i as i64)
+                .or_default()
+                .push((tr.id, [p[0], p[1], v[0], v[1]]));
+        }
+    }
+    m
+}
+
+/// The neighbours of pedestrian `id` at grid step `step`: everyone else in [`frame_states`].
+pub fn neighbours_at(
+    states: &std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>>,
+    step: i64,
+    id: u32,
+) -> Vec<[f64; 4]> {
+    states.get(&step).map_or_else(Vec::new, |v| {
+        v.iter()
+            .filter(|(i, _)| *i != id)
+            .map(|(_, s)| *s)
+            .collect()
+    })
+}
+
 impl Model {
     /// Fits the model on tracks sampled every [`DT`]: one window per track point with
     /// [`HORIZON`] recorded positions after it (and its mirror image if `config.mirror`), stored
@@ -274,10 +393,12 @@ impl Model {
             past: Vec::new(),
             future: Vec::new(),
             speed: Vec::new(),
+            social: Vec::new(),
             cv: None,
         };
         let mut history = Vec::with_capacity(HISTORY);
         for (set, (_, tracks)) in track_sets.iter().enumerate() {
+            let states = frame_states(tracks);
             for tr in tracks {
                 let pts = &tr.points;
                 for i in 0..pts.len().saturating_sub(HORIZON) {
@@ -285,8 +406,16 @@ impl Model {
                     history.extend((0..HISTORY).map_while(|j| i.checked_sub(j).map(|k| pts[k])));
                     let u = heading(&history);
                     let p0 = pts[i];
+                    let n = social_feature(
+                        u,
+                        &history,
+                        &neighbours_at(&states, tr.first + i as i64, tr.id),
+                    );
                     let copies: &[f64] = if config.mirror { &[1.0, -1.0] } else { &[1.0] };
                     for &s in copies {
+                        // Mirroring flips the lateral position and velocity.
+                        m.social
+                            .extend([n[0], s * n[1], n[2], s * n[3]].map(|x| x as f32));
                         m.hist_len.push(history.len() as u8);
                         for j in 1..HISTORY {
                             let l = history.get(j).map_or([0.0; 2], |&q| to_local(u, p0, q));
@@ -328,6 +457,9 @@ impl Model {
             }
             self.hist_len.swap(i, j);
             self.speed.swap(i, j);
+            for c in 0..SOCIAL {
+                self.social.swap(i * SOCIAL + c, j * SOCIAL + c);
+            }
             for c in 0..2 * PAST {
                 self.past.swap(i * 2 * PAST + c, j * 2 * PAST + c);
             }
@@ -359,15 +491,23 @@ impl Model {
         self.hist_len.len()
     }
 
+    /// Whether forecasts compare the nearest neighbour (eq. F5): a weight above 0 and the
+    /// features stored.
+    pub fn uses_neighbours(&self) -> bool {
+        self.config.social_weight > 0.0 && self.social.len() == SOCIAL * self.windows()
+    }
+
     /// The model file bytes (format in the module docs).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut b =
-            Vec::with_capacity(64 + self.windows() * (1 + 4 * (2 * PAST + 2 * HORIZON + 1)));
+        let mut b = Vec::with_capacity(
+            64 + self.windows() * (1 + 4 * (2 * PAST + 2 * HORIZON + 1 + SOCIAL)),
+        );
         b.extend_from_slice(MAGIC);
         let flags = u32::from(self.config.mirror)
             | (u32::from(self.config.speed_correct) << 1)
             | (u32::from(self.config.normalize) << 2)
-            | (u32::from(self.cv.is_some()) << 3);
+            | (u32::from(self.cv.is_some()) << 3)
+            | (u32::from(!self.social.is_empty()) << 4);
         for v in [
             VERSION,
             self.config.k as u32,
@@ -384,6 +524,7 @@ impl Model {
             self.config.speed_weight,
             DT as f32,
             self.config.cv_weight,
+            self.config.social_weight,
         ] {
             b.extend_from_slice(&v.to_le_bytes());
         }
@@ -394,7 +535,13 @@ impl Model {
         }
         b.extend_from_slice(&(self.windows() as u32).to_le_bytes());
         b.extend_from_slice(&self.hist_len);
-        for v in self.past.iter().chain(&self.future).chain(&self.speed) {
+        for v in self
+            .past
+            .iter()
+            .chain(&self.future)
+            .chain(&self.speed)
+            .chain(&self.social)
+        {
             b.extend_from_slice(&v.to_le_bytes());
         }
         if let Some(cv) = &self.cv {
@@ -437,9 +584,9 @@ impl Model {
             at: MAGIC.len(),
         };
         let version = r.u32().map_err(err)?;
-        if version != 1 && version != VERSION {
+        if !(1..=VERSION).contains(&version) {
             return Err(err(format!(
-                "version {version} (this build reads versions 1 and {VERSION})"
+                "version {version} (this build reads versions 1 to {VERSION})"
             )));
         }
         if u64::from_le_bytes(sum) != fnv1a(body) {
@@ -455,7 +602,7 @@ impl Model {
             )));
         }
         let flags = r.u32().map_err(err)?;
-        if flags > if version == 1 { 7 } else { 15 } {
+        if flags > [7, 15, 31][version as usize - 1] {
             return Err(err(format!("unknown flags {flags:#x}")));
         }
         let gamma = r.f32().map_err(err)?;
@@ -471,7 +618,13 @@ impl Model {
         } else {
             r.f32().map_err(err)?
         };
+        let social_weight = if version < 3 {
+            0.0
+        } else {
+            r.f32().map_err(err)?
+        };
         let has_cv = flags & 8 != 0;
+        let has_social = flags & 16 != 0;
         let config = Config {
             k,
             gamma,
@@ -482,11 +635,17 @@ impl Model {
             speed_correct: flags & 2 != 0,
             normalize: flags & 4 != 0,
             cv_weight,
+            social_weight,
         };
         config.validate().map_err(err)?;
         if cv_weight > 0.0 && !has_cv {
             return Err(err(format!(
                 "cv weight {cv_weight} without the constant-velocity block"
+            )));
+        }
+        if social_weight > 0.0 && !has_social {
+            return Err(err(format!(
+                "social weight {social_weight} without the neighbour features"
             )));
         }
         let n_src = r.u32().map_err(err)? as usize;
@@ -507,7 +666,8 @@ impl Model {
         if n == 0 || n > MAX_WINDOWS {
             return Err(err(format!("{n} windows (1 ..= {MAX_WINDOWS})")));
         }
-        let need = n * (1 + 4 * (2 * PAST + 2 * HORIZON + 1)) + if has_cv { CV_BLOCK } else { 0 };
+        let per_window = 1 + 4 * (2 * PAST + 2 * HORIZON + 1 + if has_social { SOCIAL } else { 0 });
+        let need = n * per_window + if has_cv { CV_BLOCK } else { 0 };
         if r.b.len() - r.at != need {
             return Err(err(format!(
                 "{} bytes of window data for {n} windows (expected {need})",
@@ -541,6 +701,11 @@ impl Model {
         let past = floats(n * PAST * 2, "past")?;
         let future = floats(n * HORIZON * 2, "future")?;
         let speed = floats(n, "speed")?;
+        let social = if has_social {
+            floats(n * SOCIAL, "neighbour feature")?
+        } else {
+            Vec::new()
+        };
         let cv = if has_cv {
             Some(read_cv(&mut r).map_err(err)?)
         } else {
@@ -553,6 +718,7 @@ impl Model {
             past,
             future,
             speed,
+            social,
             cv,
         })
     }
@@ -701,10 +867,16 @@ impl Learned {
         for (j, w) in weights.iter_mut().enumerate() {
             *w = ((j + 1) as f32).powf(-model.config.gamma);
         }
+        let social = model.uses_neighbours();
+        let ws = model.config.social_weight;
         let mut trees = Vec::with_capacity(PAST);
         for len in 2..=HISTORY {
             let lags = lags_for(len);
-            let dim = 2 * lags.len() + 1;
+            let sd: usize = std::env::var("DRCC_SOCD")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(SOCIAL);
+            let dim = 2 * lags.len() + 1 + if social { sd } else { 0 };
             let members: Vec<u32> = (0..model.windows() as u32)
                 .filter(|&i| model.hist_len[i as usize] as usize >= len)
                 .collect();
@@ -717,6 +889,13 @@ impl Learned {
                     pts.extend([row[2 * (j - 1)] * w, row[2 * (j - 1) + 1] * w]);
                 }
                 pts.push(model.speed[i as usize] * model.config.speed_weight);
+                if social {
+                    pts.extend(
+                        model.social[i as usize * SOCIAL..][..sd]
+                            .iter()
+                            .map(|x| x * ws),
+                    );
+                }
             }
             trees.push((KdTree::build(&pts, dim)?, members));
         }
@@ -748,6 +927,7 @@ impl Learned {
     fn world_samples(
         &self,
         history: &[[f64; 2]],
+        neighbours: &[[f64; 4]],
         samples: usize,
         rng: &mut Pcg64Mcg,
         scratch: &mut Vec<Neighbour>,
@@ -780,7 +960,7 @@ impl Learned {
         let u = heading(&history[..len]);
         let p0 = history[0];
         let s_q = speed_of(history);
-        let mut q = [0f32; 2 * LAGS.len() + 1];
+        let mut q = [0f32; 2 * LAGS.len() + 1 + SOCIAL];
         let norm = feature_scale(cfg, s_q);
         let lags = lags_for(len);
         for (c, &j) in lags.iter().enumerate() {
@@ -790,8 +970,19 @@ impl Learned {
             q[2 * c + 1] = l[1] as f32 * w;
         }
         q[2 * lags.len()] = s_q as f32 * cfg.speed_weight;
+        let mut dim = 2 * lags.len() + 1;
+        if self.model.uses_neighbours() {
+            let n = social_feature(u, &history[..len], neighbours);
+            for (c, x) in n.iter().enumerate() {
+                q[dim + c] = *x as f32 * cfg.social_weight;
+            }
+            dim += std::env::var("DRCC_SOCD")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(SOCIAL);
+        }
         let (tree, members) = &self.trees[len - 2];
-        tree.nearest(&q[..2 * lags.len() + 1], cfg.k, scratch);
+        tree.nearest(&q[..dim], cfg.k, scratch);
         if scratch.is_empty() {
             return out;
         }
@@ -918,7 +1109,13 @@ impl Predictor for Learned {
         let mut scratch = Vec::with_capacity(self.model.config.k);
         let mut out: Samples = Vec::with_capacity(spec.samples);
         if spec.samples > n_cv {
-            let world = self.world_samples(query.history, spec.samples - n_cv, rng, &mut scratch);
+            let world = self.world_samples(
+                query.history,
+                query.neighbours,
+                spec.samples - n_cv,
+                rng,
+                &mut scratch,
+            );
             out.extend(world.iter().map(|f| f[..steps].to_vec()));
         }
         if let Some(cv) = self.cv.as_ref().filter(|_| n_cv > 0) {
@@ -936,7 +1133,7 @@ impl Predictor for Learned {
 /// The hyperparameters in words, for reports.
 pub fn describe_config(c: &Config) -> String {
     format!(
-        "motion retrieval (k = {}, γ = {}, speed weight {} s/m, bandwidth {} × median distance, jitter = {} m/step, speed ratio {}, shape features {}, mirroring {}){}",
+        "motion retrieval (k = {}, γ = {}, speed weight {} s/m, bandwidth {} × median distance, jitter = {} m/step, speed ratio {}, shape features {}, mirroring {}{}){}",
         c.k,
         c.gamma,
         c.speed_weight,
@@ -945,6 +1142,14 @@ pub fn describe_config(c: &Config) -> String {
         if c.speed_correct { "on" } else { "off" },
         if c.normalize { "on" } else { "off" },
         if c.mirror { "on" } else { "off" },
+        if c.social_weight > 0.0 {
+            format!(
+                ", nearest neighbour within {SOCIAL_RADIUS} m with weight {} (eq. F5)",
+                c.social_weight
+            )
+        } else {
+            String::new()
+        },
         if c.cv_weight > 0.0 {
             format!(
                 ", mixed with constant velocity (ρ = {}, eq. F4) up to the {} quantile of the training speeds (F4')",

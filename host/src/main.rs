@@ -111,6 +111,9 @@ struct LearnedArgs {
     /// Share ρ of the samples drawn from the constant-velocity component (0 = retrieval only).
     #[arg(long, default_value_t = drcc_host::learned::Config::default().cv_weight)]
     cv_weight: f32,
+    /// Weight of the nearest neighbour's features (eq. F5; 0 = neighbours ignored).
+    #[arg(long, default_value_t = drcc_host::learned::Config::default().social_weight)]
+    social_weight: f32,
 }
 
 impl LearnedArgs {
@@ -125,6 +128,7 @@ impl LearnedArgs {
             normalize: !self.no_normalize,
             mirror: !self.no_mirror,
             cv_weight: self.cv_weight,
+            social_weight: self.social_weight,
         };
         c.validate()
             .map_err(|e| format!("learned forecaster: {e}"))?;

@@ -53,6 +53,10 @@ pub struct Query<'a> {
     /// Observed positions at `time − j·Δt_pred`, `j = 0, 1, …` (newest first), as long as the
     /// pedestrian was present. Never empty.
     pub history: &'a [[f64; 2]],
+    /// The other pedestrians present at `time`, as `[x, y, vx, vy]` (m, m/s): the velocity
+    /// from their last displacement, `(p(time) − p(time − Δt_pred))/Δt_pred`, zero for one
+    /// seen for the first time. May be empty; forecasters that ignore neighbours ignore it.
+    pub neighbours: &'a [[f64; 4]],
 }
 
 impl Query<'_> {

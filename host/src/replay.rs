@@ -123,6 +123,22 @@ impl Crowd {
         out
     }
 
+    /// The state of every pedestrian present at `t` (sorted by id, as [`Crowd::present`]):
+    /// `(id, [x, y, vx, vy])`, the velocity from its displacement over the last `dt`, zero
+    /// when it was not present at `t − dt`. Forecast queries take their neighbours from it
+    /// ([`crate::predict::Query::neighbours`]).
+    pub fn states(&self, t: f64, dt: f64) -> Vec<(u32, [f64; 4])> {
+        self.present(t)
+            .into_iter()
+            .map(|(id, p)| {
+                let v = self
+                    .position(id, t - dt)
+                    .map_or([0.0; 2], |q| [(p[0] - q[0]) / dt, (p[1] - q[1]) / dt]);
+                (id, [p[0], p[1], v[0], v[1]])
+            })
+            .collect()
+    }
+
     /// Position of pedestrian `id` at `t`, if present.
     pub fn position(&self, id: u32, t: f64) -> Option<[f64; 2]> {
         self.tracks

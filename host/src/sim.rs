@@ -497,6 +497,7 @@ fn v2(p: [f64; 2]) -> Vec2 {
 
 /// Forecast of pedestrian `id` at simulation time `t` from its observed past (positions at
 /// `t − j·Δt_pred` while present), reduced to per-step moments.
+#[allow(clippy::too_many_arguments)]
 fn forecast(
     crowd: &Crowd,
     predictor: &dyn Predictor,
@@ -504,15 +505,22 @@ fn forecast(
     id: u32,
     now: [f64; 2],
     t: f64,
+    states: &[(u32, [f64; 4])],
     rng_seed: u64,
 ) -> Result<Forecast, String> {
     let history = crowd.history(id, now, t, spec.dt, HISTORY);
+    let neighbours: Vec<[f64; 4]> = states
+        .iter()
+        .filter(|(i, _)| *i != id)
+        .map(|(_, s)| *s)
+        .collect();
     let mut rng = Pcg64Mcg::seed_from_u64(rng_seed);
     let q = Query {
         id,
         time: t,
         grid: crowd.grid(t),
         history: &history,
+        neighbours: &neighbours,
     };
     let samples = predictor
         .predict(&q, spec, &mut rng)
@@ -639,10 +647,14 @@ pub fn run_method(
             measured_at = t;
         }
         forecasts.retain(|id, _| present.iter().any(|(i, _)| i == id));
+        // The crowd's state (positions and velocities), computed once per step if a new
+        // forecast needs it: the neighbours of every query.
+        let mut states: Option<Vec<(u32, [f64; 4])>> = None;
         for (id, p) in &present {
             if forecasting && !forecasts.contains_key(id) {
                 let seed = combine(combine(setup.seed, k as u64), u64::from(*id));
-                let f = forecast(crowd, predictor, &setup.spec, *id, *p, t, seed)?;
+                let st = states.get_or_insert_with(|| crowd.states(t, setup.spec.dt));
+                let f = forecast(crowd, predictor, &setup.spec, *id, *p, t, st, seed)?;
                 forecasts.insert(*id, f);
                 made.push(*id);
             }

@@ -26,6 +26,10 @@ fn kdtree_agrees_with_brute_force() {
         (3000, 4, 16),
         (5000, 8, 64),
         (700, 14, 100),
+        // The dimensions the learned forecaster uses (3 … 13, odd), which have unrolled sums.
+        (400, 3, 8),
+        (900, 7, 20),
+        (3000, 13, 64),
     ] {
         // Clustered and duplicated points (ties) to exercise the tie-break.
         let mut pts = Vec::with_capacity(n * dim);
@@ -104,6 +108,7 @@ fn forecast(f: &Learned, h: &[[f64; 2]], samples: usize, seed: u64) -> Vec<Vec<[
         time: 0.0,
         grid: 0.0,
         history: h,
+        neighbours: &[],
     };
     let spec = ForecastSpec {
         samples,
@@ -217,6 +222,7 @@ fn the_cv_share_of_the_mixture_is_round_rho_m_and_is_the_cv_forecaster() {
         time: 0.0,
         grid: 0.0,
         history: &h,
+        neighbours: &[],
     };
     let spec = ForecastSpec {
         samples: 12,
@@ -416,6 +422,136 @@ fn a_fresh_pedestrian_keeps_the_training_distances_in_every_direction() {
 }
 
 #[test]
+fn the_neighbour_feature_by_hand() {
+    use drcc_host::learned::social_feature;
+    // Walking +x at 1 m/s from (−0.4, 0) to the origin. Neighbours at 2.24, 3.5 and 1.5 m: the
+    // nearest, at (0, −1.5) moving at (2, 0.5), is 0.75 m to the right (local y = −1.5 / 2)
+    // and moves at (1, 0.5) relative, over the query's 1 m/s.
+    let h = [[0.0, 0.0], [-0.4, 0.0]];
+    let nb = [
+        [1.0, 2.0, 0.0, -1.0],
+        [3.5, 0.0, 0.0, 0.0],
+        [0.0, -1.5, 2.0, 0.5],
+    ];
+    let f = social_feature([1.0, 0.0], &h, &nb);
+    let want = [0.0, -0.75, 1.0, 0.5];
+    for (a, b) in f.iter().zip(want) {
+        assert!((a - b).abs() < 1e-12, "{f:?}");
+    }
+    // Walking north instead (u = (0, 1), u⊥ = (−1, 0)): the same neighbour is 0.75 m behind,
+    // and the relative velocity (2, −0.5) is 0.5 m/s backwards and 2 m/s to the right.
+    let h = [[0.0, 0.0], [0.0, -0.4]];
+    let f = social_feature([0.0, 1.0], &h, &nb);
+    let want = [-0.75, 0.0, -0.5, -2.0];
+    for (a, b) in f.iter().zip(want) {
+        assert!((a - b).abs() < 1e-12, "{f:?}");
+    }
+    // Nobody within 4 m: someone 4 m ahead walking alongside.
+    assert_eq!(
+        social_feature([1.0, 0.0], &h, &[[4.1, 0.0, 0.0, 0.0]]),
+        [2.0, 0.0, 0.0, 0.0]
+    );
+    // A slow query (0.1 m/s): the velocity scale is floored at 0.3 m/s.
+    let slow = [[0.0, 0.0], [-0.04, 0.0]];
+    let f = social_feature([1.0, 0.0], &slow, &[[1.0, 0.0, 0.7, 0.0]]);
+    assert!((f[2] - 2.0).abs() < 1e-12 && f[0] == 0.5, "{f:?}");
+}
+
+/// Episodes of a walker crossing +x at 1 m/s, at the origin at row 9, each in its own time
+/// slot. In even episodes a pedestrian stands at (2.4, 0.5), ahead and to the left, and the
+/// walker veers right after row 9 (0.15 m per row); in odd ones nobody is there and it walks
+/// straight on.
+fn blocked_walkers(episodes: u32) -> Vec<Track> {
+    let mut out = Vec::new();
+    for e in 0..episodes {
+        let first = 100 * i64::from(e);
+        let blocked = e % 2 == 0;
+        let points = (0..25)
+            .map(|r| {
+                let y = if blocked && r > 9 {
+                    -0.15 * (r - 9) as f64
+                } else {
+                    0.0
+                };
+                [0.4 * r as f64 - 3.6, y]
+            })
+            .collect();
+        out.push(Track {
+            id: 2 * e,
+            first,
+            points,
+        });
+        if blocked {
+            out.push(Track {
+                id: 2 * e + 1,
+                first,
+                points: vec![[2.4, 0.5]; 25],
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn neighbours_select_the_situation() {
+    // The query has the history of every episode at row 9 (at the origin, 8 positions
+    // straight along +x). With the standing pedestrian ahead-left it is an even episode: the
+    // futures veer right. Without anyone, an odd one: straight on. Without eq. F5 the two are
+    // the same query and get a mix.
+    let cfg = |social_weight| Config {
+        k: 8,
+        social_weight,
+        ..exact()
+    };
+    let tracks = blocked_walkers(40);
+    let h = history([0.0, 0.0], [1.0, 0.0], 8);
+    let blocker = [[2.4, 0.5, 0.0, 0.0]];
+    let lateral = |f: &Learned, nb: &[[f64; 4]]| -> Vec<f64> {
+        let q = Query {
+            id: 0,
+            time: 0.0,
+            grid: 0.0,
+            history: &h,
+            neighbours: nb,
+        };
+        let spec = ForecastSpec {
+            samples: 16,
+            steps: 10,
+            dt: 0.4,
+        };
+        f.predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(5))
+            .unwrap()
+            .iter()
+            .map(|s| s[9][1])
+            .collect()
+    };
+    let with = Learned::new(
+        Model::fit(&[("b".into(), tracks.clone())], cfg(0.5), 1, |_| {}).unwrap(),
+        "with",
+    )
+    .unwrap();
+    let veer = lateral(&with, &blocker);
+    // Row 19 of an even episode: 10 rows of 0.15 m to the right.
+    assert!(veer.iter().all(|&y| (y + 1.5).abs() < 1e-6), "{veer:?}");
+    let alone = lateral(&with, &[]);
+    assert!(alone.iter().all(|&y| y.abs() < 1e-6), "{alone:?}");
+    // A pedestrian out of range (6.6 m ahead) counts as nobody.
+    let far = lateral(&with, &[[9.0, 0.5, 0.0, 0.0]]);
+    assert!(far.iter().all(|&y| y.abs() < 1e-6), "{far:?}");
+    let without = Learned::new(
+        Model::fit(&[("b".into(), tracks)], cfg(0.0), 1, |_| {}).unwrap(),
+        "without",
+    )
+    .unwrap();
+    let mixed = lateral(&without, &blocker);
+    let straight = mixed.iter().filter(|y| y.abs() < 1e-6).count();
+    assert!(
+        straight > 0 && straight < mixed.len(),
+        "without F5 the blocker makes no difference: {mixed:?}"
+    );
+}
+
+#[test]
 fn forecasts_are_deterministic_for_a_seed() {
     let model = Model::fit(
         &[
@@ -488,8 +624,25 @@ fn model_file_round_trip_and_every_kind_of_damage() {
     }
     // A future version is refused by name.
     let mut b = bytes.clone();
-    b[8] = 3;
-    assert!(msg(&b).contains("version 3"), "{}", msg(&b));
+    b[8] = 4;
+    assert!(msg(&b).contains("version 4"), "{}", msg(&b));
+    // The default model stores the neighbour features (eq. F5) and reads them back; a weight
+    // without them is refused, and without both the file is valid.
+    assert!(model.uses_neighbours());
+    assert_eq!(model.social.len(), 4 * model.windows());
+    let without_social = |social_weight| Model {
+        social: Vec::new(),
+        config: Config {
+            social_weight,
+            ..model.config
+        },
+        ..model.clone()
+    };
+    let e = msg(&without_social(0.5).to_bytes());
+    assert!(e.contains("without the neighbour features"), "{e}");
+    let ok = without_social(0.0);
+    assert_eq!(Model::from_bytes(&ok.to_bytes(), "x").unwrap(), ok);
+    assert!(!ok.uses_neighbours());
     // A damaged CV block with a valid checksum: a negative variance is named.
     let reseal = |mut b: Vec<u8>| {
         let n = b.len() - 8;
@@ -592,7 +745,7 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
         // The paired difference is the difference of the two means (summed another way), and
         // the learned forecaster's lead is more than two clustered standard errors: in
         // best-of-20, and in the energy score, a proper score that does not reward spread
-        // (measured: Hotel −0.044 ± 0.010, Zara2 −0.134 ± 0.014).
+        // (measured: Hotel −0.128 ± 0.015, Zara2 −0.141 ± 0.013).
         let d = &s.learned_minus_cv;
         for (diff, l, c) in [
             (d.ade12, s.learned.ade12, s.cv.ade12),
@@ -685,8 +838,9 @@ fn a_model_file_written_from_the_documented_format_reads_back() {
         (4, 0.5, 0.01, 2.0, 1.0)
     );
     assert!(c.mirror && c.speed_correct && c.normalize);
-    // Version 1 had no CV component.
+    // Version 1 had no CV component and no neighbour features.
     assert!(c.cv_weight == 0.0 && m.cv.is_none());
+    assert!(c.social_weight == 0.0 && m.social.is_empty() && !m.uses_neighbours());
     // Window 1, step 12: (0.4·12·2, 0.05·12·1); its speed 2.0.
     let at = (HORIZON + 11) * 2;
     assert!((m.future[at] - 9.6).abs() < 1e-6 && (m.future[at + 1] - 0.6).abs() < 1e-6);

@@ -104,6 +104,7 @@ fn spread_scaling_keeps_the_mean_and_scales_the_covariance() {
             time: 0.0,
             grid: 0.0,
             history: &hist,
+            neighbours: &[],
         };
         let a = plain
             .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(5))
@@ -156,6 +157,7 @@ fn cv_samples_have_the_model_moments() {
         time: 0.0,
         grid: 0.0,
         history: &hist,
+        neighbours: &[],
     };
     let mut rng = Pcg64Mcg::seed_from_u64(7);
     let s = cv.predict(&q, &spec, &mut rng).unwrap();
@@ -192,6 +194,7 @@ fn sampling_is_deterministic_per_seed() {
         time: 0.0,
         grid: 0.0,
         history: &hist,
+        neighbours: &[],
     };
     let a = cv
         .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(1))
@@ -223,6 +226,7 @@ fn oracle_returns_the_recorded_future_and_stops_at_the_track_end() {
         time: 0.1,
         grid: 0.25,
         history: &hist,
+        neighbours: &[],
     };
     let s = o
         .predict(
@@ -263,6 +267,7 @@ fn file_forecasts_roundtrip_and_errors() {
         time: 0.0,
         grid: 905.0,
         history: &hist,
+        neighbours: &[],
     };
     let s = f
         .predict(
