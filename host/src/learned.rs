@@ -65,8 +65,8 @@
 //! mirrors it too. On the validation split `w_n` = 0.5 and 1 tie (average best-of-20
 //! ADE/FDE 0.2219/0.3997 and 0.2217/0.4003, energy score 0.9929 and 0.9925 m, against
 //! 0.2255/0.4052 and 1.0067 without neighbours; 0.25: 0.2228/0.4000, 0.9988; 2: 0.2232/0.4017,
-//! 0.9955), and 0.5 searches faster (a smaller weight keeps the k-d tree's cells tighter), so
-//! 0.5 is the default. `w_n = 0` is the forecaster without neighbours.
+//! 0.9955), and 0.5 searches faster (ETH's frames of 27 pedestrians at most 5.3 against 6.6 ms,
+//! measured before the k-d tree's box pruning), so 0.5 is the default. `w_n = 0` is the forecaster without neighbours.
 //!
 //! # Defensive mixture (eqs. F4, F4')
 //! Fitting also fits the calibrated constant-velocity noise ([`CvNoise::fit`], the `cv`
