@@ -29,7 +29,7 @@ use serde::Serialize;
 
 use crate::data::{self, DataDir, SceneName, Track};
 use crate::eval::TimeStats;
-use crate::learned::{self, Config, Learned, Model};
+use crate::learned::{self, Config, FrameStates, Learned, Model};
 use crate::predict::{ConstantVelocity, CvNoise, ForecastSpec, Predictor, Query};
 use crate::sim::{combine, hash_str};
 
@@ -187,8 +187,8 @@ pub fn windows(tracks: &[Track]) -> Vec<Window> {
 /// The windows of pedestrians just seen: for each track with 12 positions after its `len`-th,
 /// the window whose history is the first `len` positions (newest first). These are the
 /// forecasts the closed loop makes for pedestrians that have just appeared.
-pub fn young_windows(tracks: &[Track], len: usize) -> Vec<Window> {
-    let states = learned::frame_states(tracks);
+/// `states` are the tracks' [`learned::frame_states`].
+pub fn young_windows(tracks: &[Track], states: &FrameStates, len: usize) -> Vec<Window> {
     tracks
         .iter()
         .enumerate()
@@ -197,7 +197,7 @@ pub fn young_windows(tracks: &[Track], len: usize) -> Vec<Window> {
             track,
             history: (0..len).rev().map(|j| tr.points[j]).collect(),
             future: tr.points[len..len + PREDICTED].to_vec(),
-            neighbours: learned::neighbours_at(&states, tr.first + len as i64 - 1, tr.id),
+            neighbours: learned::neighbours_at(states, tr.first + len as i64 - 1, tr.id),
         })
         .collect()
 }
@@ -614,22 +614,16 @@ fn frame_times(
         for r in &mut reps {
             let t0 = Instant::now();
             // The frame's state, and each query's neighbours, are part of the work timed.
-            let states: Vec<[f64; 4]> = histories
+            let states: Vec<(u32, [f64; 4])> = histories
                 .iter()
-                .map(|h| {
-                    let v = h.get(1).map_or([0.0; 2], |q| {
-                        [(h[0][0] - q[0]) / 0.4, (h[0][1] - q[1]) / 0.4]
-                    });
-                    [h[0][0], h[0][1], v[0], v[1]]
+                .enumerate()
+                .map(|(id, h)| {
+                    let v = learned::velocity_of(h);
+                    (id as u32, [h[0][0], h[0][1], v[0], v[1]])
                 })
                 .collect();
             for (id, h) in histories.iter().enumerate() {
-                let neighbours: Vec<[f64; 4]> = states
-                    .iter()
-                    .enumerate()
-                    .filter(|(j, _)| *j != id)
-                    .map(|(_, s)| *s)
-                    .collect();
+                let neighbours = crate::predict::neighbours_of(&states, id as u32);
                 let q = Query {
                     id: id as u32,
                     time: 0.0,
@@ -731,10 +725,13 @@ pub fn run(data: &DataDir, opts: &ForecastEvalOptions) -> Result<Vec<SceneResult
         ));
         let (cv_acc, cv_each) = score_windows(&cv, &wins, seed, opts)?;
         let mut young = Vec::new();
+        let test_states: Vec<FrameStates> =
+            test.iter().map(|(_, t)| learned::frame_states(t)).collect();
         for len in 1..OBSERVED {
             let yw: Vec<Window> = test
                 .iter()
-                .flat_map(|(_, t)| young_windows(t, len))
+                .zip(&test_states)
+                .flat_map(|((_, t), st)| young_windows(t, st, len))
                 .collect();
             if !yw.is_empty() {
                 let s = combine(seed, len as u64);
@@ -1070,14 +1067,11 @@ pub fn export_forecasts(
     for r in 0..=rows {
         let t = r as f64 * spec.dt;
         let timestep = crowd.start + r;
-        let states = crowd.states(t, spec.dt);
-        for (id, p) in crowd.present(t) {
+        let present = crowd.present(t);
+        let states = crowd.states(&present, t, spec.dt);
+        for &(id, p) in &present {
             let history = crowd.history(id, p, t, spec.dt, crate::sim::HISTORY);
-            let neighbours: Vec<[f64; 4]> = states
-                .iter()
-                .filter(|(i, _)| *i != id)
-                .map(|(_, s)| *s)
-                .collect();
+            let neighbours = crate::predict::neighbours_of(&states, id);
             let q = Query {
                 id,
                 time: t,

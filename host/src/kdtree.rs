@@ -6,9 +6,11 @@
 //! node), and before that to its cell, from the offsets to the splitting planes on the way down
 //! (Arya & Mount 1993), not only to the last plane. Both bounds are sums of per-dimension
 //! squares that are each at most the point's own, added in the same order, so in floating
-//! point too they never exceed a point's computed distance: the pruning is exact. Exact: the result is the `k` points of smallest squared Euclidean
-//! distance, ties broken by the smaller point index, so queries are deterministic and agree
-//! with a brute-force scan (tested in `host/tests/learned.rs`).
+//! point too they never exceed a point's computed distance: the pruning is exact.
+//!
+//! Exact: the result is the `k` points of smallest squared Euclidean distance, ties broken by
+//! the smaller point index, so queries are deterministic and agree with a brute-force scan
+//! (tested in `host/tests/learned.rs`).
 
 /// Largest bucket scanned linearly.
 pub const LEAF: usize = 12;

@@ -283,6 +283,15 @@ fn to_world(u: [f64; 2], p0: [f64; 2], l: [f64; 2]) -> [f64; 2] {
     ]
 }
 
+/// The current velocity of a history (newest first), `(p₀ − p₋₁)/Δt`; zero for a history of
+/// one position.
+pub fn velocity_of(history: &[[f64; 2]]) -> [f64; 2] {
+    match history {
+        [a, b, ..] => [(a[0] - b[0]) / DT, (a[1] - b[1]) / DT],
+        _ => [0.0; 2],
+    }
+}
+
 fn speed_of(history: &[[f64; 2]]) -> f64 {
     match history {
         [a, b, ..] => ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt() / DT,
@@ -313,10 +322,7 @@ pub const SOCIAL_SPEED_FLOOR: f64 = 0.3;
 /// constraining one there is. `neighbours` are `[x, y, vx, vy]` (the query itself excluded).
 pub fn social_feature(u: [f64; 2], history: &[[f64; 2]], neighbours: &[[f64; 4]]) -> [f64; SOCIAL] {
     let p0 = history[0];
-    let v = match history {
-        [a, b, ..] => [(a[0] - b[0]) / DT, (a[1] - b[1]) / DT],
-        _ => [0.0; 2],
-    };
+    let v = velocity_of(history);
     let mut best: Option<(f64, &[f64; 4])> = None;
     for n in neighbours {
         let d2 = (n[0] - p0[0]).powi(2) + (n[1] - p0[1]).powi(2);
@@ -340,11 +346,14 @@ pub fn social_feature(u: [f64; 2], history: &[[f64; 2]], neighbours: &[[f64; 4]]
     }
 }
 
-/// The pedestrians of one recording at each grid step, `step → [(id, [x, y, vx, vy])]`, the
-/// velocity from the previous row of the track (zero at its first row): the neighbours that
-/// training windows and benchmark queries see ([`neighbours_at`]).
-pub fn frame_states(tracks: &[Track]) -> std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>> {
-    let mut m: std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>> = Default::default();
+/// The pedestrians of one recording at each grid step: `step → [(id, [x, y, vx, vy])]`.
+pub type FrameStates = std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>>;
+
+/// The [`FrameStates`] of one recording, the velocity from the previous row of the track (zero
+/// at its first row): the neighbours that training windows and benchmark queries see
+/// ([`neighbours_at`]).
+pub fn frame_states(tracks: &[Track]) -> FrameStates {
+    let mut m = FrameStates::new();
     for tr in tracks {
         for (i, p) in tr.points.iter().enumerate() {
             let v = match i.checked_sub(1).map(|j| tr.points[j]) {
@@ -360,17 +369,10 @@ pub fn frame_states(tracks: &[Track]) -> std::collections::BTreeMap<i64, Vec<(u3
 }
 
 /// The neighbours of pedestrian `id` at grid step `step`: everyone else in [`frame_states`].
-pub fn neighbours_at(
-    states: &std::collections::BTreeMap<i64, Vec<(u32, [f64; 4])>>,
-    step: i64,
-    id: u32,
-) -> Vec<[f64; 4]> {
-    states.get(&step).map_or_else(Vec::new, |v| {
-        v.iter()
-            .filter(|(i, _)| *i != id)
-            .map(|(_, s)| *s)
-            .collect()
-    })
+pub fn neighbours_at(states: &FrameStates, step: i64, id: u32) -> Vec<[f64; 4]> {
+    states
+        .get(&step)
+        .map_or_else(Vec::new, |v| crate::predict::neighbours_of(v, id))
 }
 
 impl Model {

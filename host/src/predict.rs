@@ -59,6 +59,16 @@ pub struct Query<'a> {
     pub neighbours: &'a [[f64; 4]],
 }
 
+/// The neighbours of pedestrian `id` ([`Query::neighbours`]): the states of everyone in
+/// `states` (`(id, [x, y, vx, vy])`) but `id`, in their order.
+pub fn neighbours_of(states: &[(u32, [f64; 4])], id: u32) -> Vec<[f64; 4]> {
+    states
+        .iter()
+        .filter(|(i, _)| *i != id)
+        .map(|(_, s)| *s)
+        .collect()
+}
+
 impl Query<'_> {
     /// The query's own precondition: a non-empty history.
     pub fn check(&self) -> Result<(), PredictError> {

@@ -123,14 +123,14 @@ impl Crowd {
         out
     }
 
-    /// The state of every pedestrian present at `t` (sorted by id, as [`Crowd::present`]):
+    /// The state of each pedestrian of `present` ([`Crowd::present`] at `t`), in its order:
     /// `(id, [x, y, vx, vy])`, the velocity from its displacement over the last `dt`, zero
     /// when it was not present at `t − dt`. Forecast queries take their neighbours from it
     /// ([`crate::predict::Query::neighbours`]).
-    pub fn states(&self, t: f64, dt: f64) -> Vec<(u32, [f64; 4])> {
-        self.present(t)
-            .into_iter()
-            .map(|(id, p)| {
+    pub fn states(&self, present: &[(u32, [f64; 2])], t: f64, dt: f64) -> Vec<(u32, [f64; 4])> {
+        present
+            .iter()
+            .map(|&(id, p)| {
                 let v = self
                     .position(id, t - dt)
                     .map_or([0.0; 2], |q| [(p[0] - q[0]) / dt, (p[1] - q[1]) / dt]);

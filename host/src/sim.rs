@@ -509,11 +509,7 @@ fn forecast(
     rng_seed: u64,
 ) -> Result<Forecast, String> {
     let history = crowd.history(id, now, t, spec.dt, HISTORY);
-    let neighbours: Vec<[f64; 4]> = states
-        .iter()
-        .filter(|(i, _)| *i != id)
-        .map(|(_, s)| *s)
-        .collect();
+    let neighbours = crate::predict::neighbours_of(states, id);
     let mut rng = Pcg64Mcg::seed_from_u64(rng_seed);
     let q = Query {
         id,
@@ -653,7 +649,7 @@ pub fn run_method(
         for (id, p) in &present {
             if forecasting && !forecasts.contains_key(id) {
                 let seed = combine(combine(setup.seed, k as u64), u64::from(*id));
-                let st = states.get_or_insert_with(|| crowd.states(t, setup.spec.dt));
+                let st = states.get_or_insert_with(|| crowd.states(&present, t, setup.spec.dt));
                 let f = forecast(crowd, predictor, &setup.spec, *id, *p, t, st, seed)?;
                 forecasts.insert(*id, f);
                 made.push(*id);
