@@ -234,6 +234,14 @@ pub struct Accuracy {
     /// a proper score, lower is better, that rewards neither spread nor sharpness for its own
     /// sake (best-of-N rewards spread).
     pub energy10: f64,
+    /// Mean energy score of the same forecasts with their spread scaled by each factor of
+    /// [`SPREAD_GRID`] (m, eq. ES-S of [`energy_scores_by_spread`]); `energy10` is the entry at 1.
+    pub energy10_by_spread: Vec<f64>,
+    /// The factor of [`SPREAD_GRID`] with the lowest `energy10_by_spread` ([`best_spread`]):
+    /// the spread the proper score asks for (above 1: too narrow). `NaN` without windows.
+    pub best_spread: f64,
+    /// Whether `best_spread` is the grid's first or last factor (the best may lie beyond).
+    pub best_spread_at_edge: bool,
     /// Per step `h = 1 … 12`: fraction of truths inside the 1-σ ellipse.
     pub inside_1sigma: Vec<f64>,
     /// Per step: fraction inside the 2-σ ellipse.
@@ -280,6 +288,8 @@ struct Acc {
     mean_ade: f64,
     mean_fde: f64,
     energy: f64,
+    /// Sums of the energy scores at the factors of [`SPREAD_GRID`] (empty before the first).
+    energy_by_spread: Vec<f64>,
     /// Coverage and spread sums of the `samples`-sample forecasts.
     cal: crate::sim::StepSums,
 }
@@ -294,6 +304,13 @@ impl Acc {
         self.mean_ade += o.mean_ade;
         self.mean_fde += o.mean_fde;
         self.energy += o.energy;
+        if self.energy_by_spread.is_empty() {
+            self.energy_by_spread = o.energy_by_spread;
+        } else {
+            for (a, b) in self.energy_by_spread.iter_mut().zip(&o.energy_by_spread) {
+                *a += b;
+            }
+        }
         self.cal.merge(&o.cal);
         self
     }
@@ -305,6 +322,8 @@ impl Acc {
                 .map(|h| self.cal.at(h).map_or(f64::NAN, pick))
                 .collect()
         };
+        let by_spread: Vec<f64> = self.energy_by_spread.iter().map(|e| e / n).collect();
+        let best = best_spread(&SPREAD_GRID, &by_spread);
         Accuracy {
             ade12: self.ade12 / n,
             fde12: self.fde12 / n,
@@ -313,6 +332,9 @@ impl Acc {
             mean_ade12: self.mean_ade / n,
             mean_fde12: self.mean_fde / n,
             energy10: self.energy / n,
+            best_spread: best.map_or(f64::NAN, |b| b.0),
+            best_spread_at_edge: best.is_some_and(|b| b.1),
+            energy10_by_spread: by_spread,
             inside_1sigma: per_step(|a| a.2),
             inside_2sigma: per_step(|a| a.3),
             spread: per_step(|a| a.1),
@@ -348,15 +370,58 @@ pub fn best_of(samples: &[Vec<[f64; 2]>], truth: &[[f64; 2]], h: usize) -> (f64,
 /// Strictly proper: its expectation over the truth is lowest when the forecast distribution is
 /// the truth's. Lower is better; over one step it is the 2-D analogue of the CRPS (and in 1-D,
 /// the CRPS). `NaN` for fewer than 2 samples, an empty range, or a sample shorter than the
-/// range.
+/// range. The same as [`energy_scores_by_spread`] at the factor 1.
 pub fn energy_score(
     samples: &[Vec<[f64; 2]>],
     steps: std::ops::Range<usize>,
     truth: impl Fn(usize) -> [f64; 2],
 ) -> f64 {
+    energy_scores_by_spread(samples, steps, truth, &[1.0])[0]
+}
+
+/// Spread factors of the proper-score calibration ([`energy_scores_by_spread`],
+/// [`Accuracy::energy10_by_spread`]): `2^(i/4)`, `i = −4 … 6`, that is 0.5 … 2.83 in steps of
+/// about 19 %.
+pub const SPREAD_GRID: [f64; 11] = [
+    0.5,
+    0.594_603_557_501_360_6,
+    std::f64::consts::FRAC_1_SQRT_2,
+    0.840_896_415_253_714_5,
+    1.0,
+    1.189_207_115_002_721,
+    std::f64::consts::SQRT_2,
+    1.681_792_830_507_429,
+    2.0,
+    2.378_414_230_005_442,
+    2.0 * std::f64::consts::SQRT_2,
+];
+
+/// The index of the factor 1 in [`SPREAD_GRID`].
+const UNSCALED: usize = 4;
+const _: () = assert!(SPREAD_GRID[UNSCALED] == 1.0);
+
+/// [`energy_score`] of the forecast with its spread scaled by each factor `s` of `scales`, the
+/// samples moved about their per-step mean as `drcc eval --spread-scale` does
+/// ([`crate::predict::scale_spread`], eq. S1: `x'ₘ = x̄ + s·(xₘ − x̄)`). Since
+/// `‖x'ₘ − x'ₘ'‖ = s‖xₘ − xₘ'‖`, the pairwise sum is computed once:
+///
+/// ```text
+/// ES(s) = (1/M) Σₘ ‖x̄ + s(xₘ − x̄) − y‖ − s/(2M(M−1)) Σ_{m≠m'} ‖xₘ − xₘ'‖          (ES-S)
+/// ```
+///
+/// The factor with the lowest mean score over many forecasts is the spread a proper score asks
+/// for: above 1, the forecast is too narrow; below 1, too wide. At a factor of exactly 1 the
+/// samples are used as they are (no rounding through the mean). Every entry is `NaN` in the
+/// cases [`energy_score`] is.
+pub fn energy_scores_by_spread(
+    samples: &[Vec<[f64; 2]>],
+    steps: std::ops::Range<usize>,
+    truth: impl Fn(usize) -> [f64; 2],
+    scales: &[f64],
+) -> Vec<f64> {
     let m = samples.len();
     if m < 2 || steps.is_empty() || samples.iter().any(|x| x.len() < steps.end) {
-        return f64::NAN;
+        return vec![f64::NAN; scales.len()];
     }
     let norm = |a: &dyn Fn(usize) -> [f64; 2], b: &dyn Fn(usize) -> [f64; 2]| -> f64 {
         steps
@@ -368,7 +433,6 @@ pub fn energy_score(
             .sum::<f64>()
             .sqrt()
     };
-    let to_truth: f64 = samples.iter().map(|x| norm(&|h| x[h], &truth)).sum::<f64>() / m as f64;
     let mut between = 0.0;
     for (i, a) in samples.iter().enumerate() {
         for b in &samples[i + 1..] {
@@ -376,7 +440,51 @@ pub fn energy_score(
         }
     }
     // Σ over ordered pairs m ≠ m' is twice the sum over i < j.
-    to_truth - between / (m * (m - 1)) as f64
+    let between = between / (m * (m - 1)) as f64;
+    let mean: Vec<[f64; 2]> = (0..steps.end)
+        .map(|h| {
+            let sum = samples
+                .iter()
+                .fold([0.0; 2], |a, x| [a[0] + x[h][0], a[1] + x[h][1]]);
+            [sum[0] / m as f64, sum[1] / m as f64]
+        })
+        .collect();
+    scales
+        .iter()
+        .map(|&s| {
+            let to_truth: f64 = if s == 1.0 {
+                samples.iter().map(|x| norm(&|h| x[h], &truth)).sum::<f64>()
+            } else {
+                let moved = |x: &[[f64; 2]], h: usize| {
+                    let c = mean[h];
+                    [c[0] + s * (x[h][0] - c[0]), c[1] + s * (x[h][1] - c[1])]
+                };
+                samples
+                    .iter()
+                    .map(|x| norm(&|h| moved(x, h), &truth))
+                    .sum::<f64>()
+            };
+            to_truth / m as f64 - s * between
+        })
+        .collect()
+}
+
+/// The factor of `grid` with the lowest finite `score` (the first on a tie), and whether it lies
+/// on the grid's edge (the best factor may then be beyond it). `None` when no score is finite
+/// or the lengths differ.
+pub fn best_spread(grid: &[f64], score: &[f64]) -> Option<(f64, bool)> {
+    if grid.len() != score.len() {
+        return None;
+    }
+    let (i, _) = score
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .fold(None, |best: Option<(usize, f64)>, (i, &v)| match best {
+            Some((_, b)) if b <= v => best,
+            _ => Some((i, v)),
+        })?;
+    Some((grid[i], i == 0 || i + 1 == grid.len()))
 }
 
 /// Sample mean `μ̂ = (1/M) Σ xₘ` and unbiased sample covariance
@@ -485,13 +593,16 @@ fn score_windows(
             let (ade12, fde12) = best_of(&s, &w.future, PREDICTED);
             let (ade10, fde10) = best_of(&s, &w.future, CONTROL_STEPS);
             let c = pr.predict(&q, &cal_spec, &mut rng).map_err(|e| e.0)?;
+            let by_spread =
+                energy_scores_by_spread(&c, 0..CONTROL_STEPS, |h| w.future[h], &SPREAD_GRID);
             let mut a = Acc {
                 n: 1,
                 ade12,
                 fde12,
                 ade10,
                 fde10,
-                energy: energy_score(&c, 0..CONTROL_STEPS, |h| w.future[h]),
+                energy: by_spread[UNSCALED],
+                energy_by_spread: by_spread,
                 ..Acc::default()
             };
             a.cal.add(&c, |h| w.future.get(h).copied());
@@ -806,6 +917,32 @@ fn cv_and_learned(cv: (f64, f64), learned: (f64, f64)) -> (String, String) {
     }
 }
 
+/// The best spread factor of a forecaster as a table cell (`≤ 0.50`/`≥ 2.83` at the grid's
+/// edges, `—` without windows).
+fn spread_factor_cell(a: &Accuracy) -> String {
+    if !a.best_spread.is_finite() {
+        return "—".into();
+    }
+    let edge = match (a.best_spread_at_edge, a.best_spread > 1.0) {
+        (false, _) => "",
+        (true, true) => "≥ ",
+        (true, false) => "≤ ",
+    };
+    format!("{edge}{:.2}", a.best_spread)
+}
+
+/// The energy score at the factor 1 and at the best factor, as a table cell.
+fn spread_score_cell(a: &Accuracy) -> String {
+    let best = SPREAD_GRID
+        .iter()
+        .position(|&g| g == a.best_spread)
+        .and_then(|i| a.energy10_by_spread.get(i));
+    match best {
+        Some(b) => format!("{:.3} / {b:.3}", a.energy10),
+        None => "—".into(),
+    }
+}
+
 /// The Markdown report.
 pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &str) -> String {
     let mut s = String::new();
@@ -951,6 +1088,24 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
             ));
         }
     }
+    s.push_str(&format!(
+        "\n## Spread by the proper score ({} samples, 10 steps)\n\n\
+         The factor on each forecast's spread (about its per-step mean, as `drcc eval --spread-scale S` applies it) with the lowest mean energy score, over the factors {:.2} … {:.2} in steps of 2^(1/4): above 1 the forecast is too narrow for its errors, below 1 too wide. The paper's bound is linear in Σ, so a factor S at level ε gives the controller the constraints of the unscaled forecast at ε/S². ≥ or ≤: the best factor is at the grid's edge and may lie beyond it.\n\n\
+         | scene | CV best factor | CV energy score at 1 / at best | learned best factor | learned energy score at 1 / at best |\n|---|---:|---|---:|---|\n",
+        opts.samples,
+        SPREAD_GRID[0],
+        SPREAD_GRID[SPREAD_GRID.len() - 1],
+    ));
+    for r in results {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} |\n",
+            r.scene,
+            spread_factor_cell(&r.cv),
+            spread_score_cell(&r.cv),
+            spread_factor_cell(&r.learned),
+            spread_score_cell(&r.learned),
+        ));
+    }
     s.push_str(
         "\n## Pedestrians just seen (the closed loop's new arrivals), pooled over scenes\n\n\
          | observations | windows | CV best-of-N ADE/FDE | learned best-of-N ADE/FDE | CV 2-σ @4.0 s | learned 2-σ @4.0 s | CV spread @4.0 s (m) | learned spread @4.0 s (m) | CV energy score | learned energy score |\n|---:|---:|---|---|---:|---:|---:|---:|---:|---:|\n",
@@ -1047,6 +1202,35 @@ pub fn coverage_lines(results: &[SceneResult]) -> Vec<crate::plot::CoverageLine>
             dashed: true,
             colour: 1,
         },
+    ]
+}
+
+/// The lines of the spread figure ([`crate::plot::spread_score_svg`]): one panel per
+/// forecaster (CV, learned), one line per scene, each `(factor, energy score at the factor /
+/// at 1)` over [`SPREAD_GRID`].
+pub fn spread_panels(results: &[SceneResult]) -> Vec<(String, Vec<crate::plot::CoverageLine>)> {
+    let lines = |pick: fn(&SceneResult) -> &Accuracy| -> Vec<crate::plot::CoverageLine> {
+        results
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let a = pick(r);
+                crate::plot::CoverageLine {
+                    label: format!("{} (best {})", r.scene, spread_factor_cell(a)),
+                    points: SPREAD_GRID
+                        .iter()
+                        .zip(&a.energy10_by_spread)
+                        .map(|(&g, &e)| (g, e / a.energy10))
+                        .collect(),
+                    dashed: false,
+                    colour: i,
+                }
+            })
+            .collect()
+    };
+    vec![
+        ("constant velocity".into(), lines(|r| &r.cv)),
+        ("learned".into(), lines(|r| &r.learned)),
     ]
 }
 

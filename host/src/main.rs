@@ -809,6 +809,10 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), String> {
         opts.samples,
         &forecast_eval::coverage_lines(&results),
     )?;
+    let spread_svg = plot::spread_score_svg(
+        "Forecast spread by the energy score, ETH/UCY leave-one-scene-out (lowest: the spread it asks for)",
+        &forecast_eval::spread_panels(&results),
+    )?;
     let json = serde_json::to_string_pretty(&serde_json::json!({
         "tool": concat!("drcc ", env!("CARGO_PKG_VERSION")),
         "split": a.split,
@@ -826,6 +830,7 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), String> {
         write("forecast.md", md.as_bytes())?,
         write("forecast.json", json.as_bytes())?,
         write("calibration.svg", svg.as_bytes())?,
+        write("spread.svg", spread_svg.as_bytes())?,
     ];
     println!("{md}");
     for p in paths {

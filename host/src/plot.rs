@@ -1,5 +1,5 @@
 //! SVG figures (plotters, SVG backend only): the demo run, the ε sweep, the safety–cost
-//! trade-off and the forecast calibration.
+//! trade-off, the forecast calibration and the forecasts' spread by the proper score.
 
 use drcc_core::{Moments, Sym2};
 use plotters::prelude::*;
@@ -56,8 +56,14 @@ pub struct DemoFigure<'a> {
 
 type PlotResult<T> = Result<T, String>;
 
-/// Line colours of the sweep, trade-off and calibration figures, in order.
-const PALETTE: [RGBColor; 4] = [BLUE, RED, RGBColor(0, 140, 0), RGBColor(150, 0, 180)];
+/// Line colours of the sweep, trade-off, calibration and spread figures, in order.
+const PALETTE: [RGBColor; 5] = [
+    BLUE,
+    RED,
+    RGBColor(0, 140, 0),
+    RGBColor(150, 0, 180),
+    RGBColor(230, 120, 0),
+];
 
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plot: {e:?}")
@@ -545,12 +551,14 @@ pub fn frontier_svg(title: &str, lines: &[FrontierLine]) -> PlotResult<String> {
     Ok(svg)
 }
 
-/// One line of the calibration figure: coverage (fraction) per forecast step.
+/// One line of the calibration figure (coverage per forecast step) or of the spread figure
+/// ([`spread_score_svg`]: relative energy score per spread factor).
 #[derive(Clone, Debug)]
 pub struct CoverageLine {
     /// Legend label.
     pub label: String,
-    /// `(horizon in s, fraction of truths inside the ellipse)`.
+    /// `(horizon in s, fraction of truths inside the ellipse)`, or `(spread factor, energy
+    /// score / energy score at the factor 1)`.
     pub points: Vec<(f64, f64)>,
     /// Dashed (the 2-σ lines) or solid.
     pub dashed: bool,
@@ -627,6 +635,86 @@ pub fn calibration_svg(title: &str, samples: usize, lines: &[CoverageLine]) -> P
             .border_style(BLACK)
             .draw()
             .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// The forecasts' spread by the proper score: for each panel (a forecaster) and line (a scene),
+/// the mean energy score with the spread scaled by each factor, relative to the unscaled
+/// forecast's (`crate::forecast_eval::energy_scores_by_spread`), on a log factor axis. A line's
+/// lowest point is the spread the score asks for; left of 1 the forecast is too wide, right of 1
+/// too narrow. The panels share the vertical axis.
+pub fn spread_score_svg(title: &str, panels: &[(String, Vec<CoverageLine>)]) -> PlotResult<String> {
+    let pts = || {
+        panels
+            .iter()
+            .flat_map(|p| p.1.iter().flat_map(|l| l.points.iter().copied()))
+            .filter(|p| p.0 > 0.0 && p.0.is_finite() && p.1.is_finite())
+    };
+    let (x0, x1, y0, y1) = pts().fold((1.0f64, 1.0f64, 1.0f64, 1.0f64), |(a, b, c, d), (x, y)| {
+        (a.min(x), b.max(x), c.min(y), d.max(y))
+    });
+    let (x0, x1) = (x0 / 1.1, x1 * 1.1);
+    let pad = 0.05 * (y1 - y0).max(1e-3);
+    let (y0, y1) = (y0 - pad, y1 + pad);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1100, 480)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        let grey = RGBColor(120, 120, 120);
+        for (area, (name, lines)) in areas.iter().zip(panels) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(name, ("sans-serif", 16))
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("spread factor (log scale)")
+                .y_desc("energy score / unscaled")
+                .draw()
+                .map_err(err)?;
+            for seg in [[(1.0, y0), (1.0, y1)], [(x0, 1.0), (x1, 1.0)]] {
+                chart
+                    .draw_series(DashedLineSeries::new(seg, 4, 4, grey.stroke_width(1)))
+                    .map_err(err)?;
+            }
+            for l in lines {
+                let col = PALETTE[l.colour % PALETTE.len()];
+                let style = col.stroke_width(2);
+                chart
+                    .draw_series(LineSeries::new(l.points.iter().copied(), style))
+                    .map_err(err)?
+                    .label(l.label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                chart
+                    .draw_series(l.points.iter().map(|p| Circle::new(*p, 3, col.filled())))
+                    .map_err(err)?;
+                let best = l
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|p| p.1.is_finite())
+                    .min_by(|a, b| a.1.total_cmp(&b.1));
+                if let Some(b) = best {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(b, 7, col.stroke_width(2))))
+                        .map_err(err)?;
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperMiddle)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(err)?;
+        }
         root.present().map_err(err)?;
     }
     Ok(svg)

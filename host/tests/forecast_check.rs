@@ -1,5 +1,6 @@
 //! The closed loop's forecast check (`sim::ForecastCheck`): exact sums on a hand-worked case,
-//! Hotelling's closed form for Gaussian forecasts, and zero error for the recorded future.
+//! Hotelling's closed form for Gaussian forecasts, and zero error for the recorded future; the
+//! energy score and its spread grid against hand-worked and Gaussian closed forms.
 
 mod common;
 
@@ -122,6 +123,128 @@ fn energy_score_hand_worked_and_gaussian_closed_forms() {
         means.push(mean);
     }
     assert!(means[1] < means[0] && means[1] < means[2], "{means:?}");
+}
+
+#[test]
+fn energy_scores_by_spread_equal_the_score_of_scaled_samples() {
+    use drcc_host::forecast_eval::{SPREAD_GRID, energy_score, energy_scores_by_spread};
+    use drcc_host::predict::scale_spread;
+    // Irregular samples over 3 steps, the score taken over steps 1..3 (the mean of step 0 is
+    // moved too but not scored). The oracle scales the samples explicitly and scores them.
+    let mut rng = Pcg64Mcg::seed_from_u64(5);
+    let samples: Samples = (0..7)
+        .map(|m| {
+            (0..3)
+                .map(|h| {
+                    let z = normal_pair(&mut rng);
+                    [
+                        h as f64 + 0.3 * m as f64 + z[0],
+                        -0.5 * h as f64 + z[1] * z[1],
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    let truth = |h: usize| [1.0 + h as f64, 0.2 * h as f64];
+    let scales = [0.25, 0.5, 1.0, 1.7, 3.0];
+    let got = energy_scores_by_spread(&samples, 1..3, truth, &scales);
+    for (s, g) in scales.iter().zip(&got) {
+        let mut moved = samples.clone();
+        scale_spread(&mut moved, *s);
+        let want = energy_score(&moved, 1..3, truth);
+        assert!(
+            (g - want).abs() < 1e-12 * want.abs().max(1.0),
+            "s = {s}: {g} vs {want}"
+        );
+    }
+    // At the factor 1 the samples are used as they are: bit-identical to the plain score.
+    assert_eq!(
+        got[2].to_bits(),
+        energy_score(&samples, 1..3, truth).to_bits()
+    );
+    assert_eq!(SPREAD_GRID.iter().filter(|&&g| g == 1.0).count(), 1);
+    for w in SPREAD_GRID.windows(2) {
+        assert!((w[1] / w[0] - 2f64.powf(0.25)).abs() < 1e-12, "{w:?}");
+    }
+    // The cases where the score is undefined give NaN at every factor.
+    assert!(
+        energy_scores_by_spread(&samples[..1], 0..1, truth, &scales)
+            .iter()
+            .all(|v| v.is_nan())
+    );
+    assert!(
+        energy_scores_by_spread(&samples, 0..4, truth, &scales)
+            .iter()
+            .all(|v| v.is_nan())
+    );
+}
+
+#[test]
+fn the_spread_grid_finds_the_spread_of_a_too_narrow_gaussian_forecast() {
+    use drcc_host::forecast_eval::{SPREAD_GRID, best_spread, energy_scores_by_spread};
+    // Forecast: M draws of N(0, I₂); truth ~ N(0, σ² I₂), so the forecast is too narrow by σ.
+    // Scaled about the sample mean x̄ (variance 1/M per axis), x'ₘ = (1 − s)x̄ + s xₘ has
+    // variance s² + (1 − s²)/M per axis, x'ₘ − y adds σ², and x'ₘ − x'ₘ' = s(xₘ − xₘ') has
+    // 2s². With E|Z| = τ√(π/2) for Z ~ N(0, τ² I₂), eq. ES-S has the expectation
+    //   ES(s) = √(π/2) (√(s² + (1 − s²)/M + σ²) − s/√2),
+    // lowest at s* = √(b / (a(2a − 1))), a = 1 − 1/M, b = 1/M + σ². σ is chosen so that s* = √2,
+    // a grid point, with the grid's neighbours 19 % either side.
+    let m = 30usize;
+    let a = 1.0 - 1.0 / m as f64;
+    let sigma = (2.0 * a * (2.0 * a - 1.0) - 1.0 / m as f64).sqrt();
+    let closed = |s: f64| {
+        (std::f64::consts::PI / 2.0).sqrt()
+            * ((s * s + (1.0 - s * s) / m as f64 + sigma * sigma).sqrt() - s / 2f64.sqrt())
+    };
+    let reps = 20_000;
+    let mut rng = Pcg64Mcg::seed_from_u64(23);
+    let n = SPREAD_GRID.len();
+    let (mut sum, mut sum2) = (vec![0.0; n], vec![0.0; n]);
+    for _ in 0..reps {
+        let samples: Samples = (0..m).map(|_| vec![normal_pair(&mut rng)]).collect();
+        let z = normal_pair(&mut rng);
+        let y = [sigma * z[0], sigma * z[1]];
+        let e = energy_scores_by_spread(&samples, 0..1, |_| y, &SPREAD_GRID);
+        for i in 0..n {
+            sum[i] += e[i];
+            sum2[i] += e[i] * e[i];
+        }
+    }
+    let mean: Vec<f64> = sum.iter().map(|v| v / reps as f64).collect();
+    for i in 0..n {
+        let se = ((sum2[i] / reps as f64 - mean[i] * mean[i]) / reps as f64).sqrt();
+        let want = closed(SPREAD_GRID[i]);
+        assert!(
+            (mean[i] - want).abs() < 5.0 * se,
+            "s = {}: ES {} ± {se} vs {want}",
+            SPREAD_GRID[i],
+            mean[i]
+        );
+    }
+    let (best, edge) = best_spread(&SPREAD_GRID, &mean).unwrap();
+    assert!(
+        (best - 2f64.sqrt()).abs() < 1e-12 && !edge,
+        "{best} {edge} {mean:?}"
+    );
+}
+
+#[test]
+fn best_spread_takes_the_lowest_finite_score_and_flags_the_edges() {
+    use drcc_host::forecast_eval::best_spread;
+    let g = [0.5, 1.0, 2.0, 4.0];
+    assert_eq!(best_spread(&g, &[3.0, 1.0, 2.0, 5.0]), Some((1.0, false)));
+    assert_eq!(
+        best_spread(&g, &[f64::NAN, 3.0, 2.0, 1.0]),
+        Some((4.0, true))
+    );
+    assert_eq!(
+        best_spread(&g, &[0.5, f64::NAN, 2.0, 1.0]),
+        Some((0.5, true))
+    );
+    // A tie goes to the first factor.
+    assert_eq!(best_spread(&g, &[2.0, 1.0, 1.0, 3.0]), Some((1.0, false)));
+    assert_eq!(best_spread(&g, &[f64::NAN; 4]), None);
+    assert_eq!(best_spread(&g, &[1.0, 2.0]), None);
 }
 
 fn normal_pair(rng: &mut Pcg64Mcg) -> [f64; 2] {

@@ -777,6 +777,30 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
         let c = s.learned.inside_2sigma[9];
         let right = forecast_eval::gaussian_coverage(2.0, opts.samples as f64);
         assert!(c > right - 0.1 && c < 0.97, "{}: 2-σ coverage {c}", s.scene);
+        // The spread the energy score asks for is within one grid step (19 %) of the learned
+        // forecaster's own (measured: Hotel 1.00, Zara2 0.84); the grid's factor 1 is the
+        // unscaled score, and no factor scores below the best.
+        let grid = &forecast_eval::SPREAD_GRID;
+        for a in [&s.cv, &s.learned] {
+            assert_eq!(a.energy10_by_spread.len(), grid.len());
+            assert_eq!(a.energy10_by_spread[4].to_bits(), a.energy10.to_bits());
+            let i = grid.iter().position(|&g| g == a.best_spread).unwrap();
+            assert!(
+                a.energy10_by_spread
+                    .iter()
+                    .all(|&e| e >= a.energy10_by_spread[i])
+            );
+        }
+        let i = grid
+            .iter()
+            .position(|&g| g == s.learned.best_spread)
+            .unwrap();
+        assert!(
+            (3..=5).contains(&i),
+            "{}: {}",
+            s.scene,
+            s.learned.best_spread
+        );
     }
 }
 
