@@ -69,6 +69,20 @@ fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plot: {e:?}")
 }
 
+/// The legend box every line figure uses, at `pos`.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    pos: SeriesLabelPosition,
+) -> PlotResult<()> {
+    chart
+        .configure_series_labels()
+        .position(pos)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)
+}
+
 /// Renders the demo figure to an SVG string.
 ///
 /// Shows the robot path (blue), the pedestrians' recorded tracks (grey), and, at a few
@@ -385,12 +399,7 @@ pub fn sweep_svg(title: &str, lines: &[SweepLine]) -> PlotResult<String> {
                     .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 4, col.filled())))
                     .map_err(err)?;
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
         }
         root.present().map_err(err)?;
     }
@@ -538,13 +547,7 @@ pub fn frontier_svg(title: &str, lines: &[FrontierLine]) -> PlotResult<String> {
                     }))
                     .map_err(err)?;
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         }
         root.present().map_err(err)?;
     }
@@ -613,31 +616,40 @@ pub fn calibration_svg(title: &str, samples: usize, lines: &[CoverageLine]) -> P
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
         }
         for l in lines {
-            let col = PALETTE[l.colour % PALETTE.len()];
-            let style = col.stroke_width(2);
-            let series = if l.dashed {
-                chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 3, style))
-            } else {
-                chart.draw_series(LineSeries::new(l.points.iter().copied(), style))
-            };
-            series
-                .map_err(err)?
-                .label(l.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-            chart
-                .draw_series(l.points.iter().map(|p| Circle::new(*p, 3, col.filled())))
-                .map_err(err)?;
+            draw_line(&mut chart, l)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         root.present().map_err(err)?;
     }
     Ok(svg)
+}
+
+/// Draws one [`CoverageLine`] (dashed or solid, a dot at every point, a legend entry) and
+/// returns its colour.
+fn draw_line<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    l: &CoverageLine,
+) -> PlotResult<RGBColor>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let col = PALETTE[l.colour % PALETTE.len()];
+    let style = col.stroke_width(2);
+    let series = if l.dashed {
+        chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 6, 3, style))
+    } else {
+        chart.draw_series(LineSeries::new(l.points.iter().copied(), style))
+    };
+    series
+        .map_err(err)?
+        .label(l.label.clone())
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+    chart
+        .draw_series(l.points.iter().map(|p| Circle::new(*p, 3, col.filled())))
+        .map_err(err)?;
+    Ok(col)
 }
 
 /// The forecasts' spread by the proper score: for each panel (a forecaster) and line (a scene),
@@ -685,16 +697,7 @@ pub fn spread_score_svg(title: &str, panels: &[(String, Vec<CoverageLine>)]) -> 
                     .map_err(err)?;
             }
             for l in lines {
-                let col = PALETTE[l.colour % PALETTE.len()];
-                let style = col.stroke_width(2);
-                chart
-                    .draw_series(LineSeries::new(l.points.iter().copied(), style))
-                    .map_err(err)?
-                    .label(l.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                chart
-                    .draw_series(l.points.iter().map(|p| Circle::new(*p, 3, col.filled())))
-                    .map_err(err)?;
+                let col = draw_line(&mut chart, l)?;
                 let best = l
                     .points
                     .iter()
@@ -707,13 +710,7 @@ pub fn spread_score_svg(title: &str, panels: &[(String, Vec<CoverageLine>)]) -> 
                         .map_err(err)?;
                 }
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperMiddle)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart, SeriesLabelPosition::UpperMiddle)?;
         }
         root.present().map_err(err)?;
     }
