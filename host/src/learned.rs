@@ -874,11 +874,7 @@ impl Learned {
         let mut trees = Vec::with_capacity(PAST);
         for len in 2..=HISTORY {
             let lags = lags_for(len);
-            let sd: usize = std::env::var("DRCC_SOCD")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(SOCIAL);
-            let dim = 2 * lags.len() + 1 + if social { sd } else { 0 };
+            let dim = 2 * lags.len() + 1 + if social { SOCIAL } else { 0 };
             let members: Vec<u32> = (0..model.windows() as u32)
                 .filter(|&i| model.hist_len[i as usize] as usize >= len)
                 .collect();
@@ -893,7 +889,7 @@ impl Learned {
                 pts.push(model.speed[i as usize] * model.config.speed_weight);
                 if social {
                     pts.extend(
-                        model.social[i as usize * SOCIAL..][..sd]
+                        model.social[i as usize * SOCIAL..][..SOCIAL]
                             .iter()
                             .map(|x| x * ws),
                     );
@@ -978,10 +974,7 @@ impl Learned {
             for (c, x) in n.iter().enumerate() {
                 q[dim + c] = *x as f32 * cfg.social_weight;
             }
-            dim += std::env::var("DRCC_SOCD")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(SOCIAL);
+            dim += SOCIAL;
         }
         let (tree, members) = &self.trees[len - 2];
         tree.nearest(&q[..dim], cfg.k, scratch);
