@@ -1039,17 +1039,17 @@ pub fn forecast_markdown(summaries: &[Summary]) -> String {
     }
     let dt = ForecastSpec::default().dt;
     let mut out = String::from(
-        "\n### Forecasts given to the controller\n\nEvery forecast made in the runs against the recorded future (the replay does not react to the robot), split into pedestrians observed at least twice and first sightings (one position, no velocity): error of the sample mean (RMSE), spread √(mean tr Σ̂), and how often the truth fell inside the 1-σ / 2-σ ellipse of the sample covariance (reference: what a right Gaussian forecast with as many samples covers, 36.8 % / 82.7 % for 30; 39.3 % / 86.5 % with the true covariance). Spread below RMSE and coverage below the reference mean an overconfident forecast. The energy score (ES, m) of the position at that step is a proper score: lower is better, it rewards neither spread nor narrowness for its own sake.\n\n| Method | Scene | ε | history | reference 1σ / 2σ |",
+        "\n### Forecasts given to the controller\n\nEvery forecast made in the runs against the recorded future (the replay does not react to the robot), split into pedestrians observed at least twice and first sightings (one position, no velocity): error of the sample mean (RMSE), spread √(mean tr Σ̂), and how often the truth fell inside the 1-σ / 2-σ ellipse of the sample covariance (reference: what a right Gaussian forecast with as many samples covers, 36.8 % / 82.7 % for 30; 39.3 % / 86.5 % with the true covariance). Spread below RMSE and coverage below the reference mean an overconfident forecast. The energy score (ES, m) of the position at that step is a proper score: lower is better, it rewards neither spread nor narrowness for its own sake. 'ES asks ×' is the factor on the spread (about the mean, as `--spread-scale`; 0.5 … 2.83 in steps of 2^(1/4), ≤/≥ at the edges) with the lowest mean ES at that step: above 1 the forecasts are too narrow for their errors, below 1 too wide.\n\n| Method | Scene | ε | history | reference 1σ / 2σ |",
     );
     for h in CHECK_STEPS {
         let t = h as f64 * dt;
         out.push_str(&format!(
-            " forecasts {t} s | RMSE {t} s (m) | spread {t} s (m) | 1σ / 2σ {t} s | ES {t} s (m) |"
+            " forecasts {t} s | RMSE {t} s (m) | spread {t} s (m) | 1σ / 2σ {t} s | ES {t} s (m) | ES asks × {t} s |"
         ));
     }
     out.push_str("\n|---|---|---|---|---:|");
     for _ in CHECK_STEPS {
-        out.push_str("---:|---:|---:|---:|---:|");
+        out.push_str("---:|---:|---:|---:|---:|---:|");
     }
     out.push('\n');
     for s in rows {
@@ -1073,14 +1073,18 @@ pub fn forecast_markdown(summaries: &[Summary]) -> String {
             for h in CHECK_STEPS {
                 match sums.at(h) {
                     Some((rmse, spread, c1, c2)) => out.push_str(&format!(
-                        " {} | {rmse:.3} | {spread:.3} | {:.1} % / {:.1} % | {} |",
+                        " {} | {rmse:.3} | {spread:.3} | {:.1} % / {:.1} % | {} | {} |",
                         sums.n[h - 1],
                         100.0 * c1,
                         100.0 * c2,
                         sums.energy_at(h)
-                            .map_or_else(|| "n/a".into(), |e| format!("{e:.3}"))
+                            .map_or_else(|| "n/a".into(), |e| format!("{e:.3}")),
+                        sums.best_spread_at(h).map_or_else(
+                            || "n/a".into(),
+                            |(f, edge)| crate::forecast_eval::spread_factor_label(f, edge)
+                        )
                     )),
-                    None => out.push_str(" 0 | n/a | n/a | n/a | n/a |"),
+                    None => out.push_str(" 0 | n/a | n/a | n/a | n/a | n/a |"),
                 }
             }
             out.push('\n');

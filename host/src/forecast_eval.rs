@@ -397,8 +397,8 @@ pub const SPREAD_GRID: [f64; 11] = [
 ];
 
 /// The index of the factor 1 in [`SPREAD_GRID`].
-const UNSCALED: usize = 4;
-const _: () = assert!(SPREAD_GRID[UNSCALED] == 1.0);
+pub const SPREAD_UNSCALED: usize = 4;
+const _: () = assert!(SPREAD_GRID[SPREAD_UNSCALED] == 1.0);
 
 /// [`energy_score`] of the forecast with its spread scaled by each factor `s` of `scales`, the
 /// samples moved about their per-step mean as `drcc eval --spread-scale` does
@@ -601,7 +601,7 @@ fn score_windows(
                 fde12,
                 ade10,
                 fde10,
-                energy: by_spread[UNSCALED],
+                energy: by_spread[SPREAD_UNSCALED],
                 energy_by_spread: by_spread,
                 ..Acc::default()
             };
@@ -917,18 +917,24 @@ fn cv_and_learned(cv: (f64, f64), learned: (f64, f64)) -> (String, String) {
     }
 }
 
-/// The best spread factor of a forecaster as a table cell (`≤ 0.50`/`≥ 2.83` at the grid's
-/// edges, `—` without windows).
+/// The best spread factor of a forecaster as a table cell ([`spread_factor_label`], `—`
+/// without windows).
 fn spread_factor_cell(a: &Accuracy) -> String {
     if !a.best_spread.is_finite() {
         return "—".into();
     }
-    let edge = match (a.best_spread_at_edge, a.best_spread > 1.0) {
+    spread_factor_label(a.best_spread, a.best_spread_at_edge)
+}
+
+/// A best spread factor ([`best_spread`]) in reports: `1.68`, or `≥ 2.83` / `≤ 0.50` when it is
+/// at the grid's edge and the best may lie beyond.
+pub fn spread_factor_label(factor: f64, at_edge: bool) -> String {
+    let edge = match (at_edge, factor > 1.0) {
         (false, _) => "",
         (true, true) => "≥ ",
         (true, false) => "≤ ",
     };
-    format!("{edge}{:.2}", a.best_spread)
+    format!("{edge}{factor:.2}")
 }
 
 /// The energy score at the factor 1 and at the best factor, as a table cell.

@@ -339,6 +339,15 @@ pub struct StepSums {
     /// are merged in; then the step has no energy score).
     #[serde(default)]
     pub energy_n: Vec<u64>,
+    /// Per step, `Σ ES` with the spread scaled by each factor of
+    /// [`crate::forecast_eval::SPREAD_GRID`] (m, eq. ES-S of
+    /// [`crate::forecast_eval::energy_scores_by_spread`]; absent in files written before it was
+    /// added, then empty).
+    #[serde(default)]
+    pub energy_by_spread: Vec<Vec<f64>>,
+    /// Forecasts summed in `energy_by_spread` at each step (as `energy_n`).
+    #[serde(default)]
+    pub energy_by_spread_n: Vec<u64>,
 }
 
 impl StepSums {
@@ -353,6 +362,11 @@ impl StepSums {
         if self.energy.len() < steps {
             self.energy.resize(steps, 0.0);
             self.energy_n.resize(steps, 0);
+        }
+        if self.energy_by_spread.len() < steps {
+            let grid = crate::forecast_eval::SPREAD_GRID.len();
+            self.energy_by_spread.resize(steps, vec![0.0; grid]);
+            self.energy_by_spread_n.resize(steps, 0);
         }
     }
 
@@ -378,8 +392,18 @@ impl StepSums {
             self.spread2[h] += cov[0] + cov[2];
             self.inside1[h] += u64::from(d2 <= 1.0);
             self.inside2[h] += u64::from(d2 <= 4.0);
-            self.energy[h] += crate::forecast_eval::energy_score(samples, h..h + 1, |_| x);
+            let by_spread = crate::forecast_eval::energy_scores_by_spread(
+                samples,
+                h..h + 1,
+                |_| x,
+                &crate::forecast_eval::SPREAD_GRID,
+            );
+            self.energy[h] += by_spread[crate::forecast_eval::SPREAD_UNSCALED];
             self.energy_n[h] += 1;
+            for (a, e) in self.energy_by_spread[h].iter_mut().zip(&by_spread) {
+                *a += e;
+            }
+            self.energy_by_spread_n[h] += 1;
         }
     }
 
@@ -398,6 +422,17 @@ impl StepSums {
         for (h, (e, n)) in other.energy.iter().zip(&other.energy_n).enumerate() {
             self.energy[h] += e;
             self.energy_n[h] += n;
+        }
+        for (h, (e, n)) in other
+            .energy_by_spread
+            .iter()
+            .zip(&other.energy_by_spread_n)
+            .enumerate()
+        {
+            for (a, b) in self.energy_by_spread[h].iter_mut().zip(e) {
+                *a += b;
+            }
+            self.energy_by_spread_n[h] += n;
         }
     }
 
@@ -422,6 +457,22 @@ impl StepSums {
         let i = h.checked_sub(1)?;
         let n = *self.n.get(i).filter(|&&n| n > 0)?;
         (self.energy_n.get(i) == Some(&n)).then(|| self.energy[i] / n as f64)
+    }
+
+    /// The spread factor of [`crate::forecast_eval::SPREAD_GRID`] whose mean energy score at step
+    /// `h` (1-based) is lowest, and whether it is at the grid's edge
+    /// ([`crate::forecast_eval::best_spread`]): above 1 the step's forecasts are too narrow for
+    /// their errors. `None` as for [`Self::energy_at`].
+    pub fn best_spread_at(&self, h: usize) -> Option<(f64, bool)> {
+        let i = h.checked_sub(1)?;
+        let n = *self.n.get(i).filter(|&&n| n > 0)?;
+        if self.energy_by_spread_n.get(i) != Some(&n) {
+            return None;
+        }
+        crate::forecast_eval::best_spread(
+            &crate::forecast_eval::SPREAD_GRID,
+            self.energy_by_spread.get(i)?,
+        )
     }
 
     /// `(RMSE, spread, 1-σ coverage, 2-σ coverage)` at step `h` (1-based), `None` without data.

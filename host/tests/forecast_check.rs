@@ -34,6 +34,30 @@ fn hand_worked_sums() {
     let got = c.tracked.energy_at(1).unwrap();
     assert!((got - es).abs() < 1e-12, "{got} vs {es}");
     assert!(c.tracked.energy_at(2).is_none());
+    // With the spread scaled by s about the mean (0, 0) the samples are (±s, 0), (0, ±s):
+    // ES(s) = ½(√((1 + s)² + 1) + √((1 − s)² + 1)) − s(1 + √2)/3, lowest on the grid at 2
+    // (0.6788, against 0.6828 at 1.68 and 0.6991 at 2.38): the truth, √2 from the mean, is
+    // farther out than every sample.
+    let closed = |s: f64| {
+        0.5 * (((1.0 + s).powi(2) + 1.0).sqrt() + ((1.0 - s).powi(2) + 1.0).sqrt())
+            - s * (1.0 + 2f64.sqrt()) / 3.0
+    };
+    let grid = drcc_host::forecast_eval::SPREAD_GRID;
+    for (g, e) in grid.iter().zip(&c.tracked.energy_by_spread[0]) {
+        assert!(
+            (e - closed(*g)).abs() < 1e-12,
+            "s = {g}: {e} vs {}",
+            closed(*g)
+        );
+    }
+    let want = grid
+        .iter()
+        .copied()
+        .min_by(|a, b| closed(*a).total_cmp(&closed(*b)))
+        .unwrap();
+    assert_eq!(c.tracked.best_spread_at(1), Some((want, false)));
+    assert_eq!(want, 2.0);
+    assert!(c.tracked.best_spread_at(2).is_none());
     assert!(c.tracked.at(2).is_none());
     assert!(c.tracked.at(0).is_none());
     // A first sighting goes to its own group; merging adds counts and keeps the ratios.
@@ -60,6 +84,21 @@ fn hand_worked_sums() {
     let mut mixed = c.clone();
     mixed.merge(&old);
     assert!(mixed.tracked.energy_at(1).is_none());
+    // The same for files written before the scores by spread factor (the previous version's).
+    let mut older: serde_json::Value = serde_json::to_value(&c).unwrap();
+    for group in ["tracked", "first_seen"] {
+        let g = older[group].as_object_mut().unwrap();
+        g.remove("energy_by_spread");
+        g.remove("energy_by_spread_n");
+    }
+    let older: ForecastCheck = serde_json::from_value(older).unwrap();
+    assert_eq!(older.tracked.energy_at(1), c.tracked.energy_at(1));
+    assert!(older.tracked.best_spread_at(1).is_none());
+    let mut mixed = c.clone();
+    mixed.merge(&older);
+    assert!(mixed.tracked.energy_at(1).is_some());
+    assert!(mixed.tracked.best_spread_at(1).is_none());
+    assert_eq!(two.tracked.best_spread_at(1), c.tracked.best_spread_at(1));
     // Fewer than two samples have no covariance and are not counted.
     c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
     assert_eq!(c.tracked.n, vec![1, 0]);
@@ -420,7 +459,8 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
         .lines()
         .find(|l| l.contains("| hotel | 0.05 | ≥ 2 positions |"))
         .expect("tracked row");
-    // Columns: 4 labels, the reference, then forecasts, RMSE, spread, coverage at 2 s and 4 s.
+    // Columns: 4 labels, the reference, then forecasts, RMSE, spread, coverage, energy score and
+    // the spread it asks for, at 2 s and 4 s.
     let cells: Vec<&str> = row.split('|').map(str::trim).collect();
     assert_eq!(cells[5], "36.8 % / 82.7 %", "{row}");
     let n2: u64 = cells[6].parse().unwrap();
@@ -437,6 +477,15 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
     }
     let (_, spread, _, _) = pooled.tracked.at(5).unwrap();
     assert!((spread - spread2).abs() < 5e-4, "{spread} vs {spread2}");
+    // The spread the energy score asks for at 2 s, from the same sums: below 1, since CV's
+    // spread was doubled (unscaled, CV asks for 0.71 on Hotel's 293 runs).
+    let (best, edge) = pooled.tracked.best_spread_at(5).unwrap();
+    assert_eq!(
+        cells[11],
+        drcc_host::forecast_eval::spread_factor_label(best, edge),
+        "{row}"
+    );
+    assert!(best < 1.0, "{row}");
     // The figure: one coverage line for Hotel and the 30-sample Gaussian reference.
     let svg = std::fs::read_to_string(dir.join("eval-forecasts.svg")).unwrap();
     assert!(
