@@ -409,7 +409,15 @@ impl StepSums {
 
     /// Adds another group's sums.
     pub fn merge(&mut self, other: &Self) {
-        self.grow(other.n.len());
+        // Every per-step vector of `other` fits (a hand-edited file may have them longer than
+        // `n`; the extra steps then have no forecasts and report nothing).
+        self.grow(
+            other
+                .n
+                .len()
+                .max(other.energy.len())
+                .max(other.energy_by_spread.len()),
+        );
         self.forecasts += other.forecasts;
         self.samples += other.samples;
         for h in 0..other.n.len() {

@@ -99,6 +99,24 @@ fn hand_worked_sums() {
     assert!(mixed.tracked.energy_at(1).is_some());
     assert!(mixed.tracked.best_spread_at(1).is_none());
     assert_eq!(two.tracked.best_spread_at(1), c.tracked.best_spread_at(1));
+    // A hand-edited file whose per-step sums run past its steps merges without a panic, and
+    // the extra steps report nothing.
+    let mut long: serde_json::Value = serde_json::to_value(&c).unwrap();
+    for key in [
+        "energy",
+        "energy_n",
+        "energy_by_spread",
+        "energy_by_spread_n",
+    ] {
+        let v = long["tracked"][key].as_array_mut().unwrap();
+        let last = v[v.len() - 1].clone();
+        v.extend([last.clone(), last]);
+    }
+    let long: ForecastCheck = serde_json::from_value(long).unwrap();
+    let mut merged = ForecastCheck::default();
+    merged.merge(&long);
+    assert_eq!(merged.tracked.energy_at(1), c.tracked.energy_at(1));
+    assert!(merged.tracked.at(4).is_none() && merged.tracked.best_spread_at(4).is_none());
     // Fewer than two samples have no covariance and are not counted.
     c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
     assert_eq!(c.tracked.n, vec![1, 0]);
