@@ -1439,7 +1439,8 @@ pub fn write_reports(
 }
 
 /// Reads shard JSON files and combines their runs (a run present in several files — same
-/// method, scene, ε and run — is kept once, the first seen). Runs are deterministic, so two
+/// method, scene, ε and run — is kept once, the first seen). Each run's forecast sums must pass
+/// [`sim::ForecastCheck::check`]. Runs are deterministic, so two
 /// copies of a run must agree on start, seed, outcome and metrics (timings may differ). Copies
 /// that disagree come from different code or options under one method label: an error.
 /// Runs are sorted by method order of appearance, scene, ε and run.
@@ -1452,6 +1453,16 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, String> {
         let ef: EvalFile =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", f.display()))?;
         for r in ef.runs {
+            r.forecast_check.check().map_err(|e| {
+                format!(
+                    "{}: {} run {} at ε {} of {:?}: forecast_check.{e}",
+                    f.display(),
+                    r.scene,
+                    r.run,
+                    r.epsilon,
+                    r.method
+                )
+            })?;
             let key = (
                 r.method.clone(),
                 r.scene.clone(),

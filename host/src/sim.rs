@@ -308,6 +308,14 @@ impl ForecastCheck {
         self.tracked.merge(&other.tracked);
         self.first_seen.merge(&other.first_seen);
     }
+
+    /// [`StepSums::check`] of both groups, the error naming the group.
+    pub fn check(&self) -> Result<(), String> {
+        self.tracked.check().map_err(|e| format!("tracked: {e}"))?;
+        self.first_seen
+            .check()
+            .map_err(|e| format!("first_seen: {e}"))
+    }
 }
 
 /// The sums of [`ForecastCheck`] for one group of forecasts, per forecast step.
@@ -407,10 +415,10 @@ impl StepSums {
         }
     }
 
-    /// Adds another group's sums.
+    /// Adds another group's sums. Never panics on sums that do not fit together (a damaged
+    /// file; [`Self::check`] finds them): a step that one of `other`'s vectors lacks adds
+    /// nothing there, and steps beyond `n` have no forecasts, so they report nothing.
     pub fn merge(&mut self, other: &Self) {
-        // Every per-step vector of `other` fits (a hand-edited file may have them longer than
-        // `n`; the extra steps then have no forecasts and report nothing).
         self.grow(
             other
                 .n
@@ -420,12 +428,14 @@ impl StepSums {
         );
         self.forecasts += other.forecasts;
         self.samples += other.samples;
+        let f = |v: &[f64], h: usize| v.get(h).copied().unwrap_or(0.0);
+        let c = |v: &[u64], h: usize| v.get(h).copied().unwrap_or(0);
         for h in 0..other.n.len() {
             self.n[h] += other.n[h];
-            self.err2[h] += other.err2[h];
-            self.spread2[h] += other.spread2[h];
-            self.inside1[h] += other.inside1[h];
-            self.inside2[h] += other.inside2[h];
+            self.err2[h] += f(&other.err2, h);
+            self.spread2[h] += f(&other.spread2, h);
+            self.inside1[h] += c(&other.inside1, h);
+            self.inside2[h] += c(&other.inside2, h);
         }
         for (h, (e, n)) in other.energy.iter().zip(&other.energy_n).enumerate() {
             self.energy[h] += e;
@@ -442,6 +452,80 @@ impl StepSums {
             }
             self.energy_by_spread_n[h] += n;
         }
+    }
+
+    /// Checks what a file read back must hold for [`Self::merge`] and the reports: the per-step
+    /// vectors of each kind equally long (`n`, `err2`, `spread2`, `inside1`, `inside2`; `energy`
+    /// and `energy_n`; `energy_by_spread` and `energy_by_spread_n`), one score per factor of
+    /// [`crate::forecast_eval::SPREAD_GRID`] at every step, counts no larger than `n`, and every
+    /// sum finite. The error names the field and the step.
+    pub fn check(&self) -> Result<(), String> {
+        let steps = self.n.len();
+        for (name, len) in [
+            ("err2", self.err2.len()),
+            ("spread2", self.spread2.len()),
+            ("inside1", self.inside1.len()),
+            ("inside2", self.inside2.len()),
+        ] {
+            if len != steps {
+                return Err(format!("{name} has {len} steps, n has {steps}"));
+            }
+        }
+        if self.energy.len() != self.energy_n.len() {
+            return Err(format!(
+                "energy has {} steps, energy_n has {}",
+                self.energy.len(),
+                self.energy_n.len()
+            ));
+        }
+        if self.energy_by_spread.len() != self.energy_by_spread_n.len() {
+            return Err(format!(
+                "energy_by_spread has {} steps, energy_by_spread_n has {}",
+                self.energy_by_spread.len(),
+                self.energy_by_spread_n.len()
+            ));
+        }
+        let grid = crate::forecast_eval::SPREAD_GRID.len();
+        for h in 0..steps
+            .max(self.energy.len())
+            .max(self.energy_by_spread.len())
+        {
+            let n = self.n.get(h).copied().unwrap_or(0);
+            let counts = [
+                ("inside1", self.inside1.get(h)),
+                ("inside2", self.inside2.get(h)),
+                ("energy_n", self.energy_n.get(h)),
+                ("energy_by_spread_n", self.energy_by_spread_n.get(h)),
+            ];
+            if let Some((name, c)) = counts.iter().find(|(_, c)| c.is_some_and(|&c| c > n)) {
+                return Err(format!(
+                    "step {}: {name} = {} is more than n = {n}",
+                    h + 1,
+                    c.copied().unwrap_or(0)
+                ));
+            }
+            let sums = [
+                ("err2", self.err2.get(h)),
+                ("spread2", self.spread2.get(h)),
+                ("energy", self.energy.get(h)),
+            ];
+            if let Some((name, _)) = sums.iter().find(|(_, v)| v.is_some_and(|v| !v.is_finite())) {
+                return Err(format!("step {}: {name} is not finite", h + 1));
+            }
+            if let Some(v) = self.energy_by_spread.get(h) {
+                if v.len() != grid {
+                    return Err(format!(
+                        "step {}: energy_by_spread has {} factors, not {grid}",
+                        h + 1,
+                        v.len()
+                    ));
+                }
+                if v.iter().any(|x| !x.is_finite()) {
+                    return Err(format!("step {}: energy_by_spread is not finite", h + 1));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Samples per forecast, on average (`NaN` without forecasts).

@@ -491,9 +491,25 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     let mut other = recs[..5].to_vec();
     other[2].metrics.as_mut().unwrap().positional_cost += 1.0;
     let other = write("other", &other);
-    let err = eval::merge(&[a, other]).unwrap_err();
+    let err = eval::merge(&[a.clone(), other]).unwrap_err();
     assert!(
         err.contains("other.json") && err.contains("run 97") && err.contains("a.json"),
+        "{err}"
+    );
+    // A run whose forecast sums do not fit together is refused, naming file, run and field.
+    let mut bad = recs[..5].to_vec();
+    bad[3].forecast_check.tracked = drcc_host::sim::StepSums {
+        n: vec![2, 1],
+        err2: vec![0.5],
+        ..Default::default()
+    };
+    let run = bad[3].run;
+    let bad = write("bad", &bad);
+    let err = eval::merge(&[a, bad]).unwrap_err();
+    assert!(
+        err.contains("bad.json")
+            && err.contains(&format!("run {run} "))
+            && err.contains("forecast_check.tracked: err2 has 1 steps, n has 2"),
         "{err}"
     );
 }

@@ -117,6 +117,34 @@ fn hand_worked_sums() {
     merged.merge(&long);
     assert_eq!(merged.tracked.energy_at(1), c.tracked.energy_at(1));
     assert!(merged.tracked.at(4).is_none() && merged.tracked.best_spread_at(4).is_none());
+    // What a file read back must hold (checked by `eval::merge`).
+    assert_eq!(c.check(), Ok(()));
+    assert_eq!(ForecastCheck::default().check(), Ok(()));
+    assert_eq!(old.check(), Ok(()));
+    let mut broken = c.clone();
+    broken.first_seen.inside2[0] = 5;
+    assert_eq!(
+        broken.check(),
+        Err("first_seen: step 1: inside2 = 5 is more than n = 1".into())
+    );
+    let mut broken = c.clone();
+    broken.tracked.energy[1] = f64::NAN;
+    assert_eq!(
+        broken.check(),
+        Err("tracked: step 2: energy is not finite".into())
+    );
+    let mut broken = c.clone();
+    broken.tracked.energy_by_spread[0].pop();
+    assert_eq!(
+        broken.check(),
+        Err("tracked: step 1: energy_by_spread has 10 factors, not 11".into())
+    );
+    let mut broken = c.clone();
+    broken.tracked.energy_n.pop();
+    assert_eq!(
+        broken.check(),
+        Err("tracked: energy has 2 steps, energy_n has 1".into())
+    );
     // Fewer than two samples have no covariance and are not counted.
     c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
     assert_eq!(c.tracked.n, vec![1, 0]);
