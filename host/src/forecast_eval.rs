@@ -287,8 +287,8 @@ struct Acc {
     fde10: f64,
     mean_ade: f64,
     mean_fde: f64,
-    energy: f64,
-    /// Sums of the energy scores at the factors of [`SPREAD_GRID`] (empty before the first).
+    /// Sums of the energy scores at the factors of [`SPREAD_GRID`] (empty before the first;
+    /// the plain score is the entry [`SPREAD_UNSCALED`]).
     energy_by_spread: Vec<f64>,
     /// Coverage and spread sums of the `samples`-sample forecasts.
     cal: crate::sim::StepSums,
@@ -303,7 +303,6 @@ impl Acc {
         self.fde10 += o.fde10;
         self.mean_ade += o.mean_ade;
         self.mean_fde += o.mean_fde;
-        self.energy += o.energy;
         if self.energy_by_spread.is_empty() {
             self.energy_by_spread = o.energy_by_spread;
         } else {
@@ -331,7 +330,7 @@ impl Acc {
             fde10: self.fde10 / n,
             mean_ade12: self.mean_ade / n,
             mean_fde12: self.mean_fde / n,
-            energy10: self.energy / n,
+            energy10: by_spread.get(SPREAD_UNSCALED).copied().unwrap_or(0.0),
             best_spread: best.map_or(f64::NAN, |b| b.0),
             best_spread_at_edge: best.is_some_and(|b| b.1),
             energy10_by_spread: by_spread,
@@ -441,7 +440,9 @@ pub fn energy_scores_by_spread(
     }
     // Σ over ordered pairs m ≠ m' is twice the sum over i < j.
     let between = between / (m * (m - 1)) as f64;
-    let mean: Vec<[f64; 2]> = (0..steps.end)
+    // The per-step means of the scored steps (`mean[h − steps.start]`).
+    let mean: Vec<[f64; 2]> = steps
+        .clone()
         .map(|h| {
             let sum = samples
                 .iter()
@@ -456,7 +457,7 @@ pub fn energy_scores_by_spread(
                 samples.iter().map(|x| norm(&|h| x[h], &truth)).sum::<f64>()
             } else {
                 let moved = |x: &[[f64; 2]], h: usize| {
-                    let c = mean[h];
+                    let c = mean[h - steps.start];
                     [c[0] + s * (x[h][0] - c[0]), c[1] + s * (x[h][1] - c[1])]
                 };
                 samples
@@ -601,7 +602,6 @@ fn score_windows(
                 fde12,
                 ade10,
                 fde10,
-                energy: by_spread[SPREAD_UNSCALED],
                 energy_by_spread: by_spread,
                 ..Acc::default()
             };
@@ -620,7 +620,10 @@ fn score_windows(
             Ok(a)
         })
         .collect::<Result<Vec<Acc>, String>>()?;
-    let each = accs.iter().map(|a| [a.ade12, a.fde12, a.energy]).collect();
+    let each = accs
+        .iter()
+        .map(|a| [a.ade12, a.fde12, a.energy_by_spread[SPREAD_UNSCALED]])
+        .collect();
     // Summed in window order, so the report is bit-identical whatever the thread count.
     let acc = accs.into_iter().fold(Acc::default(), Acc::merge);
     Ok((acc.finish(), each))

@@ -356,8 +356,8 @@ pub fn frame_states(tracks: &[Track]) -> FrameStates {
     let mut m = FrameStates::new();
     for tr in tracks {
         for (i, p) in tr.points.iter().enumerate() {
-            let v = match i.checked_sub(1).map(|j| tr.points[j]) {
-                Some(q) => [(p[0] - q[0]) / DT, (p[1] - q[1]) / DT],
+            let v = match i.checked_sub(1) {
+                Some(j) => velocity_of(&[*p, tr.points[j]]),
                 None => [0.0; 2],
             };
             m.entry(tr.first + i as i64)

@@ -72,26 +72,14 @@ fn hand_worked_sums() {
     assert_eq!(two.tracked.energy_at(1), c.tracked.energy_at(1));
     // Sums from a file written before the energy score have none, and a merge with them has
     // none either (rather than a mean over part of the forecasts).
-    let mut old: serde_json::Value = serde_json::to_value(&c).unwrap();
-    for group in ["tracked", "first_seen"] {
-        let g = old[group].as_object_mut().unwrap();
-        g.remove("energy");
-        g.remove("energy_n");
-    }
-    let old: ForecastCheck = serde_json::from_value(old).unwrap();
+    let old = without_fields(&c, &["energy", "energy_n"]);
     assert_eq!(old.tracked.at(1), c.tracked.at(1));
     assert!(old.tracked.energy_at(1).is_none());
     let mut mixed = c.clone();
     mixed.merge(&old);
     assert!(mixed.tracked.energy_at(1).is_none());
     // The same for files written before the scores by spread factor (the previous version's).
-    let mut older: serde_json::Value = serde_json::to_value(&c).unwrap();
-    for group in ["tracked", "first_seen"] {
-        let g = older[group].as_object_mut().unwrap();
-        g.remove("energy_by_spread");
-        g.remove("energy_by_spread_n");
-    }
-    let older: ForecastCheck = serde_json::from_value(older).unwrap();
+    let older = without_fields(&c, &["energy_by_spread", "energy_by_spread_n"]);
     assert_eq!(older.tracked.energy_at(1), c.tracked.energy_at(1));
     assert!(older.tracked.best_spread_at(1).is_none());
     let mut mixed = c.clone();
@@ -148,6 +136,19 @@ fn hand_worked_sums() {
     // Fewer than two samples have no covariance and are not counted.
     c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
     assert_eq!(c.tracked.n, vec![1, 0]);
+}
+
+/// `c` as read back from a file that lacks `fields` in both groups (written by an older
+/// version).
+fn without_fields(c: &ForecastCheck, fields: &[&str]) -> ForecastCheck {
+    let mut v = serde_json::to_value(c).unwrap();
+    for group in ["tracked", "first_seen"] {
+        let g = v[group].as_object_mut().unwrap();
+        for f in fields {
+            assert!(g.remove(*f).is_some(), "{group} has no {f}");
+        }
+    }
+    serde_json::from_value(v).unwrap()
 }
 
 #[test]
