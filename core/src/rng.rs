@@ -9,8 +9,76 @@
 //! Each sample uses 32 random bits: the low 7 select the strip and the high 25 are the signed
 //! abscissa (an `f32` carries 24 bits, so nothing is lost), so one 64-bit draw gives two
 //! samples. (The original shares the low 7 bits between strip and value.)
+//!
+//! Also [`SplitMix64`], a tiny deterministic generator for fixed scenarios and fuzzing, and its
+//! output function [`splitmix64_mix`], a bijective 64-bit mix for deriving seeds.
 
-use rand_core::Rng;
+use core::convert::Infallible;
+
+use rand_core::{Rng, TryRng};
+
+/// The golden-ratio increment `⌊2⁶⁴/φ⌋` of SplitMix64.
+const GOLDEN_GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// The SplitMix64 output function (Steele, Lea & Flood 2014, "Fast Splittable Pseudorandom
+/// Number Generators"; Vigna's constants, `splitmix64.c`): adds the golden-ratio increment, then
+/// applies the variant-13 finalizer (two xor-shift-multiply rounds and a final xor-shift), all
+/// wrapping. A bijection of `u64`, so distinct inputs give distinct outputs.
+///
+/// `splitmix64_mix(x)` is the first output of [`SplitMix64::new(x)`](SplitMix64::new).
+pub const fn splitmix64_mix(z: u64) -> u64 {
+    let mut z = z.wrapping_add(GOLDEN_GAMMA);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014; Vigna's `splitmix64.c`): a tiny deterministic
+/// generator with 64 bits of state, identical on every target (integer arithmetic only). Not
+/// for cryptography; its period is `2⁶⁴`.
+///
+/// `TryRng<Error = Infallible>` gives [`rand_core::Rng`] through its blanket impl.
+/// [`next_u64`](rand_core::Rng::next_u64) returns [`splitmix64_mix`] of the state, then advances
+/// the state by the golden-ratio increment; [`next_u32`](rand_core::Rng::next_u32) is the upper
+/// half of one 64-bit output; [`fill_bytes`](rand_core::Rng::fill_bytes) writes one 64-bit
+/// output per 8 bytes, little-endian (the last one truncated).
+#[derive(Clone, Debug)]
+pub struct SplitMix64 {
+    state: u64,
+}
+
+impl SplitMix64 {
+    /// A generator seeded with `seed` (any value, zero included).
+    pub const fn new(seed: u64) -> Self {
+        Self { state: seed }
+    }
+
+    fn next(&mut self) -> u64 {
+        let out = splitmix64_mix(self.state);
+        self.state = self.state.wrapping_add(GOLDEN_GAMMA);
+        out
+    }
+}
+
+impl TryRng for SplitMix64 {
+    type Error = Infallible;
+
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        Ok((self.next() >> 32) as u32)
+    }
+
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        Ok(self.next())
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(8) {
+            let bytes = self.next().to_le_bytes();
+            chunk.copy_from_slice(&bytes[..chunk.len()]);
+        }
+        Ok(())
+    }
+}
 
 const STRIPS: usize = 128;
 /// Right edge of the base strip, `r` (Marsaglia & Tsang, 128 strips).
@@ -170,6 +238,116 @@ mod tests {
         // The tails are reached: P(|Z| > 3.44) ≈ 5.8e-4 → about 116 samples beyond the base strip.
         let tail = xs.iter().filter(|x| x.abs() > 3.442_62).count();
         assert!((60..200).contains(&tail), "tail count {tail}");
+    }
+
+    /// The published outputs of Vigna's `splitmix64.c` for `x = 1234567` (recomputed here in
+    /// Python with explicit 64-bit masking).
+    const REFERENCE_1234567: [u64; 5] = [
+        6_457_827_717_110_365_317,
+        3_203_168_211_198_807_973,
+        9_817_491_932_198_370_423,
+        4_593_380_528_125_082_431,
+        16_408_922_859_458_223_821,
+    ];
+
+    #[test]
+    fn splitmix64_matches_the_reference_outputs() {
+        let mut g = SplitMix64::new(1_234_567);
+        for want in REFERENCE_1234567 {
+            assert_eq!(g.next_u64(), want);
+        }
+        // Seed 0's first output, the well-known 0xE220A8397B1DCDAF.
+        assert_eq!(SplitMix64::new(0).next_u64(), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(splitmix64_mix(0), 0xE220_A839_7B1D_CDAF);
+        assert_eq!(splitmix64_mix(1_234_567), REFERENCE_1234567[0]);
+    }
+
+    /// The `n`-th output is the mix of `seed + n·γ`: the generator is the output function on
+    /// the Weyl sequence of the state.
+    #[test]
+    fn splitmix64_is_the_mix_of_the_weyl_sequence() {
+        let seed = 1_234_567u64;
+        let mut g = SplitMix64::new(seed);
+        for (n, want) in REFERENCE_1234567.iter().enumerate() {
+            let state = seed.wrapping_add((n as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            assert_eq!(splitmix64_mix(state), *want);
+            assert_eq!(g.next_u64(), *want);
+        }
+    }
+
+    #[test]
+    fn splitmix64_u32_and_bytes_come_from_the_u64_outputs() {
+        let mut a = SplitMix64::new(1_234_567);
+        let mut b = a.clone();
+        for want in REFERENCE_1234567 {
+            assert_eq!(u64::from(a.next_u32()), want >> 32);
+        }
+        let mut bytes = [0u8; 37];
+        b.fill_bytes(&mut bytes);
+        for (chunk, want) in bytes.chunks(8).zip(REFERENCE_1234567) {
+            assert_eq!(chunk, &want.to_le_bytes()[..chunk.len()]);
+        }
+        // 37 bytes took all five outputs; the sixth comes next.
+        let mut c = SplitMix64::new(1_234_567);
+        for _ in 0..5 {
+            c.next_u64();
+        }
+        assert_eq!(b.next_u64(), c.next_u64());
+    }
+
+    /// Undoes `x ^= x >> s` (for `s ≥ 1`): each pass fixes `s` more of the top bits.
+    fn unxorshift(y: u64, s: u32) -> u64 {
+        let mut x = y;
+        for _ in 0..64 / s + 1 {
+            x = y ^ (x >> s);
+        }
+        x
+    }
+
+    /// The inverse of `splitmix64_mix`, from the multipliers' inverses modulo 2⁶⁴.
+    fn unmix(z: u64) -> u64 {
+        const INV_94D0: u64 = 0x3196_42B2_D24D_8EC3;
+        const INV_BF58: u64 = 0x96DE_1B17_3F11_9089;
+        let mut z = unxorshift(z, 31);
+        z = z.wrapping_mul(INV_94D0);
+        z = unxorshift(z, 27);
+        z = z.wrapping_mul(INV_BF58);
+        z = unxorshift(z, 30);
+        z.wrapping_sub(0x9E37_79B9_7F4A_7C15)
+    }
+
+    #[test]
+    fn splitmix64_mix_is_a_bijection() {
+        assert_eq!(
+            0x94D0_49BB_1331_11EBu64.wrapping_mul(0x3196_42B2_D24D_8EC3),
+            1
+        );
+        assert_eq!(
+            0xBF58_476D_1CE4_E5B9u64.wrapping_mul(0x96DE_1B17_3F11_9089),
+            1
+        );
+        let values = [
+            0,
+            1,
+            2,
+            42,
+            1_234_567,
+            0x9E37_79B9_7F4A_7C15,
+            0x8000_0000_0000_0000,
+            u64::MAX - 1,
+            u64::MAX,
+        ];
+        for &v in &values {
+            assert_eq!(unmix(splitmix64_mix(v)), v, "{v:#x}");
+            assert_eq!(splitmix64_mix(unmix(v)), v, "{v:#x}");
+        }
+        // Distinct inputs, distinct outputs (neighbours included).
+        let mut outs = [0u64; 9];
+        for (o, &v) in outs.iter_mut().zip(&values) {
+            *o = splitmix64_mix(v);
+        }
+        outs.sort_unstable();
+        assert!(outs.windows(2).all(|w| w[0] != w[1]));
     }
 
     /// A generator stuck at one value must not hang the sampler.

@@ -288,7 +288,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(mut ctl) = ctl else { return };
     let mut preds = Preds::new();
     predictions(&mut s, &mut preds);
-    let mut rng = SplitMix64(s.u64());
+    let mut rng = SplitMix64::new(s.u64());
     let steps = 1 + usize::from(s.u8() % 2);
     for _ in 0..steps {
         let (robot, goal) = (vec2(&mut s), vec2(&mut s));

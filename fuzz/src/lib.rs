@@ -2,10 +2,7 @@
 //! numerical code, a deterministic generator, and a per-process scratch file for the host
 //! parsers (which only take paths).
 
-use core::convert::Infallible;
 use std::path::PathBuf;
-
-use rand_core::TryRng;
 
 /// Floats that a fuzzer would take long to build from random bits.
 pub const SPECIAL: [f32; 24] = [
@@ -101,39 +98,9 @@ impl<'a> Src<'a> {
     }
 }
 
-/// SplitMix64, as in `firmware/scenario`: a deterministic generator for the controller.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(pub u64);
-
-impl SplitMix64 {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
-
-impl TryRng for SplitMix64 {
-    type Error = Infallible;
-
-    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        Ok((self.next() >> 32) as u32)
-    }
-
-    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        Ok(self.next())
-    }
-
-    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        for chunk in dst.chunks_mut(8) {
-            let bytes = self.next().to_le_bytes();
-            chunk.copy_from_slice(&bytes[..chunk.len()]);
-        }
-        Ok(())
-    }
-}
+/// SplitMix64, the core's deterministic generator (as in `firmware/scenario`), for the
+/// controller: `SplitMix64::new(seed)`.
+pub use drcc_core::rng::SplitMix64;
 
 /// A scratch file path unique to this process and `tag` (the host loaders take paths only), in
 /// `$DRCC_FUZZ_TMP`, else `/dev/shm` (a disk-backed temp directory makes the parser targets

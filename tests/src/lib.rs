@@ -1,9 +1,16 @@
 //! Shared helpers of the cross-crate tests: `f64` oracles of the risk bounds, and a Monte Carlo
 //! harness that checks a bound against several distributions with the same mean and covariance.
 //!
-//! Everything here is written independently of `drcc-core` (own `f64` formulas, own Box–Muller
-//! sampler), so the tests compare the core against a separate computation.
+//! The oracles are written independently of `drcc-core` (own `f64` formulas, own Box–Muller
+//! sampler), so the tests compare the core against a separate computation. Also the scene
+//! builders several tests share: deterministic and random crowds on the controller grid
+//! ([`constant_velocity`], [`bench_crowd`], [`random_crowd`], [`hard_crowd`]), and
+//! [`RecordedBatch`], a batch as a `BatchEvaluator` receives it.
 
+use drcc_core::cem::{Evaluation, RiskContext};
+use drcc_core::cost::CostWeights;
+use drcc_core::dynamics::SingleIntegrator;
+use drcc_core::{Moments, Predictions, Problem, Sym2, Vec2};
 use rand_core::Rng;
 
 /// A 2-vector in `f64`.
@@ -459,23 +466,194 @@ pub fn core_value(model: drcc_core::RiskModel, c: &Case, p: P2) -> f32 {
 /// across it at 1 m/s (alternately up and down, drifting 0.1 m/s along it), with covariance
 /// growing linearly in time (`0.05·t` on the diagonal, `0.01·t` off it, `t = 0.1·(k+1)` s).
 /// Panics if `count > P` (a bench set-up error).
-pub fn bench_crowd<const P: usize, const K: usize>(count: usize) -> drcc_core::Predictions<P, K> {
-    use drcc_core::{Moments, Sym2, Vec2};
-    let mut preds = drcc_core::Predictions::new();
+pub fn bench_crowd<const P: usize, const K: usize>(count: usize) -> Predictions<P, K> {
+    let mut preds = Predictions::new();
     for i in 0..count {
         let col = (i % 8) as f32;
         let row = (i / 8) as f32;
         let start = Vec2::new(-3.5 + col, if i % 2 == 0 { -2.5 - row } else { 2.5 + row });
         let vel = Vec2::new(0.1, if i % 2 == 0 { 1.0 } else { -1.0 });
-        let mut steps = [Moments::default(); K];
-        for (k, m) in steps.iter_mut().enumerate() {
-            let t = (k + 1) as f32 * 0.1;
-            *m = Moments {
-                mean: start + vel * t,
-                cov: Sym2::new(0.05 * t, 0.01 * t, 0.05 * t),
-            };
-        }
+        let steps = constant_velocity(start, vel, 0, |t| Sym2::new(0.05 * t, 0.01 * t, 0.05 * t));
         preds.push(i as u32, &steps).expect("valid bench crowd");
     }
     preds
+}
+
+/// Moments of a pedestrian walking at constant velocity on the controller grid, `K` steps of
+/// 0.1 s starting `offset` steps from now: step `k` has mean `start + vel·τ` and covariance
+/// `cov(τ)`, `τ = 0.1·(offset + k + 1)` s.
+pub fn constant_velocity<const K: usize>(
+    start: Vec2,
+    vel: Vec2,
+    offset: usize,
+    cov: impl Fn(f32) -> Sym2,
+) -> [Moments; K] {
+    let mut steps = [Moments::default(); K];
+    for (k, m) in steps.iter_mut().enumerate() {
+        let tau = (offset + k + 1) as f32 * 0.1;
+        *m = Moments {
+            mean: start + vel * tau,
+            cov: cov(tau),
+        };
+    }
+    steps
+}
+
+/// Uniform between `lo` and `hi` in `f32`, from the top 24 bits of one `next_u32`.
+pub fn uniform_f32<G: Rng>(rng: &mut G, lo: f32, hi: f32) -> f32 {
+    lo + (hi - lo) * ((rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32)
+}
+
+/// A covariance from eigenvalues and angle in `f32`, scaled: `a·R(θ) diag(λ₁, λ₂) R(θ)ᵀ`, `a`
+/// the `scale` (the `f64` [`covariance`] times `a`), evaluated left to right as
+/// `a·(λ₁c² + λ₂s²)`, `a·(λ₁ − λ₂)·c·s`, `a·(λ₁s² + λ₂c²)` with `(c, s) = (cos θ, sin θ)`; for
+/// `a = 1` exactly the unscaled products.
+pub fn covariance_f32(l1: f32, l2: f32, theta: f32, scale: f32) -> Sym2 {
+    let (c, sn) = (theta.cos(), theta.sin());
+    Sym2::new(
+        scale * (l1 * c * c + l2 * sn * sn),
+        scale * (l1 - l2) * c * sn,
+        scale * (l1 * sn * sn + l2 * c * c),
+    )
+}
+
+/// `count` pedestrians near the robot's path from `robot` to `goal`, walking at constant
+/// velocity: pedestrian `i` starts at a uniform point of the path (10 %–90 %) offset by up to
+/// `±spread` per axis, walks with up to `±speed` per axis, and has the covariance
+/// `a·R(θ) diag(λ₁, λ₂) R(θ)ᵀ` of `(λ₁, λ₂, θ, grow) = shape(rng, i)`, `a = t` if `grow`, else 1.
+/// Panics if `count > P`.
+fn crowd_near_path<const P: usize, const K: usize, G: Rng>(
+    rng: &mut G,
+    (count, robot, goal): (usize, Vec2, Vec2),
+    spread: Vec2,
+    speed: f32,
+    shape: impl Fn(&mut G, usize) -> (f32, f32, f32, bool),
+) -> Predictions<P, K> {
+    let mut preds = Predictions::new();
+    for i in 0..count {
+        let s = uniform_f32(rng, 0.1, 0.9);
+        let offset = Vec2::new(
+            uniform_f32(rng, -spread.x, spread.x),
+            uniform_f32(rng, -spread.y, spread.y),
+        );
+        let start = Vec2::lerp(robot, goal, s) + offset;
+        let vel = Vec2::new(
+            uniform_f32(rng, -speed, speed),
+            uniform_f32(rng, -speed, speed),
+        );
+        let (l1, l2, th, grow) = shape(rng, i);
+        let steps = constant_velocity(start, vel, 0, |t| {
+            covariance_f32(l1, l2, th, if grow { t } else { 1.0 })
+        });
+        preds.push(i as u32, &steps).expect("valid crowd");
+    }
+    preds
+}
+
+/// A random crowd of `count` pedestrians near the robot's path from `robot` to `goal`
+/// (offsets up to ±2 m along x, ±2.5 m along y, velocities up to ±1.2 m/s per axis), with
+/// covariances growing linearly in time (random orientation, anisotropy up to 200 and
+/// correlation). Panics if `count > P`.
+pub fn random_crowd<const P: usize, const K: usize, G: Rng>(
+    rng: &mut G,
+    count: usize,
+    robot: Vec2,
+    goal: Vec2,
+) -> Predictions<P, K> {
+    let spread = Vec2::new(2.0, 2.5);
+    crowd_near_path(rng, (count, robot, goal), spread, 1.2, |rng, _| {
+        let (l1, l2) = (uniform_f32(rng, 0.005, 0.2), uniform_f32(rng, 0.001, 0.05));
+        let th = uniform_f32(rng, 0.0, std::f32::consts::TAU);
+        (l1, l2, th, true)
+    })
+}
+
+/// Eigenvalues and angle `(λ₁, λ₂, θ)` of a covariance that stresses an `f32` solve, by
+/// `i % 4`: singular (`λ₂ = 0`), anisotropy 10³–10⁶, or anisotropy up to 10³; `λ₁` from 10⁻⁴ to
+/// 10^0.5, log-uniform.
+pub fn hard_shape<G: Rng>(rng: &mut G, i: usize) -> (f32, f32, f32) {
+    let l1 = 10f32.powf(uniform_f32(rng, -4.0, 0.5));
+    let l2 = match i % 4 {
+        0 => 0.0,
+        1 => l1 * 10f32.powf(uniform_f32(rng, -6.0, -3.0)),
+        _ => l1 * 10f32.powf(uniform_f32(rng, -3.0, 0.0)),
+    };
+    let th = uniform_f32(rng, 0.0, std::f32::consts::TAU);
+    (l1, l2, th)
+}
+
+/// A crowd whose covariances stress the `f32` solve ([`hard_shape`] for pedestrian `i`):
+/// anisotropy up to 10⁶, singular and near-zero covariances, large variances, constant in time
+/// (every third pedestrian) or growing linearly; offsets up to ±1.5 m and velocities up to
+/// ±1 m/s per axis. Panics if `count > P`.
+pub fn hard_crowd<const P: usize, const K: usize, G: Rng>(
+    rng: &mut G,
+    count: usize,
+    robot: Vec2,
+    goal: Vec2,
+) -> Predictions<P, K> {
+    let spread = Vec2::new(1.5, 1.5);
+    crowd_near_path(rng, (count, robot, goal), spread, 1.0, |rng, i| {
+        let (l1, l2, th) = hard_shape(rng, i);
+        (l1, l2, th, i % 3 != 0)
+    })
+}
+
+/// A batch as a `BatchEvaluator<K, P>` receives it: the problem of `begin` and the candidates of
+/// `push`, so that a test backend can evaluate it with the core's reference,
+/// [`Problem::evaluate`].
+#[derive(Clone, Debug, Default)]
+pub struct RecordedBatch<const K: usize, const P: usize> {
+    /// The candidates, by index.
+    pub inputs: Vec<[Vec2; K]>,
+    /// Robot position of the problem.
+    pub robot: Vec2,
+    /// Goal of the problem.
+    pub goal: Vec2,
+    /// Predictions of the problem (a copy).
+    pub preds: Predictions<P, K>,
+    /// Risk context, plant and cost weights of the problem; `None` before [`Self::begin`].
+    pub config: Option<(RiskContext, SingleIntegrator, CostWeights)>,
+}
+
+impl<const K: usize, const P: usize> RecordedBatch<K, P> {
+    /// Records the problem of a new batch, and `p.candidates` zero candidates.
+    pub fn begin(&mut self, p: &Problem<'_, K, P>) {
+        (self.robot, self.goal, self.preds) = (p.robot, p.goal, p.predictions.clone());
+        self.config = Some((p.risk, p.plant, p.cost));
+        self.inputs = vec![[Vec2::ZERO; K]; p.candidates];
+    }
+
+    /// Records candidate `index` (panics if it is not below the batch's candidate count).
+    pub fn push(&mut self, index: u32, inputs: &[Vec2; K]) {
+        self.inputs[index as usize] = *inputs;
+    }
+
+    /// The recorded problem, with `candidates` the recorded count; `None` before
+    /// [`Self::begin`].
+    pub fn problem(&self) -> Option<Problem<'_, K, P>> {
+        let (risk, plant, cost) = self.config?;
+        Some(Problem {
+            robot: self.robot,
+            goal: self.goal,
+            predictions: &self.preds,
+            risk,
+            plant,
+            cost,
+            candidates: self.inputs.len(),
+        })
+    }
+
+    /// The core's evaluation of every recorded candidate, in index order; `None` before
+    /// [`Self::begin`].
+    pub fn reference(&self) -> Option<Vec<Evaluation>> {
+        let problem = self.problem()?;
+        let mut pos = [Vec2::ZERO; K];
+        Some(
+            self.inputs
+                .iter()
+                .map(|u| problem.evaluate(u, &mut pos))
+                .collect(),
+        )
+    }
 }

@@ -1,52 +1,36 @@
 //! The batched step (the GPU's entry point) with an exact CPU backend gives the streaming step's
 //! plan bit for bit: one selection rule, two evaluation paths.
 
-use drcc_core::cem::{self, Evaluation};
-use drcc_core::cost::CostWeights;
-use drcc_core::dynamics::SingleIntegrator;
+use drcc_core::cem::Evaluation;
 use drcc_core::{BatchEvaluator, Moments, PaperController, PaperPredictions, Problem, Sym2, Vec2};
 use drcc_core::{ControllerConfig, Predictions};
+use drcc_tests::{RecordedBatch, constant_velocity};
 use rand_core::SeedableRng;
 
 /// Stores the batch and evaluates it with the core's reference evaluation.
 #[derive(Default)]
 struct CpuBatch {
-    inputs: Vec<[Vec2; 40]>,
-    robot: Vec2,
-    goal: Vec2,
-    preds: PaperPredictions,
-    config: Option<(cem::RiskContext, SingleIntegrator, CostWeights)>,
+    batch: RecordedBatch<40, 16>,
     pushes: usize,
 }
 
 impl BatchEvaluator<40, 16> for CpuBatch {
     type Error = &'static str;
     fn begin(&mut self, p: &Problem<'_, 40, 16>) -> Result<(), Self::Error> {
-        (self.robot, self.goal, self.preds) = (p.robot, p.goal, p.predictions.clone());
-        self.config = Some((p.risk, p.plant, p.cost));
-        self.inputs = vec![[Vec2::ZERO; 40]; p.candidates];
+        self.batch.begin(p);
         Ok(())
     }
     fn push(&mut self, index: u32, inputs: &[Vec2; 40]) {
-        self.inputs[index as usize] = *inputs;
+        self.batch.push(index, inputs);
         self.pushes += 1;
     }
     fn evaluate(
         &mut self,
         visit: &mut dyn FnMut(u32, &[Vec2; 40], Evaluation),
     ) -> Result<(), Self::Error> {
-        let (risk, plant, cost) = self.config.ok_or("begin not called")?;
-        let problem = Problem {
-            robot: self.robot,
-            goal: self.goal,
-            predictions: &self.preds,
-            risk,
-            plant,
-            cost,
-            candidates: self.inputs.len(),
-        };
+        let problem = self.batch.problem().ok_or("begin not called")?;
         let mut pos = [Vec2::ZERO; 40];
-        for (i, u) in self.inputs.iter().enumerate() {
+        for (i, u) in self.batch.inputs.iter().enumerate() {
             visit(i as u32, u, problem.evaluate(u, &mut pos));
         }
         Ok(())
@@ -56,16 +40,11 @@ impl BatchEvaluator<40, 16> for CpuBatch {
 fn scene(t: usize) -> PaperPredictions {
     let mut preds = Predictions::new();
     for i in 0..7u32 {
-        let mut steps = [Moments::default(); 40];
-        for (k, m) in steps.iter_mut().enumerate() {
-            let tau = (t + k + 1) as f32 * 0.1;
-            let base = Vec2::new(-2.5 + 0.8 * i as f32, if i % 2 == 0 { -1.5 } else { 1.5 });
-            let v = Vec2::new(0.05, if i % 2 == 0 { 0.7 } else { -0.7 });
-            *m = Moments {
-                mean: base + v * tau,
-                cov: Sym2::new(0.03 * tau, -0.01 * tau, 0.02 * tau),
-            };
-        }
+        let base = Vec2::new(-2.5 + 0.8 * i as f32, if i % 2 == 0 { -1.5 } else { 1.5 });
+        let v = Vec2::new(0.05, if i % 2 == 0 { 0.7 } else { -0.7 });
+        let steps = constant_velocity(base, v, t, |tau| {
+            Sym2::new(0.03 * tau, -0.01 * tau, 0.02 * tau)
+        });
         preds.push(i, &steps).unwrap();
     }
     preds

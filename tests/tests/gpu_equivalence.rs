@@ -32,6 +32,9 @@ use drcc_core::{
     Sym2, Vec2,
 };
 use drcc_gpu::GpuEvaluator;
+use drcc_tests::{
+    RecordedBatch, covariance_f32, hard_crowd, hard_shape, random_crowd, uniform_f32,
+};
 use proptest::test_runner::{Config, TestCaseError, TestRunner};
 use rand_core::{Rng, SeedableRng};
 
@@ -75,42 +78,12 @@ fn exact_device(g: &GpuEvaluator) -> bool {
     g.adapter().name.contains("llvmpipe")
 }
 
-fn uniform<G: Rng>(rng: &mut G, lo: f32, hi: f32) -> f32 {
-    lo + (hi - lo) * ((rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32)
-}
-
-/// A random crowd of `count` pedestrians near the robot's path from `robot` to `goal`, with
-/// covariances growing in time (random orientation, anisotropy and correlation).
-fn crowd<const P: usize, G: Rng>(
-    rng: &mut G,
-    count: usize,
-    robot: Vec2,
-    goal: Vec2,
-) -> Predictions<P, 40> {
-    let mut preds = Predictions::new();
-    for i in 0..count {
-        let s = uniform(rng, 0.1, 0.9);
-        let on_path = Vec2::lerp(robot, goal, s);
-        let start = on_path + Vec2::new(uniform(rng, -2.0, 2.0), uniform(rng, -2.5, 2.5));
-        let vel = Vec2::new(uniform(rng, -1.2, 1.2), uniform(rng, -1.2, 1.2));
-        let (l1, l2) = (uniform(rng, 0.005, 0.2), uniform(rng, 0.001, 0.05));
-        let th = uniform(rng, 0.0, std::f32::consts::TAU);
-        let (c, sn) = (th.cos(), th.sin());
-        let mut steps = [Moments::default(); 40];
-        for (k, m) in steps.iter_mut().enumerate() {
-            let t = (k + 1) as f32 * 0.1;
-            *m = Moments {
-                mean: start + vel * t,
-                cov: Sym2::new(
-                    t * (l1 * c * c + l2 * sn * sn),
-                    t * (l1 - l2) * c * sn,
-                    t * (l1 * sn * sn + l2 * c * c),
-                ),
-            };
-        }
-        preds.push(i as u32, &steps).expect("valid crowd");
-    }
-    preds
+/// A random robot start (`x` in [−4, −2], `y` in [−1, 1]) and goal (`x` in [2, 5], `y` in
+/// [−2, 2]), drawn in that order.
+fn endpoints<G: Rng>(rng: &mut G) -> (Vec2, Vec2) {
+    let robot = Vec2::new(uniform_f32(rng, -4.0, -2.0), uniform_f32(rng, -1.0, 1.0));
+    let goal = Vec2::new(uniform_f32(rng, 2.0, 5.0), uniform_f32(rng, -2.0, 2.0));
+    (robot, goal)
 }
 
 /// `n` candidate sequences: a random heading and speed plus per-step noise, bounded like the
@@ -118,13 +91,16 @@ fn crowd<const P: usize, G: Rng>(
 fn candidates<G: Rng>(rng: &mut G, n: usize, bound: InputBound) -> Vec<[Vec2; 40]> {
     (0..n)
         .map(|_| {
-            let th = uniform(rng, -1.2, 1.2);
-            let v = uniform(rng, 0.0, 2.5);
-            let noise = uniform(rng, 0.0, 1.5);
+            let th = uniform_f32(rng, -1.2, 1.2);
+            let v = uniform_f32(rng, 0.0, 2.5);
+            let noise = uniform_f32(rng, 0.0, 1.5);
             let mut u = [Vec2::ZERO; 40];
             for x in u.iter_mut() {
                 let base = Vec2::new(v * th.cos(), v * th.sin());
-                let e = Vec2::new(uniform(rng, -noise, noise), uniform(rng, -noise, noise));
+                let e = Vec2::new(
+                    uniform_f32(rng, -noise, noise),
+                    uniform_f32(rng, -noise, noise),
+                );
                 *x = bound.apply(base + e);
             }
             u
@@ -231,10 +207,9 @@ fn per_candidate_equivalence() {
     ];
     for scene in 0..12 {
         let model = models[scene % models.len()];
-        let robot = Vec2::new(uniform(&mut rng, -4.0, -2.0), uniform(&mut rng, -1.0, 1.0));
-        let goal = Vec2::new(uniform(&mut rng, 2.0, 5.0), uniform(&mut rng, -2.0, 2.0));
+        let (robot, goal) = endpoints(&mut rng);
         let count = [0, 1, 5, 16][scene % 4];
-        let preds = crowd::<16, _>(&mut rng, count, robot, goal);
+        let preds = random_crowd::<16, 40, _>(&mut rng, count, robot, goal);
         let plant = SingleIntegrator::default();
         let epsilon = [0.05, 0.1, 0.15, 0.01][scene % 4];
         let problem = Problem {
@@ -587,25 +562,21 @@ fn exact_problem<'a>(
 /// pedestrians, ε from 0.01 to 0.15): the tolerance mode of [`compare_exact`].
 #[test]
 fn exact_per_candidate_within_tolerance() {
-    let Some(mut g) = gpu("exact_per_candidate_within_tolerance") else {
-        return;
-    };
     exact_scenes(
-        &mut g,
         "exact_per_candidate_within_tolerance",
         0xe8ac7,
         [1, 5, 16, 0],
         [0.05, 0.1, 0.15, 0.01],
-        crowd::<16, _>,
+        random_crowd::<16, 40, _>,
         "scene",
     );
 }
 
-/// Eight random scenes (robot, goal, `counts[i % 4]` pedestrians from `make`, ε from
-/// `epsilons[(i / 2) % 4]`), 2048 candidates each, through [`compare_exact`]; asserts that the
-/// scenes exercise both feasible and infeasible candidates.
+/// The test `name`: eight random scenes (robot, goal, `counts[i % 4]` pedestrians from `make`,
+/// ε from `epsilons[(i / 2) % 4]`), 2048 candidates each, through [`compare_exact`] on the GPU
+/// (skipped as [`gpu`] says); asserts that the scenes exercise both feasible and infeasible
+/// candidates.
 fn exact_scenes(
-    g: &mut GpuEvaluator,
     name: &str,
     seed: u64,
     counts: [usize; 4],
@@ -613,19 +584,21 @@ fn exact_scenes(
     make: impl Fn(&mut rand_pcg::Pcg64Mcg, usize, Vec2, Vec2) -> Predictions<16, 40>,
     label: &str,
 ) {
-    let exact = exact_device(g);
+    let Some(mut g) = gpu(name) else {
+        return;
+    };
+    let exact = exact_device(&g);
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
     let mut rep = ExactReport::default();
     for scene in 0..8 {
-        let robot = Vec2::new(uniform(&mut rng, -4.0, -2.0), uniform(&mut rng, -1.0, 1.0));
-        let goal = Vec2::new(uniform(&mut rng, 2.0, 5.0), uniform(&mut rng, -2.0, 2.0));
+        let (robot, goal) = endpoints(&mut rng);
         let count = counts[scene % 4];
         let preds = make(&mut rng, count, robot, goal);
         let epsilon = epsilons[(scene / 2) % 4];
         let problem = exact_problem(robot, goal, &preds, epsilon);
         let cands = candidates(&mut rng, 2048, problem.plant.bound);
         compare_exact(
-            g,
+            &mut g,
             &problem,
             &cands,
             exact,
@@ -640,41 +613,6 @@ fn exact_scenes(
     );
 }
 
-/// A crowd whose covariances stress the `f32` solve: anisotropy up to 1e6, singular and
-/// near-zero covariances, large variances, constant in time or growing.
-fn hard_crowd<G: Rng>(rng: &mut G, count: usize, robot: Vec2, goal: Vec2) -> Predictions<16, 40> {
-    let mut preds = Predictions::new();
-    for i in 0..count {
-        let s = uniform(rng, 0.1, 0.9);
-        let start = Vec2::lerp(robot, goal, s)
-            + Vec2::new(uniform(rng, -1.5, 1.5), uniform(rng, -1.5, 1.5));
-        let vel = Vec2::new(uniform(rng, -1.0, 1.0), uniform(rng, -1.0, 1.0));
-        let l1 = 10f32.powf(uniform(rng, -4.0, 0.5));
-        let l2 = match i % 4 {
-            0 => 0.0,
-            1 => l1 * 10f32.powf(uniform(rng, -6.0, -3.0)),
-            _ => l1 * 10f32.powf(uniform(rng, -3.0, 0.0)),
-        };
-        let th = uniform(rng, 0.0, std::f32::consts::TAU);
-        let (c, sn) = (th.cos(), th.sin());
-        let grow = i % 3 != 0;
-        let mut steps = [Moments::default(); 40];
-        for (k, m) in steps.iter_mut().enumerate() {
-            let t = if grow { (k + 1) as f32 * 0.1 } else { 1.0 };
-            *m = Moments {
-                mean: start + vel * ((k + 1) as f32 * 0.1),
-                cov: Sym2::new(
-                    t * (l1 * c * c + l2 * sn * sn),
-                    t * (l1 - l2) * c * sn,
-                    t * (l1 * sn * sn + l2 * c * c),
-                ),
-            };
-        }
-        preds.push(i as u32, &steps).expect("valid crowd");
-    }
-    preds
-}
-
 /// Safety of the `f32` solve: over crowds of ill-conditioned covariances and small ε (down to
 /// the joint allocation's ε/(P·K)), the GPU's exact max risk is never below the core's by more
 /// than [`EXACT_OPTIMISM_TOL`] (the rounding of the last division) where the core says
@@ -682,26 +620,23 @@ fn hard_crowd<G: Rng>(rng: &mut G, count: usize, robot: Vec2, goal: Vec2) -> Pre
 /// (see [`compare_exact`]).
 #[test]
 fn exact_gpu_never_feasible_where_core_is_clearly_infeasible() {
-    let Some(mut g) = gpu("exact_gpu_never_feasible_where_core_is_clearly_infeasible") else {
-        return;
-    };
     exact_scenes(
-        &mut g,
         "exact_gpu_never_feasible_where_core_is_clearly_infeasible",
         0x5afe,
         [2, 8, 16, 4],
         [0.2, 0.05, 0.01, 0.1 / 640.0],
-        hard_crowd,
+        hard_crowd::<16, 40, _>,
         "hard scene",
     );
 }
 
 /// Safety of the `f32` solve pair by pair, at the feasibility boundary: one pedestrian with
-/// constant moments (covariances as in [`hard_crowd`]: anisotropy up to 1e6 and singular), put
-/// where the core's exact bound is `δ² = (1−ε)/ε` along a random ray (found by bisection on the
-/// core's [`drcc_core::exact::mahalanobis_to_disk`]); each candidate moves the robot by a small,
-/// random step and holds it there, so its max risk is that one pair's value near 0. The checks
-/// of [`compare_exact`] apply, the safety direction included.
+/// constant moments (covariances as in [`drcc_tests::hard_crowd`], from
+/// [`drcc_tests::hard_shape`]: anisotropy up to 1e6 and singular), put where the core's exact
+/// bound is `δ² = (1−ε)/ε` along a random ray (found by bisection on the core's
+/// [`drcc_core::exact::mahalanobis_to_disk`]); each candidate moves the robot by a small, random
+/// step and holds it there, so its max risk is that one pair's value near 0. The checks of
+/// [`compare_exact`] apply, the safety direction included.
 #[test]
 fn exact_pairs_at_the_boundary_are_never_optimistic() {
     let Some(mut g) = gpu("exact_pairs_at_the_boundary_are_never_optimistic") else {
@@ -712,22 +647,11 @@ fn exact_pairs_at_the_boundary_are_never_optimistic() {
     let mut rep = ExactReport::default();
     let rc = 0.4f32;
     for batch in 0..48 {
-        let l1 = 10f32.powf(uniform(&mut rng, -4.0, 0.5));
-        let l2 = match batch % 4 {
-            0 => 0.0,
-            1 => l1 * 10f32.powf(uniform(&mut rng, -6.0, -3.0)),
-            _ => l1 * 10f32.powf(uniform(&mut rng, -3.0, 0.0)),
-        };
-        let th = uniform(&mut rng, 0.0, std::f32::consts::TAU);
-        let (c, sn) = (th.cos(), th.sin());
-        let cov = Sym2::new(
-            l1 * c * c + l2 * sn * sn,
-            (l1 - l2) * c * sn,
-            l1 * sn * sn + l2 * c * c,
-        );
+        let (l1, l2, th) = hard_shape(&mut rng, batch);
+        let cov = covariance_f32(l1, l2, th, 1.0);
         let epsilon = [0.2, 0.05, 0.01, 0.1 / 640.0][(batch / 4) % 4];
         let threshold = (1.0 - f64::from(epsilon)) / f64::from(epsilon);
-        let phi = uniform(&mut rng, 0.0, std::f32::consts::TAU);
+        let phi = uniform_f32(&mut rng, 0.0, std::f32::consts::TAU);
         let n = Vec2::new(phi.cos(), phi.sin());
         // δ² grows with the distance along the ray: bisect for the boundary.
         let delta2 = |rho: f32| drcc_core::exact::mahalanobis_to_disk(cov, n * rho, rc);
@@ -751,8 +675,8 @@ fn exact_pairs_at_the_boundary_are_never_optimistic() {
         // Steps of 10^-7..10^-1 m (at Δt = 0.1 s), the first input only.
         let cands: Vec<[Vec2; 40]> = (0..1024)
             .map(|_| {
-                let a = uniform(&mut rng, 0.0, std::f32::consts::TAU);
-                let v = 10f32.powf(uniform(&mut rng, -6.0, 0.0));
+                let a = uniform_f32(&mut rng, 0.0, std::f32::consts::TAU);
+                let v = 10f32.powf(uniform_f32(&mut rng, -6.0, 0.0));
                 let mut u = [Vec2::ZERO; 40];
                 u[0] = Vec2::new(v * a.cos(), v * a.sin());
                 u
@@ -813,11 +737,7 @@ fn elites(evals: &[Evaluation]) -> (Vec<u32>, [(f32, u32); 2], bool) {
 /// per candidate to those bounds can change a selection, so the check is sound.
 struct Tee<'a> {
     gpu: &'a mut GpuEvaluator,
-    inputs: Vec<[Vec2; 40]>,
-    robot: Vec2,
-    goal: Vec2,
-    preds: Predictions<16, 40>,
-    ctx: Option<(RiskContext, SingleIntegrator, CostWeights)>,
+    batch: RecordedBatch<40, 16>,
     batches: usize,
     near_ties: usize,
     /// Perturb the GPU's numbers by up to 3 ulp before use: a stand-in for a device that is
@@ -839,11 +759,7 @@ impl<'a> Tee<'a> {
     fn new(gpu: &'a mut GpuEvaluator) -> Self {
         Self {
             gpu,
-            inputs: Vec::new(),
-            robot: Vec2::ZERO,
-            goal: Vec2::ZERO,
-            preds: Predictions::new(),
-            ctx: None,
+            batch: RecordedBatch::default(),
             batches: 0,
             near_ties: 0,
             jitter: false,
@@ -854,20 +770,18 @@ impl<'a> Tee<'a> {
 impl BatchEvaluator<40, 16> for Tee<'_> {
     type Error = drcc_gpu::GpuError;
     fn begin(&mut self, p: &Problem<'_, 40, 16>) -> Result<(), Self::Error> {
-        (self.robot, self.goal, self.preds) = (p.robot, p.goal, p.predictions.clone());
-        self.ctx = Some((p.risk, p.plant, p.cost));
-        self.inputs = vec![[Vec2::ZERO; 40]; p.candidates];
+        self.batch.begin(p);
         BatchEvaluator::<40, 16>::begin(self.gpu, p)
     }
     fn push(&mut self, index: u32, inputs: &[Vec2; 40]) {
-        self.inputs[index as usize] = *inputs;
+        self.batch.push(index, inputs);
         BatchEvaluator::<40, 16>::push(self.gpu, index, inputs);
     }
     fn evaluate(
         &mut self,
         visit: &mut dyn FnMut(u32, &[Vec2; 40], Evaluation),
     ) -> Result<(), Self::Error> {
-        let mut got = Vec::with_capacity(self.inputs.len());
+        let mut got = Vec::with_capacity(self.batch.inputs.len());
         let jitter = self.jitter;
         BatchEvaluator::<40, 16>::evaluate(self.gpu, &mut |i, u, mut ev| {
             if jitter {
@@ -882,28 +796,15 @@ impl BatchEvaluator<40, 16> for Tee<'_> {
         })?;
         assert_eq!(
             got.len(),
-            self.inputs.len(),
+            self.batch.inputs.len(),
             "no reduction here: every candidate visited"
         );
-        let (risk, plant, cost) = self.ctx.expect("begin");
-        let problem = Problem {
-            robot: self.robot,
-            goal: self.goal,
-            predictions: &self.preds,
-            risk,
-            plant,
-            cost,
-            candidates: self.inputs.len(),
-        };
-        let mut pos = [Vec2::ZERO; 40];
-        let want: Vec<Evaluation> = self
-            .inputs
-            .iter()
-            .map(|u| problem.evaluate(u, &mut pos))
-            .collect();
+        let problem = self.batch.problem().expect("begin");
+        let want = self.batch.reference().expect("begin");
         // Per-candidate rounding bounds (see REL_TOL, and EXACT_REL_TOL for the exact model):
         // of the key, and of the max risk.
         let tol: Vec<(f32, f32, f32)> = self
+            .batch
             .inputs
             .iter()
             .zip(&want)
@@ -941,14 +842,9 @@ fn scene_config(model: RiskModel, epsilon: f32) -> ControllerConfig {
 /// steps (see the comment at the end for why not in all).
 #[test]
 fn controller_step_matches_core() {
-    let Some(g) = gpu("controller_step_matches_core") else {
-        return;
-    };
-    let exact = exact_device(&g);
     controller_cases(
         "controller_step_matches_core",
-        g,
-        exact,
+        true,
         false,
         24,
         &CLOSED_FORM,
@@ -970,12 +866,8 @@ const CLOSED_FORM: [RiskModel; 5] = [
 /// tolerances ([`EXACT_REL_TOL`], [`EXACT_FEASIBILITY_BAND`], see [`Tee`] and [`tolerances`]).
 #[test]
 fn controller_step_exact_within_tolerance() {
-    let Some(g) = gpu("controller_step_exact_within_tolerance") else {
-        return;
-    };
     controller_cases(
         "controller_step_exact_within_tolerance",
-        g,
         false,
         false,
         16,
@@ -987,12 +879,8 @@ fn controller_step_exact_within_tolerance() {
 /// perturbing the GPU's numbers by up to 3 ulp (as an inexact device would).
 #[test]
 fn controller_step_tolerates_rounding_differences() {
-    let Some(g) = gpu("controller_step_tolerates_rounding_differences") else {
-        return;
-    };
     controller_cases(
         "controller_step_tolerates_rounding_differences",
-        g,
         false,
         true,
         16,
@@ -1000,14 +888,21 @@ fn controller_step_tolerates_rounding_differences() {
     );
 }
 
+/// The test `name`: `cases` proptest scenes of two closed-loop steps each on the core and on the
+/// GPU through [`Tee`] (GPU numbers jittered if `jitter`), the models drawn from `models`;
+/// plans must be bit-identical where `bit_identical_if_exact` and the device is exact
+/// ([`exact_device`]), else the tolerance mode applies. Skipped as [`gpu`] says.
 fn controller_cases(
     name: &str,
-    g: GpuEvaluator,
-    exact: bool,
+    bit_identical_if_exact: bool,
     jitter: bool,
     cases: u32,
     models: &[RiskModel],
 ) {
+    let Some(g) = gpu(name) else {
+        return;
+    };
+    let exact = bit_identical_if_exact && exact_device(&g);
     let g = std::cell::RefCell::new(g);
     let mut runner = TestRunner::new(Config {
         cases,
@@ -1021,9 +916,8 @@ fn controller_cases(
             let model = models[model];
             let cfg = scene_config(model, [0.05, 0.1, 0.15][eps]);
             let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
-            let robot = Vec2::new(uniform(&mut rng, -4.0, -2.0), uniform(&mut rng, -1.0, 1.0));
-            let goal = Vec2::new(uniform(&mut rng, 2.0, 5.0), uniform(&mut rng, -2.0, 2.0));
-            let preds = crowd::<16, _>(&mut rng, count, robot, goal);
+            let (robot, goal) = endpoints(&mut rng);
+            let preds = random_crowd::<16, 40, _>(&mut rng, count, robot, goal);
             let mut a = Controller::<40, 400, 40, 16>::new(cfg).unwrap();
             let mut b = Controller::<40, 400, 40, 16>::new(cfg).unwrap();
             let (mut pa, mut pb) = (robot, robot);
@@ -1110,9 +1004,9 @@ fn reduction_visits_a_superset_of_the_elites() {
     let mut modes = [0usize; 2];
     for scene in 0..6 {
         let robot = Vec2::new(-3.0, 0.0);
-        let goal = Vec2::new(3.0, uniform(&mut rng, -1.0, 1.0));
+        let goal = Vec2::new(3.0, uniform_f32(&mut rng, -1.0, 1.0));
         // Odd scenes: a pedestrian on the robot, so nothing is feasible.
-        let mut preds = crowd::<16, _>(&mut rng, 8, robot, goal);
+        let mut preds = random_crowd::<16, 40, _>(&mut rng, 8, robot, goal);
         if scene % 2 == 1 {
             preds
                 .push(
@@ -1208,7 +1102,7 @@ fn reduced_controller_step_matches_core() {
     let cfg = ControllerConfig::default();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(5);
     let (robot, goal) = (Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.5));
-    let preds = crowd::<16, _>(&mut rng, 10, robot, goal);
+    let preds = random_crowd::<16, 40, _>(&mut rng, 10, robot, goal);
     let mut a = Box::new(Controller::<40, 16_384, 40, 16>::new(cfg).unwrap());
     let mut b = Box::new(Controller::<40, 16_384, 40, 16>::new(cfg).unwrap());
     let mut ra = rand_pcg::Pcg64Mcg::seed_from_u64(3);
@@ -1243,7 +1137,7 @@ fn paper_batches_allocate_no_buffers() {
     };
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(9);
     let (mut robot, goal) = (Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.0));
-    let preds = crowd::<16, _>(&mut rng, 16, robot, goal);
+    let preds = random_crowd::<16, 40, _>(&mut rng, 16, robot, goal);
     let mut ctl = drcc_core::PaperController::new(ControllerConfig::default()).unwrap();
     let mut after_first = None;
     for _ in 0..10 {
@@ -1299,7 +1193,7 @@ fn reduction_ties_fall_back_and_incomplete_batches_are_errors() {
     g.set_reduction_min_candidates(1024);
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(4);
     let (robot, goal) = (Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.0));
-    let preds = crowd::<16, _>(&mut rng, 4, robot, goal);
+    let preds = random_crowd::<16, 40, _>(&mut rng, 4, robot, goal);
     let same = candidates(&mut rng, 1, InputBound::Norm(2.0))[0];
     let n = 2048;
     let problem = Problem {

@@ -19,12 +19,10 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-use core::convert::Infallible;
 use core::fmt;
 use core::mem::MaybeUninit;
 
 pub use drcc_core::{Controller, ControllerConfig, InputError, Moments, Plan, Predictions, Status, Sym2, Vec2};
-use rand_core::TryRng;
 
 #[cfg(not(feature = "small"))]
 mod capacity {
@@ -79,48 +77,9 @@ pub const CROWD: [(Vec2, Vec2); 3] = [
 /// projection guarantees `|u| ≤ u_max` as evaluated in `f32`, with no ulp of overshoot).
 pub const CONTROL_NORM_LIMIT: f32 = 2.0;
 
-/// SplitMix64 (Steele, Lea & Flood 2014; Vigna's constants): a tiny deterministic generator,
-/// identical on every target. Not for cryptography.
-#[derive(Clone, Debug)]
-pub struct SplitMix64 {
-    state: u64,
-}
-
-impl SplitMix64 {
-    /// A generator seeded with `seed`.
-    pub const fn new(seed: u64) -> Self {
-        Self { state: seed }
-    }
-
-    fn next(&mut self) -> u64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-}
-
-/// `TryRng<Error = Infallible>` gives `rand_core::Rng` through its blanket impl.
-impl TryRng for SplitMix64 {
-    type Error = Infallible;
-
-    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        Ok((self.next() >> 32) as u32)
-    }
-
-    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        Ok(self.next())
-    }
-
-    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        for chunk in dst.chunks_mut(8) {
-            let bytes = self.next().to_le_bytes();
-            chunk.copy_from_slice(&bytes[..chunk.len()]);
-        }
-        Ok(())
-    }
-}
+/// SplitMix64 (Steele, Lea & Flood 2014; Vigna's constants), the core's tiny deterministic
+/// generator: integer arithmetic only, so identical on every target. Not for cryptography.
+pub use drcc_core::rng::SplitMix64;
 
 /// Fills `preds` with the scenario's forecasts on the controller grid (`K` steps of 0.1 s).
 pub fn fill_predictions(preds: &mut ScenarioPredictions) -> Result<(), InputError> {
