@@ -1,18 +1,19 @@
-//! The host's string parsers for command-line values (`drcc_host::eval::{parse_runs,
-//! parse_shard, parse_model, parse_allocation, PredictorChoice::parse}`,
-//! `drcc_host::data::SceneName::parse`) on arbitrary strings. (The clap `Cli` and the helpers
-//! `floats`, `parse_eps_list`, `parse_scenes`, `eth_scale`, `interp` are private to
-//! `host/src/main.rs`, so they cannot be reached from here.)
+//! The host's parsers of command-line values (every one of them lives in `drcc_host::cli`) on
+//! arbitrary strings.
 //!
 //! Invariants: no panic, no unbounded allocation; `--runs` gives a non-empty list of 1-based
-//! indices; `--shard I/N` has `I < N`; names round-trip (`parse(name(parse(s))) == parse(s)`).
+//! indices; `--shard I/N` has `I < N`; risk levels lie in (0, 1), spread factors and the ETH clock
+//! are positive and finite, `--at` times are control steps of the run, `--mean`-style lists have
+//! the length asked for; names round-trip (`parse(name(parse(s))) == parse(s)`); a refusal names
+//! its flag.
 #![no_main]
 
-use drcc_host::data::SceneName;
-use drcc_host::eval::{
-    PredictorChoice, allocation_name, model_name, parse_allocation, parse_model, parse_runs,
-    parse_shard,
+use drcc_host::cli::{
+    parse_allocation, parse_backend, parse_eps_list, parse_eth_clock, parse_floats,
+    parse_forecaster, parse_interpolation, parse_method, parse_model, parse_runs, parse_scene,
+    parse_shard, parse_spread_scale, parse_split, parse_times,
 };
+use drcc_host::planners::drcc::{allocation_name, model_name};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -20,11 +21,12 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     // Regression (regressions/cli_values/runs-*): enormous ranges are errors.
-    if let Ok(runs) = parse_runs(s) {
-        assert!(
+    match parse_runs(s) {
+        Ok(runs) => assert!(
             !runs.is_empty() && runs.iter().all(|&r| r >= 1),
             "{s:?} -> {runs:?}"
-        );
+        ),
+        Err(e) => assert!(e.to_string().starts_with("--runs: "), "{e}"),
     }
     if let Ok((i, n)) = parse_shard(s) {
         assert!(i < n, "{s:?} -> {i}/{n}");
@@ -35,10 +37,29 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(a) = parse_allocation(s) {
         assert_eq!(parse_allocation(allocation_name(a)), Ok(a), "{s:?}");
     }
-    if let Ok(p) = PredictorChoice::parse(s) {
-        assert_eq!(PredictorChoice::parse(&p.label()), Ok(p.clone()), "{s:?}");
+    if let Ok(p) = parse_forecaster(s) {
+        assert_eq!(parse_forecaster(&p.label()), Ok(p.clone()), "{s:?}");
     }
-    if let Some(n) = SceneName::parse(s) {
-        assert_eq!(SceneName::parse(n.as_str()), Some(n), "{s:?}");
+    if let Ok(m) = parse_method(s) {
+        assert_eq!(parse_method(m.name()), Ok(m.clone()), "{s:?}");
+    }
+    if let Ok(n) = parse_scene("scene", s) {
+        assert_eq!(parse_scene("scene", n.as_str()), Ok(n), "{s:?}");
+    }
+    let _ = (parse_backend(s), parse_interpolation(s), parse_split(s));
+    if let Ok(eps) = parse_eps_list(s) {
+        assert!(eps.iter().all(|e| *e > 0.0 && *e < 1.0), "{s:?} -> {eps:?}");
+    }
+    if let Ok((a, b)) = parse_spread_scale(s) {
+        assert!(a > 0.0 && a.is_finite() && b > 0.0 && b.is_finite(), "{s:?}");
+    }
+    if let Ok(c) = parse_eth_clock(s) {
+        assert!(c > 0.0 && c.is_finite(), "{s:?} -> {c}");
+    }
+    if let Ok(steps) = parse_times(s, 10.0, 0.1) {
+        assert!(steps.iter().all(|&k| k <= 100), "{s:?} -> {steps:?}");
+    }
+    if let Ok(v) = parse_floats("mean", s, 2) {
+        assert!(v.len() == 2 && v.iter().all(|x| x.is_finite()), "{s:?}");
     }
 });

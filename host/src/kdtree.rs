@@ -56,19 +56,38 @@ pub struct Neighbour {
     pub index: u32,
 }
 
+/// Why a tree cannot be built.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum KdTreeError {
+    /// The values do not form points of the dimension (which must be in `1..=255`).
+    #[error("k-d tree: {values} values are not points of dimension {dim}")]
+    Shape {
+        /// Values given.
+        values: usize,
+        /// The dimension asked for.
+        dim: usize,
+    },
+    /// More points than a `u32` index holds.
+    #[error("k-d tree: {points} points are too many")]
+    TooMany {
+        /// Points given.
+        points: usize,
+    },
+}
+
 impl KdTree {
     /// Builds the tree over `points` (row-major, `dim` values per point). `dim` must be in
     /// `1..=255` and divide `points.len()`; the point count must fit in `u32`.
-    pub fn build(points: &[f32], dim: usize) -> Result<Self, String> {
+    pub fn build(points: &[f32], dim: usize) -> Result<Self, KdTreeError> {
         if dim == 0 || dim > 255 || points.len() % dim != 0 {
-            return Err(format!(
-                "k-d tree: {} values are not points of dimension {dim}",
-                points.len()
-            ));
+            return Err(KdTreeError::Shape {
+                values: points.len(),
+                dim,
+            });
         }
         let n = points.len() / dim;
         if n > u32::MAX as usize {
-            return Err(format!("k-d tree: {n} points are too many"));
+            return Err(KdTreeError::TooMany { points: n });
         }
         let mut ids: Vec<u32> = (0..n as u32).collect();
         let mut split = vec![0u8; n];

@@ -1,28 +1,45 @@
-//! DRCC-MPC on the host: datasets, forecasters, closed-loop simulation and evaluation.
+//! DRCC-MPC on the host: datasets, forecasters, planners, the closed loop and the evaluation.
 //!
-//! - [`data`]: the Trajectron++ split files and BIWI `obsmat.txt`, with located errors.
-//! - [`replay`]: non-reactive replay of recorded pedestrians (linear or zero-order hold).
-//! - [`predict`]: the [`predict::Predictor`] trait: calibrated constant velocity, oracle, file.
-//! - [`learned`]: the learned multimodal forecaster (motion retrieval, [`kdtree`]) and its
-//!   model file; [`forecast_eval`]: the ETH/UCY forecast benchmark.
-//! - [`sim`]: the closed loop with `drcc_core`'s controller and the DESIGN §4 metrics.
-//! - [`baselines`]: the comparison's other controllers (exhaustive search, BIC, entropic-risk
-//!   search) behind one [`baselines::Planner`] interface.
-//! - [`eval`]: the paper's protocol, parallel runs, reports, shards and merging.
-//! - [`demo`]: the demo run (real data or a synthetic crowd) and the ε sweep.
-//! - [`plot`]: SVG figures. [`paper`]: the published numbers.
+//! The modules form layers; a module imports only from its own layer or the ones before it
+//! (`host/tests/architecture.rs` fails on a cycle or an upward import):
+//!
+//! 1. **Utilities** — [`output`] (atomic files, progress bar), [`seeds`] (run seeds, hashes),
+//!    [`stats`] (means, timing summaries, clustered SE, McNemar), [`scoring`] (the forecast
+//!    scoring rules and the closed loop's forecast-check sums), [`kdtree`], [`paper`] (the
+//!    published numbers).
+//! 2. **Data and replay** — [`data`] (the Trajectron++ split files and BIWI `obsmat.txt`, with
+//!    located errors), [`replay`] (non-reactive replay of recorded pedestrians), [`scene`] (the
+//!    evaluation's scenes loaded and centred, the synthetic crowd).
+//! 3. **Forecasters** — [`predict`] (the [`predict::Predictor`] trait: calibrated constant
+//!    velocity, oracle, file), [`learned`] (the learned multimodal forecaster and its model
+//!    file), [`forecasters`] (which forecaster a run uses, built for a scene).
+//! 4. **Planners** — [`planners`]: DRCC-MPC and the comparison's baselines (exhaustive search,
+//!    BIC, entropic-risk search) behind one [`planners::Planner`] interface.
+//! 5. **Closed loop** — [`sim`]: crowd, forecaster, planner, robot, and the DESIGN §4 metrics.
+//! 6. **Evaluation** — [`eval`] (the paper's protocol: runs, summaries, shards and merging),
+//!    [`forecast_eval`] (the ETH/UCY forecast benchmark), [`demo`] (one traced run).
+//! 7. **Reports and figures** — [`eval::report`], [`forecast_eval::report`], [`plot`].
+//! 8. **CLI** — [`cli`]: every command-line value parser and the commands' error type; the
+//!    binary `drcc` (`src/main.rs`).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-pub mod baselines;
+pub mod cli;
 pub mod data;
 pub mod demo;
 pub mod eval;
 pub mod forecast_eval;
+pub mod forecasters;
 pub mod kdtree;
 pub mod learned;
+pub mod output;
 pub mod paper;
+pub mod planners;
 pub mod plot;
 pub mod predict;
 pub mod replay;
+pub mod scene;
+pub mod scoring;
+pub mod seeds;
 pub mod sim;
+pub mod stats;

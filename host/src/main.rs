@@ -7,11 +7,15 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use drcc_core::{Moments, Sym2, Vec2};
+use drcc_host::cli::{self, CliError};
 use drcc_host::data::{DataDir, SceneName};
-use drcc_host::eval::{self, EvalOptions, PredictorChoice};
+use drcc_host::eval::{self, EvalOptions};
+use drcc_host::forecasters::{self, PredictorChoice};
+use drcc_host::output::{progress_bar, write_file};
+use drcc_host::planners::drcc::{controller_config, model_name};
 use drcc_host::predict::ForecastSpec;
 use drcc_host::replay::{Clock, Interpolation};
-use drcc_host::{demo, plot, sim};
+use drcc_host::{demo, forecast_eval, learned, plot, scene, sim};
 
 #[derive(Parser)]
 #[command(
@@ -117,7 +121,7 @@ struct LearnedArgs {
 }
 
 impl LearnedArgs {
-    fn config(&self) -> Result<drcc_host::learned::Config, String> {
+    fn config(&self) -> Result<drcc_host::learned::Config, CliError> {
         let c = drcc_host::learned::Config {
             k: self.k,
             gamma: self.gamma,
@@ -130,8 +134,7 @@ impl LearnedArgs {
             cv_weight: self.cv_weight,
             social_weight: self.social_weight,
         };
-        c.validate()
-            .map_err(|e| format!("learned forecaster: {e}"))?;
+        c.validate()?;
         Ok(c)
     }
 }
@@ -300,122 +303,70 @@ struct RiskArgs {
     radius: f32,
 }
 
-fn floats(s: &str, n: usize, what: &str) -> Result<Vec<f32>, String> {
-    let v: Result<Vec<f32>, _> = s.split(',').map(|x| x.trim().parse::<f32>()).collect();
-    match v {
-        Ok(v) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v),
-        _ => Err(format!(
-            "--{what}: expected {n} comma-separated finite numbers, got {s:?}"
-        )),
-    }
-}
-
-fn parse_eps_list(s: &str) -> Result<Vec<f64>, String> {
-    s.split(',')
-        .map(|x| match x.trim().parse::<f64>() {
-            Ok(e) if e > 0.0 && e < 1.0 => Ok(e),
-            _ => Err(format!("--eps: {x:?} is not in (0, 1)")),
-        })
-        .collect()
-}
-
-fn parse_scenes(s: &str) -> Result<Vec<SceneName>, String> {
-    s.split(',')
-        .map(|x| SceneName::parse(x).ok_or_else(|| format!("unknown scene {x:?}")))
-        .collect()
-}
-
-fn eth_scale(s: &str) -> Result<f64, String> {
-    match s {
-        "paper" => Ok(1.0),
-        "physical" => Ok(Clock::ETH_PHYSICAL_SCALE),
-        x => x
-            .parse::<f64>()
-            .ok()
-            .filter(|v| *v > 0.0 && v.is_finite())
-            .ok_or_else(|| format!("bad --eth-clock {x:?}")),
-    }
-}
-
-fn interp(s: &str) -> Result<Interpolation, String> {
-    match s {
-        "linear" => Ok(Interpolation::Linear),
-        "zoh" => Ok(Interpolation::ZeroOrderHold),
-        x => Err(format!("bad --interp {x:?} (linear, zoh)")),
-    }
-}
-
-fn data_dir(c: &Common) -> Result<DataDir, String> {
+fn data_dir(c: &Common) -> Result<DataDir, CliError> {
     locate(c.data.as_deref())
 }
 
-fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, String> {
+fn locate(data: Option<&Path>) -> Result<DataDir, CliError> {
+    DataDir::locate(data).ok_or(CliError::NoData)
+}
+
+fn eval_options(a: &EvalArgs, defaults: EvalOptions) -> Result<EvalOptions, CliError> {
     let c = &a.common;
-    let spread = eval::parse_spread_scale(&c.spread_scale)?;
+    let spread = cli::parse_spread_scale(&c.spread_scale)?;
     Ok(EvalOptions {
         runs: match &a.runs {
-            Some(r) => eval::parse_runs(r)?,
+            Some(r) => cli::parse_runs(r)?,
             None => defaults.runs,
         },
         scenes: match &a.scenes {
-            Some(s) => parse_scenes(s)?,
+            Some(s) => cli::parse_scenes(s)?,
             None => defaults.scenes,
         },
         epsilons: match &a.eps {
-            Some(e) => parse_eps_list(e)?,
+            Some(e) => cli::parse_eps_list(e)?,
             None => defaults.epsilons,
         },
-        predictor: PredictorChoice::parse(&c.forecaster)?,
-        model: eval::parse_model(&c.model)?,
-        allocation: eval::parse_allocation(&c.allocation)?,
-        interpolation: interp(&c.interp)?,
-        eth_time_scale: eth_scale(&c.eth_clock)?,
+        predictor: cli::parse_forecaster(&c.forecaster)?,
+        model: cli::parse_model(&c.model)?,
+        allocation: cli::parse_allocation(&c.allocation)?,
+        interpolation: cli::parse_interpolation(&c.interp)?,
+        eth_time_scale: cli::parse_eth_clock(&c.eth_clock)?,
         samples: c.samples,
-        shard: a.shard.as_deref().map(eval::parse_shard).transpose()?,
+        shard: a.shard.as_deref().map(cli::parse_shard).transpose()?,
         progress: !a.quiet,
         start_index: a.start_index,
         spread_scale: spread.0,
         spread_scale_fresh: spread.1,
-        backend: sim::Backend::parse(&c.backend)?,
-        method: eval::Method::parse(&c.method)?,
+        backend: cli::parse_backend(&c.backend)?,
+        method: cli::parse_method(&c.method)?,
     })
 }
 
 fn with_threads<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> T + Send,
-) -> Result<T, String> {
+) -> Result<T, CliError> {
     match threads {
         Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map_err(|e| e.to_string())?;
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
             Ok(pool.install(f))
         }
         None => Ok(f()),
     }
 }
 
-fn meta(opts: &EvalOptions, data: &DataDir, wall_s: f64) -> serde_json::Value {
-    serde_json::json!({
-        "tool": concat!("drcc ", env!("CARGO_PKG_VERSION")),
-        "method": opts.method(),
-        "scenes": opts.scenes.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
-        "epsilons": opts.epsilons,
-        "runs": opts.runs.len(),
-        "shard": opts.shard.map(|(i, n)| format!("{i}/{n}")),
-        "samples": opts.samples,
-        "data": data.root.display().to_string(),
-        "threads": rayon::current_num_threads(),
-        "wall_s": wall_s,
-        "capacity": sim::CAPACITY,
-    })
+/// Prints the report and the files written.
+fn announce(md: &str, paths: &[PathBuf]) {
+    println!("{md}");
+    for p in paths {
+        eprintln!("wrote {}", p.display());
+    }
 }
 
-fn cmd_eval(a: &EvalArgs) -> Result<(), String> {
+fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
     if a.common.samples < 2 {
-        return Err("--samples must be at least 2".into());
+        return Err(CliError::Usage("--samples must be at least 2".into()));
     }
     let opts = eval_options(a, EvalOptions::default())?;
     let rows = if a.all_methods {
@@ -438,226 +389,78 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), String> {
         Some((i, n)) => format!("{prefix}-shard-{i}-of-{n}"),
         None => prefix.to_string(),
     };
-    let mut m = meta(&opts, &data, wall);
+    let mut m = opts.meta(&data, wall);
     m["threads"] = serde_json::json!(threads);
     m["methods"] = serde_json::json!(rows.iter().map(EvalOptions::method).collect::<Vec<_>>());
-    let per_run: usize = rows
-        .iter()
-        .map(|r| r.run_epsilons().len() * opts.scenes.len())
-        .sum();
-    let header = if a.all_methods {
-        format!(
-            "## Comparison (the paper's Table I): {} runs × {} scenes, {} method rows, forecaster {}, {} threads, wall {:.1} s",
-            records.len() / per_run.max(1),
-            opts.scenes.len(),
-            rows.iter().map(|r| r.run_epsilons().len()).sum::<usize>(),
-            opts.predictor.label(),
-            threads,
-            wall
-        )
-    } else {
-        format!(
-            "## {} evaluation ({} runs × {} scenes × {} ε, {} threads, wall {:.1} s)",
-            opts.method(),
-            records.len() / per_run.max(1),
-            opts.scenes.len(),
-            opts.run_epsilons().len(),
-            threads,
-            wall
-        )
-    };
-    let (md, paths) = eval::write_reports(&a.common.out, &stem, &records, m, &header)?;
-    println!("{md}");
-    for p in paths {
-        eprintln!("wrote {}", p.display());
-    }
+    let header =
+        eval::report::eval_header(&opts, &rows, a.all_methods, records.len(), threads, wall);
+    let (md, paths) = eval::report::write_reports(&a.common.out, &stem, &records, m, &header)?;
+    announce(&md, &paths);
     Ok(())
 }
 
-fn cmd_merge(files: &[PathBuf], out: &Path) -> Result<(), String> {
+fn cmd_merge(files: &[PathBuf], out: &Path) -> Result<(), CliError> {
     let records = eval::merge(files)?;
     let header = format!("## DRCC-MPC evaluation (merged from {} files)", files.len());
-    let (md, paths) = eval::write_reports(
+    let (md, paths) = eval::report::write_reports(
         out,
         "merged",
         &records,
         serde_json::json!({"merged_from": files}),
         &header,
     )?;
-    println!("{md}");
-    for p in paths {
-        eprintln!("wrote {}", p.display());
-    }
+    announce(&md, &paths);
     Ok(())
 }
 
-fn cmd_demo(a: &DemoArgs) -> Result<(), String> {
+fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
     let c = &a.common;
-    let spec = ForecastSpec {
-        samples: c.samples.max(2),
-        ..ForecastSpec::default()
-    };
-    let model = eval::parse_model(&c.model)?;
-    let allocation = eval::parse_allocation(&c.allocation)?;
     if !(a.eps > 0.0 && a.eps < 1.0) {
-        return Err("--eps must be in (0, 1)".into());
+        return Err(CliError::Usage("--eps must be in (0, 1)".into()));
     }
-    let config = eval::controller_config(model, allocation, a.eps);
-    let spread = eval::parse_spread_scale(&c.spread_scale)?;
+    let scene = cli::parse_scene("scene", &a.scene)?;
+    let opts = demo::DemoOptions {
+        scene,
+        run: a.run,
+        epsilon: a.eps,
+        synthetic: a.synthetic,
+        forecaster: cli::parse_forecaster(&c.forecaster)?,
+        model: cli::parse_model(&c.model)?,
+        allocation: cli::parse_allocation(&c.allocation)?,
+        interpolation: cli::parse_interpolation(&c.interp)?,
+        eth_time_scale: cli::parse_eth_clock(&c.eth_clock)?,
+        samples: c.samples,
+        spread: cli::parse_spread_scale(&c.spread_scale)?,
+        backend: cli::parse_backend(&c.backend)?,
+        method: cli::parse_method(&c.method)?,
+    };
+    let dt = f64::from(
+        controller_config(opts.model, opts.allocation, opts.epsilon)
+            .plant
+            .dt,
+    );
+    let moments_at = cli::parse_times(&a.at, sim::RUN_DURATION, dt)?;
     let data = DataDir::locate(c.data.as_deref());
-    let real = !a.synthetic && demo::data_available(data.as_ref());
-    let (crowd, predictor, start, label): (
-        _,
-        Box<dyn drcc_host::predict::Predictor>,
-        [f64; 2],
-        String,
-    ) = if real {
-        let data = data.as_ref().ok_or("no data")?;
-        let scene =
-            SceneName::parse(&a.scene).ok_or_else(|| format!("unknown scene {:?}", a.scene))?;
-        let scale = if scene == SceneName::Eth {
-            eth_scale(&c.eth_clock)?
-        } else {
-            1.0
-        };
-        let sc = eval::load_scene(
-            data,
-            scene,
-            None,
-            Clock {
-                time_scale: scale,
-                ..Clock::default()
-            },
-            interp(&c.interp)?,
-        )?;
-        let pr = eval::build_predictor(data, &PredictorChoice::parse(&c.forecaster)?, &sc, &spec)?;
-        let starts = drcc_host::data::load_start_positions(&data.start_positions())
-            .map_err(|e| e.to_string())?;
-        let start = *starts
-            .get(a.run.wrapping_sub(1))
-            .ok_or_else(|| format!("run {} out of range", a.run))?;
-        let label = format!(
-            "{} run {} (start index {}), ε = {}",
-            scene, a.run, sc.crowd.start, a.eps
-        );
-        (sc.crowd, pr, start, label)
-    } else {
+    if a.synthetic || !demo::data_available(data.as_ref()) {
         eprintln!("demo: using the synthetic crowd (no data folder found, or --synthetic)");
-        (
-            demo::synthetic_crowd(),
-            Box::new(demo::synthetic_predictor(&spec)),
-            [-5.0, -1.0],
-            format!("synthetic crowd, ε = {}", a.eps),
-        )
-    };
-    let predictor = drcc_host::predict::SpreadScaled::wrap(predictor, spread.0, spread.1)?;
-    let label = format!("{label}, {}", predictor.name());
-    let goal = [-start[0], -start[1]];
-    let seed = sim::run_seed(if real { &a.scene } else { "synthetic" }, a.run, a.eps);
-    let setup = sim::RunSetup {
-        start,
-        goal,
-        duration: sim::RUN_DURATION,
-        config,
-        spec,
-        seed,
-        trace: true,
-        backend: sim::Backend::parse(&a.common.backend)?,
-    };
-    let dt = f64::from(config.plant.dt);
-    let moments_at = demo::moments(&a.at, setup.duration, dt)?;
-    let excluded = sim::starts_in_collision(&crowd, start, f64::from(config.risk.collision_radius));
-    let method = eval::Method::parse(&c.method)?;
-    let out = sim::run_method(&crowd, predictor.as_ref(), &setup, &method)?;
-    let stats = eval::TimeStats::of(&out.comp_ms);
-    let m = &out.metrics;
-    println!("{} demo: {label}", method.label());
-    println!(
-        "  start ({:.3}, {:.3}) -> goal ({:.3}, {:.3}){}",
-        start[0],
-        start[1],
-        goal[0],
-        goal[1],
-        if excluded {
-            "  [start within r_c of a pedestrian: excluded in eval]"
-        } else {
-            ""
-        }
-    );
-    println!(
-        "  collisions (step, pedestrian pairs < 0.4 m): {}",
-        m.collisions
-    );
-    println!(
-        "  minimum distance: {}",
-        m.min_distance
-            .map(|d| format!("{d:.4} m"))
-            .unwrap_or_else(|| "n/a (no pedestrian)".into())
-    );
-    println!("  success: {}", m.success);
-    println!("  positional cost: {:.2}", m.positional_cost);
-    println!("  final distance to goal: {:.3} m", m.final_goal_distance);
-    println!(
-        "  control updates: {} (infeasible: {}), max visible pedestrians: {}",
-        stats.n, out.infeasible_steps, out.max_visible
-    );
-    println!(
-        "  comp time per update: mean {:.2} ± {:.2} ms, p99 {:.2} ms, max {:.2} ms",
-        stats.mean, stats.std, stats.p99, stats.max
-    );
-    let trace = out.trace.as_ref().ok_or("no trace")?;
-    let tracks = crowd.sampled_tracks(0.0, setup.duration, dt);
-    let fig = plot::DemoFigure {
-        title: format!("{}: {label}", method.label()),
-        trace,
-        tracks: &tracks,
-        start,
-        goal,
-        collision_radius: f64::from(config.risk.collision_radius),
-        moments_at,
-        forecast_radius: 4.0,
-    };
-    let mut csv = String::from(
-        "t,robot_x,robot_y,u_x,u_y,feasible,max_risk,pedestrians,nearest_id,nearest_distance\n",
-    );
-    for s in &trace.snapshots {
-        let near = s
-            .pedestrians
-            .iter()
-            .map(|p| {
-                (
-                    p.id,
-                    ((p.position[0] - s.robot[0]).powi(2) + (p.position[1] - s.robot[1]).powi(2))
-                        .sqrt(),
-                )
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1));
-        csv.push_str(&format!(
-            "{:.1},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}\n",
-            s.time,
-            s.robot[0],
-            s.robot[1],
-            s.control[0],
-            s.control[1],
-            s.feasible,
-            s.max_risk,
-            s.pedestrians.len(),
-            near.map(|n| n.0.to_string()).unwrap_or_default(),
-            near.map(|n| format!("{:.4}", n.1)).unwrap_or_default()
-        ));
     }
+    let d = demo::run(data.as_ref(), &opts)?;
+    println!("{}", demo::summary(&d, &opts.method));
     let csv_path = c.out.join("demo.csv");
-    eval::write_atomic(&csv_path, csv.as_bytes())
-        .map_err(|e| format!("{}: {e}", csv_path.display()))?;
+    write_file(&csv_path, demo::trace_csv(&d).as_bytes())?;
     println!("  per-step trace: {}", csv_path.display());
-    let svg = plot::demo_svg(&fig)?;
+    let svg = plot::demo_run_svg(
+        &d,
+        &format!("{}: {}", opts.method.label(), d.label),
+        moments_at,
+    )?;
     let path = c.out.join("demo.svg");
-    eval::write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    write_file(&path, svg.as_bytes())?;
     println!("  figure: {}", path.display());
     Ok(())
 }
 
-fn cmd_sweep(a: &EvalArgs) -> Result<(), String> {
+fn cmd_sweep(a: &EvalArgs) -> Result<(), CliError> {
     let defaults = EvalOptions {
         runs: (1..=50).collect(),
         scenes: vec![SceneName::Hotel],
@@ -670,33 +473,16 @@ fn cmd_sweep(a: &EvalArgs) -> Result<(), String> {
     let records = with_threads(a.threads, || eval::evaluate(&data, &opts))??;
     let wall = t0.elapsed().as_secs_f64();
     let summaries = eval::summarize(&records);
-    let mut lines = Vec::new();
-    for sc in &opts.scenes {
-        let s: Vec<&eval::Summary> = summaries
-            .iter()
-            .filter(|s| s.scene == sc.as_str())
-            .collect();
-        lines.push(plot::SweepLine {
-            label: format!("{} ({} runs)", sc, s.first().map(|x| x.runs).unwrap_or(0)),
-            min_distance: s
-                .iter()
-                .map(|x| (x.epsilon, x.min_distance.0, x.min_distance.1))
-                .collect(),
-            positional_cost: s
-                .iter()
-                .map(|x| (x.epsilon, x.positional_cost.0, x.positional_cost.1))
-                .collect(),
-        });
-    }
+    let lines = eval::report::sweep_lines(&summaries, &opts.scenes);
     let svg = plot::sweep_svg(&format!("ε sensitivity: {}", opts.method()), &lines)?;
     let path = a.common.out.join("sweep.svg");
-    eval::write_atomic(&path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    write_file(&path, svg.as_bytes())?;
     let header = format!("## ε sweep ({:.1} s wall)", wall);
-    let (md, paths) = eval::write_reports(
+    let (md, paths) = eval::report::write_reports(
         &a.common.out,
         "sweep",
         &records,
-        meta(&opts, &data, wall),
+        opts.meta(&data, wall),
         &header,
     )?;
     println!("{md}");
@@ -707,25 +493,26 @@ fn cmd_sweep(a: &EvalArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn cmd_risk(a: &RiskArgs) -> Result<(), String> {
-    let mean = floats(&a.mean, 2, "mean")?;
-    let cov = floats(&a.cov, 3, "cov")?;
-    let robot = floats(&a.robot, 2, "robot")?;
-    let model = eval::parse_model(&a.model)?;
+fn cmd_risk(a: &RiskArgs) -> Result<(), CliError> {
+    let mean = cli::parse_floats("mean", &a.mean, 2)?;
+    let cov = cli::parse_floats("cov", &a.cov, 3)?;
+    let robot = cli::parse_floats("robot", &a.robot, 2)?;
+    let model = cli::parse_model(&a.model)?;
     if !(a.eps > 0.0 && a.eps < 1.0) {
-        return Err("--eps must be in (0, 1)".into());
+        return Err(CliError::Usage("--eps must be in (0, 1)".into()));
     }
     if !(a.radius > 0.0 && a.radius.is_finite()) {
-        return Err("--radius must be positive".into());
+        return Err(CliError::Usage("--radius must be positive".into()));
     }
     let m = Moments {
         mean: Vec2::new(mean[0], mean[1]),
         cov: Sym2::new(cov[0], cov[1], cov[2]),
     };
-    let m = drcc_core::moments::check_moments(&m, 0, 0).map_err(|e| e.to_string())?;
+    let m =
+        drcc_core::moments::check_moments(&m, 0, 0).map_err(|e| CliError::Usage(e.to_string()))?;
     let r = drcc_core::risk::evaluate(model, Vec2::new(robot[0], robot[1]), &m, a.radius, a.eps);
     let out = serde_json::json!({
-        "model": eval::model_name(model),
+        "model": model_name(model),
         "epsilon": a.eps,
         "radius": a.radius,
         "clearance": r.clearance,
@@ -733,36 +520,26 @@ fn cmd_risk(a: &RiskArgs) -> Result<(), String> {
         "bound": r.bound,
         "feasible": r.value <= 0.0,
     });
-    println!(
-        "{}",
-        serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?
-    );
+    println!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
 }
 
-fn locate(data: Option<&Path>) -> Result<DataDir, String> {
-    DataDir::locate(data).ok_or_else(|| {
-        "no data folder: pass --data DIR or set DRCC_DATA (the folder holding eth-ucy/ and drcc-protocol/)".to_string()
-    })
-}
-
-fn cmd_fit(a: &FitArgs) -> Result<(), String> {
-    use drcc_host::{forecast_eval, learned};
+fn cmd_fit(a: &FitArgs) -> Result<(), CliError> {
     let data = locate(a.data.as_deref())?;
-    let scene = SceneName::parse(&a.scene).ok_or_else(|| format!("unknown scene {:?}", a.scene))?;
+    let scene = cli::parse_scene("scene", &a.scene)?;
     let config = a.learned.config()?;
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/forecaster-{}.dfm", scene.as_str())));
     let seqs = scene.train_sequences();
-    let pb = eval::progress_bar(true, seqs.len() as u64, "training files");
+    let pb = progress_bar(true, seqs.len() as u64, "training files");
     let t0 = Instant::now();
-    let model = forecast_eval::fit_learned(&data, scene, config, a.learned.seed, |_| pb.inc(1))?;
+    let model = forecasters::fit_learned(&data, scene, config, a.learned.seed, |_| pb.inc(1))?;
     pb.finish_and_clear();
     // Build the search trees once, so that a model that cannot be used is not written.
-    let f = learned::Learned::new(model, "learned").map_err(|e| e.to_string())?;
-    f.model().save(&out).map_err(|e| e.to_string())?;
+    let f = learned::Learned::new(model, "learned")?;
+    f.model().save(&out)?;
     eprintln!(
         "fitted in {:.2} s: {}\nwrote {}",
         t0.elapsed().as_secs_f64(),
@@ -772,29 +549,25 @@ fn cmd_fit(a: &FitArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), String> {
-    use drcc_host::forecast_eval::{self, ForecastEvalOptions, Split};
+fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), CliError> {
+    use drcc_host::forecast_eval::ForecastEvalOptions;
     let data = locate(a.data.as_deref())?;
     let opts = ForecastEvalOptions {
         scenes: match &a.scenes {
-            Some(s) => parse_scenes(s)?,
+            Some(s) => cli::parse_scenes(s)?,
             None => forecast_eval::SCENES.to_vec(),
         },
         best_of: match a.best_of {
             1..=1000 => a.best_of,
-            n => return Err(format!("--best-of {n} outside 1..=1000")),
+            n => return Err(CliError::Usage(format!("--best-of {n} outside 1..=1000"))),
         },
         samples: match a.samples {
             2..=1000 => a.samples,
-            n => return Err(format!("--samples {n} outside 2..=1000")),
+            n => return Err(CliError::Usage(format!("--samples {n} outside 2..=1000"))),
         },
         config: a.learned.config()?,
         seed: a.learned.seed,
-        split: match a.split.as_str() {
-            "test" => Split::Test,
-            "val" => Split::Val,
-            x => return Err(format!("bad --split {x:?} (test, val)")),
-        },
+        split: cli::parse_split(&a.split)?,
         progress: !a.quiet,
     };
     let t0 = Instant::now();
@@ -803,27 +576,26 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), String> {
         "{} logical CPUs",
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    let md = forecast_eval::markdown(&results, &opts, &machine);
+    let md = forecast_eval::report::markdown(&results, &opts, &machine);
     let svg = plot::calibration_svg(
         "Forecast calibration, ETH/UCY leave-one-scene-out (mean over the scenes)",
         opts.samples,
-        &forecast_eval::coverage_lines(&results),
+        &forecast_eval::report::coverage_lines(&results),
     )?;
     let spread_svg = plot::spread_score_svg(
         "Forecast spread by the energy score, ETH/UCY leave-one-scene-out (lowest: the spread it asks for)",
-        &forecast_eval::spread_panels(&results),
+        &forecast_eval::report::spread_panels(&results),
     )?;
     let json = serde_json::to_string_pretty(&serde_json::json!({
         "tool": concat!("drcc ", env!("CARGO_PKG_VERSION")),
         "split": a.split,
-        "config": drcc_host::learned::describe_config(&opts.config),
+        "config": learned::describe_config(&opts.config),
         "wall_s": t0.elapsed().as_secs_f64(),
         "scenes": results,
-    }))
-    .map_err(|e| e.to_string())?;
-    let write = |name: &str, bytes: &[u8]| -> Result<PathBuf, String> {
+    }))?;
+    let write = |name: &str, bytes: &[u8]| -> Result<PathBuf, CliError> {
         let p = a.out.join(name);
-        eval::write_atomic(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))?;
+        write_file(&p, bytes)?;
         Ok(p)
     };
     let paths = [
@@ -832,40 +604,41 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), String> {
         write("calibration.svg", svg.as_bytes())?,
         write("spread.svg", spread_svg.as_bytes())?,
     ];
-    println!("{md}");
-    for p in paths {
-        eprintln!("wrote {}", p.display());
-    }
+    announce(&md, &paths);
     eprintln!("wall {:.1} s", t0.elapsed().as_secs_f64());
     Ok(())
 }
 
-fn cmd_export(a: &ExportArgs) -> Result<(), String> {
+fn cmd_export(a: &ExportArgs) -> Result<(), CliError> {
     let data = locate(a.data.as_deref())?;
-    let scene = SceneName::parse(&a.scene).ok_or_else(|| format!("unknown scene {:?}", a.scene))?;
-    let choice = PredictorChoice::parse(&a.forecaster)?;
+    let scene = cli::parse_scene("scene", &a.scene)?;
+    let choice = cli::parse_forecaster(&a.forecaster)?;
     if matches!(choice, PredictorChoice::File(_)) {
-        return Err("--forecaster file:… cannot be exported (it is the output format)".into());
+        return Err(CliError::Usage(
+            "--forecaster file:… cannot be exported (it is the output format)".into(),
+        ));
     }
     if !(2..=1000).contains(&a.samples)
         || !(1..=100).contains(&a.steps)
         || !(0..=10_000).contains(&a.rows)
     {
-        return Err("--samples 2..=1000, --steps 1..=100, --rows 0..=10000".into());
+        return Err(CliError::Usage(
+            "--samples 2..=1000, --steps 1..=100, --rows 0..=10000".into(),
+        ));
     }
     let spec = ForecastSpec {
         samples: a.samples,
         steps: a.steps,
         dt: 0.4,
     };
-    let sc = eval::load_scene(&data, scene, None, Clock::default(), Interpolation::Linear)?;
-    let pr = eval::build_predictor(&data, &choice, &sc, &spec)?;
-    let csv = drcc_host::forecast_eval::export_forecasts(&sc, pr.as_ref(), &spec, a.rows)?;
+    let sc = scene::load_scene(&data, scene, None, Clock::default(), Interpolation::Linear)?;
+    let pr = forecasters::build_predictor(&data, &choice, &sc, &spec)?;
+    let csv = forecasters::export_forecasts(&sc, pr.as_ref(), &spec, a.rows)?;
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("out/forecasts-{}.csv", scene.as_str())));
-    eval::write_atomic(&out, csv.as_bytes()).map_err(|e| format!("{}: {e}", out.display()))?;
+    write_file(&out, csv.as_bytes())?;
     eprintln!(
         "wrote {} ({} forecast positions, rows {}..={} of {}); use it with `drcc eval --scenes {} --forecaster file:{}`",
         out.display(),

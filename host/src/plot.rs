@@ -4,7 +4,28 @@
 use drcc_core::{Moments, Sym2};
 use plotters::prelude::*;
 
+use crate::demo::Demo;
 use crate::sim::Trace;
+
+/// The figure of a demo run ([`crate::demo::run`]): the run's path, the pedestrians' tracks, and the forecasts and their
+/// ellipses at the control steps `moments_at`.
+pub fn demo_run_svg(demo: &Demo, title: &str, moments_at: Vec<usize>) -> Result<String, PlotError> {
+    let Some(trace) = demo.outcome.trace.as_ref() else {
+        return Err(PlotError("the run has no trace".into()));
+    };
+    let dt = f64::from(demo.config.plant.dt);
+    let tracks = demo.crowd.sampled_tracks(0.0, crate::sim::RUN_DURATION, dt);
+    demo_svg(&DemoFigure {
+        title: title.to_string(),
+        trace,
+        tracks: &tracks,
+        start: demo.start,
+        goal: demo.goal,
+        collision_radius: f64::from(demo.config.risk.collision_radius),
+        moments_at,
+        forecast_radius: 4.0,
+    })
+}
 
 /// Points of the 1-σ ellipse `{μ + x : xᵀ Σ⁻¹ x = 1}` (`n` points, closed).
 pub fn covariance_ellipse(mean: [f64; 2], cov: Sym2, n: usize) -> Vec<(f64, f64)> {
@@ -54,7 +75,12 @@ pub struct DemoFigure<'a> {
     pub forecast_radius: f64,
 }
 
-type PlotResult<T> = Result<T, String>;
+/// A figure plotters could not draw (the message is plotters' error, debug-formatted).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("plot: {0}")]
+pub struct PlotError(pub String);
+
+type PlotResult<T> = Result<T, PlotError>;
 
 /// Line colours of the sweep, trade-off, calibration and spread figures, in order.
 const PALETTE: [RGBColor; 5] = [
@@ -65,8 +91,8 @@ const PALETTE: [RGBColor; 5] = [
     RGBColor(230, 120, 0),
 ];
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("plot: {e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> PlotError {
+    PlotError(format!("{e:?}"))
 }
 
 /// The legend box every line figure uses, at `pos`.
@@ -571,7 +597,7 @@ pub struct CoverageLine {
 
 /// The forecast calibration figure: how often the truth falls inside the predicted 1-σ and
 /// 2-σ ellipses, per horizon, against what a right Gaussian forecast of `samples` samples
-/// covers ([`crate::forecast_eval::gaussian_coverage`]).
+/// covers ([`crate::scoring::gaussian_coverage`]).
 pub fn calibration_svg(title: &str, samples: usize, lines: &[CoverageLine]) -> PlotResult<String> {
     let mut svg = String::new();
     {
@@ -597,7 +623,7 @@ pub fn calibration_svg(title: &str, samples: usize, lines: &[CoverageLine]) -> P
         let grey = RGBColor(120, 120, 120);
         let m = samples as f64;
         let reference = [1.0, 2.0].map(|c| {
-            let level = crate::forecast_eval::gaussian_coverage(c, m);
+            let level = crate::scoring::gaussian_coverage(c, m);
             (
                 level,
                 format!("right Gaussian, {samples} samples, {c}-σ ({level:.3})"),

@@ -40,6 +40,11 @@ impl Default for ForecastSpec {
     }
 }
 
+/// Observed positions (steps of `Δt_pred`, the current one included) a forecaster is handed: 8,
+/// the ETH/UCY benchmark's observation length (3.2 s). The closed loop, the forecast export and
+/// benchmark and the learned forecaster's windows all use this one length.
+pub const HISTORY: usize = 8;
+
 /// One forecast request: pedestrian `id` at simulation time `time`.
 #[derive(Clone, Copy, Debug)]
 pub struct Query<'a> {
@@ -69,7 +74,19 @@ pub fn neighbours_of(states: &[(u32, [f64; 4])], id: u32) -> Vec<[f64; 4]> {
         .collect()
 }
 
-impl Query<'_> {
+impl<'a> Query<'a> {
+    /// A request outside a replay (a benchmark window, a test): pedestrian `id` at time 0 on
+    /// grid coordinate 0, with its observed history (newest first) and neighbours.
+    pub fn untimed(id: u32, history: &'a [[f64; 2]], neighbours: &'a [[f64; 4]]) -> Self {
+        Self {
+            id,
+            time: 0.0,
+            grid: 0.0,
+            history,
+            neighbours,
+        }
+    }
+
     /// The query's own precondition: a non-empty history.
     pub fn check(&self) -> Result<(), PredictError> {
         if self.history.is_empty() {
@@ -79,6 +96,56 @@ impl Query<'_> {
             )));
         }
         Ok(())
+    }
+}
+
+/// A forecast request made from a replayed crowd, owning what [`Query`] borrows: pedestrian `id`
+/// at `now` (its observed position) at simulation time `t`, with up to [`HISTORY`] positions
+/// observed every `Δt_pred` while present ([`Crowd::history`]) and the other pedestrians'
+/// states ([`neighbours_of`] of `states`, from [`Crowd::states`]). The one place where the
+/// closed loop and the forecast export build their queries.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrowdQuery {
+    /// Pedestrian id.
+    pub id: u32,
+    /// Simulation time (s).
+    pub time: f64,
+    /// The dataset grid coordinate at `time` ([`Crowd::grid`]).
+    pub grid: f64,
+    /// Observed positions, newest first.
+    pub history: Vec<[f64; 2]>,
+    /// The other pedestrians' `[x, y, vx, vy]`.
+    pub neighbours: Vec<[f64; 4]>,
+}
+
+impl CrowdQuery {
+    /// The request for pedestrian `id`, observed at `now` at time `t`, with `Δt_pred = dt_pred`.
+    pub fn new(
+        crowd: &Crowd,
+        id: u32,
+        now: [f64; 2],
+        t: f64,
+        dt_pred: f64,
+        states: &[(u32, [f64; 4])],
+    ) -> Self {
+        Self {
+            id,
+            time: t,
+            grid: crowd.grid(t),
+            history: crowd.history(id, now, t, dt_pred, HISTORY),
+            neighbours: neighbours_of(states, id),
+        }
+    }
+
+    /// The borrowed [`Query`] a [`Predictor`] takes.
+    pub fn query(&self) -> Query<'_> {
+        Query {
+            id: self.id,
+            time: self.time,
+            grid: self.grid,
+            history: &self.history,
+            neighbours: &self.neighbours,
+        }
     }
 }
 
@@ -245,12 +312,12 @@ pub struct SpreadScaled {
 
 impl SpreadScaled {
     /// Wraps `inner`; the factors must be positive and finite.
-    pub fn new(inner: Box<dyn Predictor>, tracked: f64, fresh: f64) -> Result<Self, String> {
+    pub fn new(inner: Box<dyn Predictor>, tracked: f64, fresh: f64) -> Result<Self, PredictError> {
         for (what, v) in [("tracked", tracked), ("first-sighting", fresh)] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(format!(
+                return Err(PredictError(format!(
                     "spread factor ({what}) = {v}: must be positive and finite"
-                ));
+                )));
             }
         }
         Ok(Self {
@@ -265,7 +332,7 @@ impl SpreadScaled {
         inner: Box<dyn Predictor>,
         tracked: f64,
         fresh: f64,
-    ) -> Result<Box<dyn Predictor>, String> {
+    ) -> Result<Box<dyn Predictor>, PredictError> {
         if tracked == 1.0 && fresh == 1.0 {
             Ok(inner)
         } else {

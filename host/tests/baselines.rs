@@ -4,8 +4,8 @@
 
 mod common;
 
-use drcc_host::baselines::bic::{self, Bic, BicConfig, BicPlant};
-use drcc_host::baselines::{
+use drcc_host::planners::bic::{self, Bic, BicConfig, BicPlant};
+use drcc_host::planners::{
     Entropic, EntropicConfig, Exhaustive, ExhaustiveConfig, Method, PedestrianForecast, Planner,
     PlannerInput, TargetTrajectory, entropic_risk,
 };
@@ -76,6 +76,7 @@ fn views(peds: &[Ped]) -> Vec<PedestrianForecast<'_>> {
             origin: p.origin,
             made_at: 0.0,
             samples: &p.samples,
+            moments: &[],
         })
         .collect()
 }
@@ -714,11 +715,11 @@ fn target_trajectory_and_forecast_interpolation() {
 
 #[test]
 fn methods_parse_and_run_in_the_closed_loop() {
-    assert!(Method::parse("rssac").is_err());
+    assert!(drcc_host::cli::parse_method("rssac").is_err());
     let spec = drcc_host::predict::ForecastSpec::default();
-    let crowd = drcc_host::demo::synthetic_crowd();
-    let pred = drcc_host::demo::synthetic_predictor(&spec);
-    let config = drcc_host::eval::controller_config(
+    let crowd = drcc_host::scene::synthetic_crowd();
+    let pred = drcc_host::forecasters::synthetic_predictor(&spec);
+    let config = drcc_host::planners::drcc::controller_config(
         drcc_core::RiskModel::Paper,
         drcc_core::RiskAllocation::PerStep,
         0.05,
@@ -731,7 +732,7 @@ fn methods_parse_and_run_in_the_closed_loop() {
         spec,
         seed: 5,
         trace: true,
-        backend: drcc_host::sim::Backend::Cpu,
+        backend: drcc_host::planners::Backend::Cpu,
     };
     for (name, updates) in [
         ("exhaustive", 8),
@@ -742,7 +743,7 @@ fn methods_parse_and_run_in_the_closed_loop() {
         ("entropic", 30),
         ("entropic-free", 30),
     ] {
-        let m = Method::parse(name).unwrap();
+        let m = drcc_host::cli::parse_method(name).unwrap();
         assert_eq!(m.name(), name);
         let out = drcc_host::sim::run_method(&crowd, &pred, &setup, &m).unwrap();
         assert_eq!(out.comp_ms.len(), updates, "{name}");
@@ -809,9 +810,9 @@ fn eval_runs_baselines_once_per_start_with_their_label() {
     );
     assert!(free.iter().any(|r| r.method.contains("mean-only")));
     // The ε-free rows use the first ε's seed: the same forecasts as that DRCC-MPC row.
-    let seed9 = drcc_host::sim::run_seed("hotel", 9, 0.05);
+    let seed9 = drcc_host::seeds::run_seed("hotel", 9, 0.05);
     assert!(free.iter().filter(|r| r.run == 9).all(|r| r.seed == seed9));
-    let md = eval::comparison_markdown(&s, "## t");
+    let md = eval::report::comparison_markdown(&s, "## t");
     assert!(md.contains("### Hotel"), "{md}");
     assert!(md.contains("| – |"));
     // The paper's published Hotel ε = 0.05 row sits beside the paper-model row only.

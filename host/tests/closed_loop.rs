@@ -3,7 +3,9 @@
 mod common;
 
 use drcc_host::data::{self, SceneName};
-use drcc_host::eval::{self, EvalOptions, PredictorChoice};
+use drcc_host::eval::merge::MergeError;
+use drcc_host::eval::{self, EvalOptions};
+use drcc_host::forecasters::PredictorChoice;
 use drcc_host::predict::ForecastSpec;
 use drcc_host::replay::Interpolation;
 use drcc_host::sim::{self, RunSetup};
@@ -17,12 +19,13 @@ fn two_seconds_of_hotel() {
     let d = common::data();
     let sc = common::paper_scene(&d, SceneName::Hotel);
     let spec = ForecastSpec::default();
-    let pred = eval::build_predictor(&d, &PredictorChoice::Cv, &sc, &spec).unwrap();
+    let pred =
+        drcc_host::forecasters::build_predictor(&d, &PredictorChoice::Cv, &sc, &spec).unwrap();
     let starts = data::load_start_positions(&d.start_positions()).unwrap();
     // Run 2 starts at (5.42, 3.34), far from the Hotel corridor.
     let start = starts[1];
     let goal = [-start[0], -start[1]];
-    let config = eval::controller_config(
+    let config = drcc_host::planners::drcc::controller_config(
         drcc_core::RiskModel::Paper,
         drcc_core::RiskAllocation::PerStep,
         0.05,
@@ -33,9 +36,9 @@ fn two_seconds_of_hotel() {
         duration: 2.0,
         config,
         spec,
-        seed: sim::run_seed("hotel", 2, 0.05),
+        seed: drcc_host::seeds::run_seed("hotel", 2, 0.05),
         trace: true,
-        backend: sim::Backend::Cpu,
+        backend: drcc_host::planners::Backend::Cpu,
     };
     let out = sim::run(&sc.crowd, pred.as_ref(), &setup).unwrap();
     assert_eq!(out.comp_ms.len(), 20);
@@ -71,7 +74,7 @@ fn two_seconds_of_hotel() {
             drop(gpu);
             let on_gpu = RunSetup {
                 trace: false,
-                backend: sim::Backend::Gpu,
+                backend: drcc_host::planners::Backend::Gpu,
                 ..setup
             };
             let g = sim::run(&sc.crowd, pred.as_ref(), &on_gpu).unwrap();
@@ -147,7 +150,8 @@ fn results_do_not_depend_on_threads_or_shards() {
         let recs = eval::evaluate(&d, &o).unwrap();
         assert!(recs.iter().all(|r| r.run % 2 == i));
         let stem = format!("eval-shard-{i}-of-2");
-        eval::write_reports(dir.path(), &stem, &recs, serde_json::json!({}), "## t").unwrap();
+        eval::report::write_reports(dir.path(), &stem, &recs, serde_json::json!({}), "## t")
+            .unwrap();
         files.push(dir.path().join(format!("{stem}.json")));
     }
     let merged = eval::merge(&files).unwrap();
@@ -166,7 +170,7 @@ fn results_do_not_depend_on_threads_or_shards() {
     assert_eq!(names.len(), 7, "{names:?}");
     assert!(names.contains(&"eval-shard-1-of-2-forecasts.svg".to_string()));
     assert!(!names.contains(&"eval-shard-0-of-2-forecasts.svg".to_string()));
-    let md = eval::markdown(&eval::summarize(&merged), "## t");
+    let md = eval::report::markdown(&eval::summarize(&merged), "## t");
     assert!(md.contains("Hotel Collision"));
     assert!(md.contains("| 1 [10] |"), "{md}");
 }
@@ -209,9 +213,9 @@ fn risk_command_matches_closed_form() {
 #[test]
 fn synthetic_demo_runs_without_files() {
     let spec = ForecastSpec::default();
-    let crowd = drcc_host::demo::synthetic_crowd();
-    let pred = drcc_host::demo::synthetic_predictor(&spec);
-    let config = eval::controller_config(
+    let crowd = drcc_host::scene::synthetic_crowd();
+    let pred = drcc_host::forecasters::synthetic_predictor(&spec);
+    let config = drcc_host::planners::drcc::controller_config(
         drcc_core::RiskModel::Paper,
         drcc_core::RiskAllocation::PerStep,
         0.05,
@@ -224,7 +228,7 @@ fn synthetic_demo_runs_without_files() {
         spec,
         seed: 1,
         trace: true,
-        backend: sim::Backend::Cpu,
+        backend: drcc_host::planners::Backend::Cpu,
     };
     let out = sim::run(&crowd, &pred, &setup).unwrap();
     let tr = out.trace.unwrap();
@@ -302,7 +306,7 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
         ..EvalOptions::default()
     };
     let recs = eval::evaluate(&d, &opts).unwrap();
-    let lines = eval::frontier_lines(&eval::summarize(&recs));
+    let lines = eval::report::frontier_lines(&eval::summarize(&recs));
     assert_eq!(lines.len(), 1, "{lines:?}");
     let l = &lines[0];
     assert_eq!(
@@ -344,7 +348,7 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
     // One ε per method and scene: no line, so no figure.
     let one: Vec<_> = recs.iter().filter(|r| r.epsilon == 0.05).cloned().collect();
     let sums = eval::summarize(&one);
-    assert!(eval::frontier_lines(&sums).is_empty());
+    assert!(eval::report::frontier_lines(&sums).is_empty());
     // The diagnostics name the pedestrians hit, with the number of runs: recounted from the
     // collision events of the colliding runs (README: ETH's ε = 0.05 contacts are with 241/242).
     let mut want: Vec<(u32, usize)> = Vec::new();
@@ -363,7 +367,7 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
     assert!(!want.is_empty(), "runs 91 and 96 collide at ε = 0.05");
     assert!(want.iter().all(|w| w.0 == 241 || w.0 == 242), "{want:?}");
     assert_eq!(sums[0].pedestrians_hit, want);
-    let md = eval::markdown(&sums, "## t");
+    let md = eval::report::markdown(&sums, "## t");
     let cell = want
         .iter()
         .map(|(id, n)| format!("{id} ({n})"))
@@ -385,9 +389,9 @@ fn the_exact_mcnemar_p_value_matches_integer_binomials() {
         let tail: u128 = (0..=b.min(c)).map(|i| choose(n, i)).sum();
         (2.0 * tail as f64 / 2f64.powi(n as i32)).min(1.0)
     };
-    assert_eq!(eval::mcnemar_exact(0, 0), 1.0);
-    assert!((eval::mcnemar_exact(10, 3) - 756.0 / 8192.0).abs() < 1e-15);
-    assert!((eval::mcnemar_exact(0, 7) - 1.0 / 64.0).abs() < 1e-15);
+    assert_eq!(drcc_host::stats::mcnemar_exact(0, 0), 1.0);
+    assert!((drcc_host::stats::mcnemar_exact(10, 3) - 756.0 / 8192.0).abs() < 1e-15);
+    assert!((drcc_host::stats::mcnemar_exact(0, 7) - 1.0 / 64.0).abs() < 1e-15);
     for (b, c) in [
         (3, 3),
         (4, 5),
@@ -397,13 +401,13 @@ fn the_exact_mcnemar_p_value_matches_integer_binomials() {
         (0, 100),
         (17, 30),
     ] {
-        let p = eval::mcnemar_exact(b, c);
+        let p = drcc_host::stats::mcnemar_exact(b, c);
         let want = oracle(b as u128, c as u128);
         assert!(
             (p - want).abs() <= 1e-12 * want.max(1e-300),
             "{b}/{c}: {p} vs {want}"
         );
-        assert_eq!(p, eval::mcnemar_exact(c, b), "symmetric");
+        assert_eq!(p, drcc_host::stats::mcnemar_exact(c, b), "symmetric");
     }
 }
 
@@ -461,11 +465,11 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     );
     assert_eq!(p.cost_lower, diffs.iter().filter(|&&x| x < 0.0).count());
     assert_eq!((p.only_method_collides, p.only_reference_collides), (b, c));
-    assert_eq!(p.p_success, eval::mcnemar_exact(b, c));
+    assert_eq!(p.p_success, drcc_host::stats::mcnemar_exact(b, c));
     // Twice the spread is four times the caution: the detour costs more in every run here.
     assert!(mean > 0.0, "{diffs:?}");
     // The table is in the multi-method report.
-    let md = eval::paired_markdown(&pairs);
+    let md = eval::report::paired_markdown(&pairs);
     assert!(
         md.contains("### Paired against DRCC-MPC cv/paper/per-step"),
         "{md}"
@@ -482,7 +486,7 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     // merge: a copy of a run that agrees is kept once; one that disagrees is refused.
     let dir = tempfile::tempdir().unwrap();
     let write = |stem: &str, recs: &[eval::RunRecord]| {
-        eval::write_reports(dir.path(), stem, recs, serde_json::json!({}), "## t").unwrap();
+        eval::report::write_reports(dir.path(), stem, recs, serde_json::json!({}), "## t").unwrap();
         dir.path().join(format!("{stem}.json"))
     };
     let a = write("a", &recs[..5]);
@@ -491,21 +495,33 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     let mut other = recs[..5].to_vec();
     other[2].metrics.as_mut().unwrap().positional_cost += 1.0;
     let other = write("other", &other);
-    let err = eval::merge(&[a.clone(), other]).unwrap_err();
+    let err = eval::merge(&[a.clone(), other.clone()]).unwrap_err();
+    match &err {
+        MergeError::Disagree {
+            path, run, first, ..
+        } => assert_eq!((path, *run, first), (&other, 97, &a)),
+        e => panic!("not a disagreement: {e}"),
+    }
+    let err = err.to_string();
     assert!(
         err.contains("other.json") && err.contains("run 97") && err.contains("a.json"),
         "{err}"
     );
     // A run whose forecast sums do not fit together is refused, naming file, run and field.
     let mut bad = recs[..5].to_vec();
-    bad[3].forecast_check.tracked = drcc_host::sim::StepSums {
+    bad[3].forecast_check.tracked = drcc_host::scoring::StepSums {
         n: vec![2, 1],
         err2: vec![0.5],
         ..Default::default()
     };
     let run = bad[3].run;
     let bad = write("bad", &bad);
-    let err = eval::merge(&[a, bad]).unwrap_err();
+    let err = eval::merge(&[a, bad.clone()]).unwrap_err();
+    assert!(
+        matches!(&err, MergeError::Damaged { path, run: r, .. } if *path == bad && *r == run),
+        "{err}"
+    );
+    let err = err.to_string();
     assert!(
         err.contains("bad.json")
             && err.contains(&format!("run {run} "))

@@ -2,8 +2,8 @@
 #![allow(dead_code, missing_docs)]
 
 use drcc_host::data::{DataDir, SceneName};
-use drcc_host::eval::{self, LoadedScene};
 use drcc_host::replay::{Clock, Interpolation};
+use drcc_host::scene::LoadedScene;
 
 /// The shared data folder. The tests need it (it lies beside the repository); a missing
 /// folder is a test failure, not a skip.
@@ -16,7 +16,7 @@ pub fn data() -> DataDir {
 /// `scene` as the paper's protocol loads it: its start index, the 0.4 s clock, linear
 /// interpolation.
 pub fn paper_scene(d: &DataDir, scene: SceneName) -> LoadedScene {
-    eval::load_scene(d, scene, None, Clock::default(), Interpolation::Linear).unwrap()
+    drcc_host::scene::load_scene(d, scene, None, Clock::default(), Interpolation::Linear).unwrap()
 }
 
 /// Runs the `drcc` binary with `args` (and `--out out` when given) and returns its output.

@@ -1,13 +1,15 @@
-//! The closed loop's forecast check (`sim::ForecastCheck`): exact sums on a hand-worked case,
+//! The closed loop's forecast check (`drcc_host::scoring::ForecastCheck`): exact sums on a hand-worked case,
 //! Hotelling's closed form for Gaussian forecasts, and zero error for the recorded future; the
 //! energy score and its spread grid against hand-worked and Gaussian closed forms.
 
 mod common;
 
 use drcc_host::data::SceneName;
-use drcc_host::eval::{self, PredictorChoice};
+use drcc_host::forecasters::PredictorChoice;
 use drcc_host::predict::{ForecastSpec, Samples};
-use drcc_host::sim::{self, ForecastCheck, RunSetup};
+use drcc_host::scoring::ForecastCheck;
+use drcc_host::scoring::check::SumsError;
+use drcc_host::sim::{self, RunSetup};
 use rand_core::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
@@ -42,7 +44,7 @@ fn hand_worked_sums() {
         0.5 * (((1.0 + s).powi(2) + 1.0).sqrt() + ((1.0 - s).powi(2) + 1.0).sqrt())
             - s * (1.0 + 2f64.sqrt()) / 3.0
     };
-    let grid = drcc_host::forecast_eval::SPREAD_GRID;
+    let grid = drcc_host::scoring::SPREAD_GRID;
     for (g, e) in grid.iter().zip(&c.tracked.energy_by_spread[0]) {
         assert!(
             (e - closed(*g)).abs() < 1e-12,
@@ -111,30 +113,73 @@ fn hand_worked_sums() {
     assert_eq!(old.check(), Ok(()));
     let mut broken = c.clone();
     broken.first_seen.inside2[0] = 5;
+    let e = broken.check().unwrap_err();
     assert_eq!(
-        broken.check(),
-        Err("first_seen: step 1: inside2 = 5 is more than n = 1".into())
+        e.to_string(),
+        "first_seen: step 1: inside2 = 5 is more than n = 1"
+    );
+    assert_eq!(
+        e,
+        within(
+            "first_seen",
+            SumsError::Count {
+                step: 1,
+                field: "inside2",
+                count: 5,
+                n: 1
+            }
+        )
     );
     let mut broken = c.clone();
     broken.tracked.energy[1] = f64::NAN;
+    let e = broken.check().unwrap_err();
+    assert_eq!(e.to_string(), "tracked: step 2: energy is not finite");
     assert_eq!(
-        broken.check(),
-        Err("tracked: step 2: energy is not finite".into())
+        e,
+        within(
+            "tracked",
+            SumsError::NotFinite {
+                step: 2,
+                field: "energy"
+            }
+        )
     );
     let mut broken = c.clone();
     broken.tracked.energy_by_spread[0].pop();
+    let e = broken.check().unwrap_err();
     assert_eq!(
-        broken.check(),
-        Err("tracked: step 1: energy_by_spread has 10 factors, not 11".into())
+        e.to_string(),
+        "tracked: step 1: energy_by_spread has 10 factors, not 11"
+    );
+    assert_eq!(
+        e,
+        within(
+            "tracked",
+            SumsError::Factors {
+                step: 1,
+                factors: 10,
+                grid: 11
+            }
+        )
     );
     let mut broken = c.clone();
     broken.tracked.energy_n.pop();
+    let e = broken.check().unwrap_err();
+    assert_eq!(e.to_string(), "tracked: energy has 2 steps, energy_n has 1");
     assert_eq!(
-        broken.check(),
-        Err("tracked: energy has 2 steps, energy_n has 1".into())
+        e,
+        within(
+            "tracked",
+            SumsError::Length {
+                field: "energy",
+                len: 2,
+                of: "energy_n",
+                steps: 1
+            }
+        )
     );
     // Fewer than two samples have no covariance and are not counted.
-    c.add(5, &samples[..1].to_vec(), |_| Some([0.0, 0.0]));
+    c.add(5, &samples[..1], |_| Some([0.0, 0.0]));
     assert_eq!(c.tracked.n, vec![1, 0]);
 }
 
@@ -153,7 +198,7 @@ fn without_fields(c: &ForecastCheck, fields: &[&str]) -> ForecastCheck {
 
 #[test]
 fn energy_score_hand_worked_and_gaussian_closed_forms() {
-    use drcc_host::forecast_eval::energy_score;
+    use drcc_host::scoring::energy_score;
     // Three samples at (0, 0), (3, 0), (0, 4) and the truth at the origin: mean distance 7/3,
     // pairwise 3, 4, 5, so ES = 7/3 − (2·12)/(2·3·2) = 1/3.
     let pts: Samples = vec![
@@ -213,8 +258,8 @@ fn energy_score_hand_worked_and_gaussian_closed_forms() {
 
 #[test]
 fn energy_scores_by_spread_equal_the_score_of_scaled_samples() {
-    use drcc_host::forecast_eval::{SPREAD_GRID, energy_score, energy_scores_by_spread};
     use drcc_host::predict::scale_spread;
+    use drcc_host::scoring::{SPREAD_GRID, energy_score, energy_scores_by_spread};
     // Irregular samples over 3 steps, the score taken over steps 1..3 (the mean of step 0 is
     // moved too but not scored). The oracle scales the samples explicitly and scores them.
     let mut rng = Pcg64Mcg::seed_from_u64(5);
@@ -267,7 +312,7 @@ fn energy_scores_by_spread_equal_the_score_of_scaled_samples() {
 
 #[test]
 fn the_spread_grid_finds_the_spread_of_a_too_narrow_gaussian_forecast() {
-    use drcc_host::forecast_eval::{SPREAD_GRID, best_spread, energy_scores_by_spread};
+    use drcc_host::scoring::{SPREAD_GRID, best_spread, energy_scores_by_spread};
     // Forecast: M draws of N(0, I₂); truth ~ N(0, σ² I₂), so the forecast is too narrow by σ.
     // Scaled about the sample mean x̄ (variance 1/M per axis), x'ₘ = (1 − s)x̄ + s xₘ has
     // variance s² + (1 − s²)/M per axis, x'ₘ − y adds σ², and x'ₘ − x'ₘ' = s(xₘ − xₘ') has
@@ -316,7 +361,7 @@ fn the_spread_grid_finds_the_spread_of_a_too_narrow_gaussian_forecast() {
 
 #[test]
 fn best_spread_takes_the_lowest_finite_score_and_flags_the_edges() {
-    use drcc_host::forecast_eval::best_spread;
+    use drcc_host::scoring::best_spread;
     let g = [0.5, 1.0, 2.0, 4.0];
     assert_eq!(best_spread(&g, &[3.0, 1.0, 2.0, 5.0]), Some((1.0, false)));
     assert_eq!(
@@ -389,11 +434,11 @@ fn gaussian_forecasts_match_hotellings_closed_form() {
     );
     // The reports' reference is the same closed form, written differently.
     for (k, e) in [(1.0, e1), (2.0, e2)] {
-        let lib = drcc_host::forecast_eval::gaussian_coverage(k, mf);
+        let lib = drcc_host::scoring::gaussian_coverage(k, mf);
         assert!((lib - e).abs() < 1e-12, "{lib} vs {e}");
     }
-    assert!(drcc_host::forecast_eval::gaussian_coverage(1.0, 2.0).is_nan());
-    let big = drcc_host::forecast_eval::gaussian_coverage(2.0, 1e7);
+    assert!(drcc_host::scoring::gaussian_coverage(1.0, 2.0).is_nan());
+    let big = drcc_host::scoring::gaussian_coverage(2.0, 1e7);
     assert!((big - (1.0 - (-2f64).exp())).abs() < 1e-5, "{big}");
     for (h, tr) in [(1, 2.57), (2, 4.0 * 2.57)] {
         let (rmse, spread, c1, c2) = c.tracked.at(h).unwrap();
@@ -449,7 +494,7 @@ fn the_recorded_future_has_no_error_in_the_closed_loop() {
         start: starts[1],
         goal: [-starts[1][0], -starts[1][1]],
         duration: 2.0,
-        config: eval::controller_config(
+        config: drcc_host::planners::drcc::controller_config(
             drcc_core::RiskModel::Paper,
             drcc_core::RiskAllocation::PerStep,
             0.05,
@@ -457,11 +502,11 @@ fn the_recorded_future_has_no_error_in_the_closed_loop() {
         spec,
         seed: 11,
         trace: false,
-        backend: sim::Backend::Cpu,
+        backend: drcc_host::planners::Backend::Cpu,
     };
     let mut rmse_of = Vec::new();
     for choice in [PredictorChoice::Oracle, PredictorChoice::Cv] {
-        let pred = eval::build_predictor(&d, &choice, &sc, &spec).unwrap();
+        let pred = drcc_host::forecasters::build_predictor(&d, &choice, &sc, &spec).unwrap();
         let out = sim::run(&sc.crowd, pred.as_ref(), &setup).unwrap();
         let t = &out.forecast_check.tracked;
         assert_eq!(t.n.len(), spec.steps);
@@ -529,7 +574,7 @@ fn the_eval_report_has_the_forecast_table_and_refuses_a_bad_scale() {
     let (best, edge) = pooled.tracked.best_spread_at(5).unwrap();
     assert_eq!(
         cells[11],
-        drcc_host::forecast_eval::spread_factor_label(best, edge),
+        drcc_host::scoring::spread_factor_label(best, edge),
         "{row}"
     );
     assert!(best < 1.0, "{row}");
@@ -585,4 +630,12 @@ fn the_demo_applies_the_spread_scale_too() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("--at: \"11\""), "{err}");
     assert!(!late.join("demo.svg").exists() && !late.join("demo.csv").exists());
+}
+
+/// `e` as the error of one group of a [`ForecastCheck`].
+fn within(group: &'static str, e: SumsError) -> SumsError {
+    SumsError::In {
+        group,
+        source: Box::new(e),
+    }
 }

@@ -646,7 +646,7 @@ fn model_file_round_trip_and_every_kind_of_damage() {
     // A damaged CV block with a valid checksum: a negative variance is named.
     let reseal = |mut b: Vec<u8>| {
         let n = b.len() - 8;
-        let sum = drcc_host::sim::fnv1a(&b[..n]);
+        let sum = drcc_host::seeds::fnv1a(&b[..n]);
         b[n..].copy_from_slice(&sum.to_le_bytes());
         b
     };
@@ -688,11 +688,12 @@ fn model_file_round_trip_and_every_kind_of_damage() {
         first: 0,
         points: vec![[0.0, 0.0]; 12],
     };
+    let e = Model::fit(&[("s".into(), vec![short])], Config::default(), 1, |_| {}).unwrap_err();
     assert!(
-        Model::fit(&[("s".into(), vec![short])], Config::default(), 1, |_| {})
-            .unwrap_err()
-            .contains("13 rows")
+        matches!(e, drcc_host::learned::LearnedError::NoWindow),
+        "{e}"
     );
+    assert!(e.to_string().contains("13 rows"), "{e}");
 }
 
 #[test]
@@ -702,18 +703,18 @@ fn metric_helpers_match_hand_computation() {
     let a = vec![[1.0, 0.0], [3.0, 0.0]]; // ADE 0.5, FDE 1
     let b = vec![[1.5, 0.0], [2.2, 0.0]]; // ADE 0.35, FDE 0.2
     let c = vec![[1.0, 0.0], [2.1, 0.0]]; // ADE 0.05, FDE 0.1
-    let (ade, fde) = forecast_eval::best_of(&[a.clone(), b.clone()], &truth, 2);
+    let (ade, fde) = drcc_host::scoring::best_of(&[a.clone(), b.clone()], &truth, 2);
     assert!((ade - 0.35).abs() < 1e-12 && (fde - 0.2).abs() < 1e-12);
-    let (ade, fde) = forecast_eval::best_of(&[a, b, c], &truth, 1);
+    let (ade, fde) = drcc_host::scoring::best_of(&[a, b, c], &truth, 1);
     assert!(ade.abs() < 1e-12 && fde.abs() < 1e-12);
     // Mahalanobis: the four points (±1, 0), (0, ±2) have mean 0 and unbiased covariance
     // diag(2/3, 8/3); x = (1, 1) gives 1.5 + 0.375.
     let pts = [[1.0, 0.0], [-1.0, 0.0], [0.0, 2.0], [0.0, -2.0]];
-    assert!((forecast_eval::mahalanobis2(&pts, [1.0, 1.0]) - 1.875).abs() < 1e-12);
+    assert!((drcc_host::scoring::mahalanobis2(&pts, [1.0, 1.0]) - 1.875).abs() < 1e-12);
     // Degenerate covariance: on the mean 0, off it infinite.
     let same = [[1.0, 1.0]; 3];
-    assert_eq!(forecast_eval::mahalanobis2(&same, [1.0, 1.0]), 0.0);
-    assert!(forecast_eval::mahalanobis2(&same, [1.0, 1.5]).is_infinite());
+    assert_eq!(drcc_host::scoring::mahalanobis2(&same, [1.0, 1.0]), 0.0);
+    assert!(drcc_host::scoring::mahalanobis2(&same, [1.0, 1.5]).is_infinite());
     // Windows: a 25-row track has 25 − 19 = 6 windows, newest first.
     let tr = Track {
         id: 1,
@@ -775,12 +776,12 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
             s.cv.fde12
         );
         let c = s.learned.inside_2sigma[9];
-        let right = forecast_eval::gaussian_coverage(2.0, opts.samples as f64);
+        let right = drcc_host::scoring::gaussian_coverage(2.0, opts.samples as f64);
         assert!(c > right - 0.1 && c < 0.97, "{}: 2-σ coverage {c}", s.scene);
         // The spread the energy score asks for is within one grid step (19 %) of the learned
         // forecaster's own (measured: Hotel 1.00, Zara2 0.84); the grid's factor 1 is the
         // unscaled score, and no factor scores below the best.
-        let grid = &forecast_eval::SPREAD_GRID;
+        let grid = &drcc_host::scoring::SPREAD_GRID;
         for a in [&s.cv, &s.learned] {
             assert_eq!(a.energy10_by_spread.len(), grid.len());
             assert_eq!(a.energy10_by_spread[4].to_bits(), a.energy10.to_bits());
@@ -806,12 +807,15 @@ fn on_real_data_the_learned_forecaster_beats_constant_velocity() {
 
 #[test]
 fn an_exported_forecast_file_drives_the_closed_loop() {
-    use drcc_host::eval::{self, EvalOptions, PredictorChoice};
+    use drcc_host::eval::{self, EvalOptions};
+    use drcc_host::forecasters::PredictorChoice;
     let data = common::data();
     let spec = ForecastSpec::default();
     let sc = common::paper_scene(&data, SceneName::Hotel);
-    let pr = eval::build_predictor(&data, &PredictorChoice::Learned(None), &sc, &spec).unwrap();
-    let csv = forecast_eval::export_forecasts(&sc, pr.as_ref(), &spec, 25).unwrap();
+    let pr =
+        drcc_host::forecasters::build_predictor(&data, &PredictorChoice::Learned(None), &sc, &spec)
+            .unwrap();
+    let csv = drcc_host::forecasters::export_forecasts(&sc, pr.as_ref(), &spec, 25).unwrap();
     // One line per (row, pedestrian present, sample, step): count the pedestrians directly.
     let pairs: usize = (0..=25)
         .map(|r| sc.crowd.present(r as f64 * 0.4).len())
@@ -876,7 +880,7 @@ fn a_model_file_written_from_the_documented_format_reads_back() {
 fn a_model_fitted_on_the_replayed_recording_is_refused() {
     // A closed loop replays a scene's whole recording (`all_data`), so a model whose training
     // sources include that recording's train part would forecast futures it holds.
-    use drcc_host::eval::{self, PredictorChoice};
+    use drcc_host::forecasters::{ForecasterError, PredictorChoice};
     let tracks = straight_walkers(20, 1.0, 3);
     let fit = |sources: &[&str]| {
         let sets: Vec<(String, Vec<Track>)> = sources
@@ -910,13 +914,31 @@ fn a_model_fitted_on_the_replayed_recording_is_refused() {
     let spec = ForecastSpec::default();
     let choice = PredictorChoice::Learned(Some(path.display().to_string()));
     let hotel = common::paper_scene(&data, SceneName::Hotel);
-    let err = eval::build_predictor(&data, &choice, &hotel, &spec)
+    let err = drcc_host::forecasters::build_predictor(&data, &choice, &hotel, &spec)
         .err()
         .expect("refused on Hotel");
+    match &err {
+        ForecasterError::SeenScene {
+            path: p,
+            sources,
+            scene,
+        } => {
+            assert_eq!(
+                (p, sources.as_slice(), *scene),
+                (
+                    &path,
+                    &["biwi_hotel_train.txt".to_string()][..],
+                    SceneName::Hotel
+                )
+            );
+        }
+        other => panic!("not a SeenScene error: {other}"),
+    }
+    let msg = err.to_string();
     assert!(
-        err.contains("biwi_hotel_train.txt") && err.contains("--scene hotel"),
-        "{err}"
+        msg.contains("biwi_hotel_train.txt") && msg.contains("--scene hotel"),
+        "{msg}"
     );
     let eth = common::paper_scene(&data, SceneName::Eth);
-    assert!(eval::build_predictor(&data, &choice, &eth, &spec).is_ok());
+    assert!(drcc_host::forecasters::build_predictor(&data, &choice, &eth, &spec).is_ok());
 }

@@ -7,9 +7,20 @@ use drcc_host::data::Track;
 use drcc_host::predict::{
     self, ConstantVelocity, CvNoise, FileForecasts, ForecastSpec, Predictor, Query,
 };
+use drcc_host::predict::{PredictError, Samples};
 use drcc_host::replay::{Clock, Crowd, Interpolation};
 use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
+
+/// `p`'s forecast for `q` with the generator seeded by `seed`.
+fn forecast(
+    p: &dyn Predictor,
+    q: &Query<'_>,
+    spec: &ForecastSpec,
+    seed: u64,
+) -> Result<Samples, PredictError> {
+    p.predict(q, spec, &mut Pcg64Mcg::seed_from_u64(seed))
+}
 
 #[test]
 fn cv_calibration_by_hand() {
@@ -99,19 +110,9 @@ fn spread_scaling_keeps_the_mean_and_scales_the_covariance() {
         predict::SpreadScaled::new(Box::new(ConstantVelocity::new(noise())), 2.0, 3.0).unwrap();
     let plain = ConstantVelocity::new(noise());
     for (hist, s) in [(vec![[1.0, 2.0], [1.0, 1.6]], 2.0), (vec![[1.0, 2.0]], 3.0)] {
-        let q = Query {
-            id: 3,
-            time: 0.0,
-            grid: 0.0,
-            history: &hist,
-            neighbours: &[],
-        };
-        let a = plain
-            .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(5))
-            .unwrap();
-        let b = wrapped
-            .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(5))
-            .unwrap();
+        let q = Query::untimed(3, &hist, &[]);
+        let a = forecast(&plain, &q, &spec, 5).unwrap();
+        let b = forecast(&wrapped, &q, &spec, 5).unwrap();
         for h in 0..10 {
             let (ma, ca) = moments_at(&a, h);
             let (mb, cb) = moments_at(&b, h);
@@ -152,13 +153,7 @@ fn cv_samples_have_the_model_moments() {
     };
     // Moving along +y at 1 m/s.
     let hist = [[1.0, 2.0], [1.0, 1.6]];
-    let q = Query {
-        id: 3,
-        time: 0.0,
-        grid: 0.0,
-        history: &hist,
-        neighbours: &[],
-    };
+    let q = Query::untimed(3, &hist, &[]);
     let mut rng = Pcg64Mcg::seed_from_u64(7);
     let s = cv.predict(&q, &spec, &mut rng).unwrap();
     assert_eq!(s.len(), 20000);
@@ -189,22 +184,10 @@ fn sampling_is_deterministic_per_seed() {
     let cv = ConstantVelocity::new(noise());
     let spec = ForecastSpec::default();
     let hist = [[0.0, 0.0]];
-    let q = Query {
-        id: 1,
-        time: 0.0,
-        grid: 0.0,
-        history: &hist,
-        neighbours: &[],
-    };
-    let a = cv
-        .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(1))
-        .unwrap();
-    let b = cv
-        .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(1))
-        .unwrap();
-    let c = cv
-        .predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(2))
-        .unwrap();
+    let q = Query::untimed(1, &hist, &[]);
+    let a = forecast(&cv, &q, &spec, 1).unwrap();
+    let b = forecast(&cv, &q, &spec, 1).unwrap();
+    let c = forecast(&cv, &q, &spec, 2).unwrap();
     assert_eq!(a, b);
     assert_ne!(a, c);
     assert_eq!(a.len(), 30);
@@ -228,13 +211,7 @@ fn oracle_returns_the_recorded_future_and_stops_at_the_track_end() {
         history: &hist,
         neighbours: &[],
     };
-    let s = o
-        .predict(
-            &q,
-            &ForecastSpec::default(),
-            &mut Pcg64Mcg::seed_from_u64(0),
-        )
-        .unwrap();
+    let s = forecast(&o, &q, &ForecastSpec::default(), 0).unwrap();
     // Track covers t ≤ 1.2 s: steps at 0.5, 0.9 s are inside, 1.3 s is not.
     assert_eq!(s[0].len(), 2);
     assert!((s[0][0][0] - 1.25).abs() < 1e-12 && (s[0][1][0] - 2.25).abs() < 1e-12);
@@ -269,34 +246,14 @@ fn file_forecasts_roundtrip_and_errors() {
         history: &hist,
         neighbours: &[],
     };
-    let s = f
-        .predict(
-            &q,
-            &ForecastSpec::default(),
-            &mut Pcg64Mcg::seed_from_u64(0),
-        )
-        .unwrap();
+    let s = forecast(&f, &q, &ForecastSpec::default(), 0).unwrap();
     assert_eq!(s.len(), 3);
     assert_eq!(s[2], vec![[1.2, -1.0], [2.2, -1.0]]);
     // Missing forecast, off-grid time.
     let q2 = Query { id: 8, ..q };
-    assert!(
-        f.predict(
-            &q2,
-            &ForecastSpec::default(),
-            &mut Pcg64Mcg::seed_from_u64(0)
-        )
-        .is_err()
-    );
+    assert!(forecast(&f, &q2, &ForecastSpec::default(), 0).is_err());
     let q3 = Query { grid: 905.5, ..q };
-    assert!(
-        f.predict(
-            &q3,
-            &ForecastSpec::default(),
-            &mut Pcg64Mcg::seed_from_u64(0)
-        )
-        .is_err()
-    );
+    assert!(forecast(&f, &q3, &ForecastSpec::default(), 0).is_err());
     // Malformed.
     let bad = dir.path().join("bad.csv");
     std::fs::File::create(&bad)
@@ -323,7 +280,7 @@ fn file_forecasts_roundtrip_and_errors() {
 /// Fuzz regression: `--runs` with an enormous count is an error, not an allocation failure.
 #[test]
 fn parse_runs_rejects_enormous_ranges() {
-    use drcc_host::eval::parse_runs;
+    use drcc_host::cli::parse_runs;
     assert!(parse_runs("18446744073709551615").is_err());
     assert!(parse_runs("1..4000000000").is_err());
     assert_eq!(parse_runs("2..4").unwrap(), vec![2, 3, 4]);

@@ -4,13 +4,12 @@
 mod common;
 
 use drcc_host::data::{self, SceneName};
-use drcc_host::eval;
 use drcc_host::replay::{Clock, Interpolation};
 use drcc_host::sim;
 
 fn excluded(scene: SceneName, interp: Interpolation) -> Vec<usize> {
     let d = common::data();
-    let sc = eval::load_scene(&d, scene, None, Clock::default(), interp).unwrap();
+    let sc = drcc_host::scene::load_scene(&d, scene, None, Clock::default(), interp).unwrap();
     let starts = data::load_start_positions(&d.start_positions()).unwrap();
     (1..=300)
         .filter(|&i| sim::starts_in_collision(&sc.crowd, starts[i - 1], 0.4))
@@ -110,11 +109,14 @@ fn scene_splits_follow_the_readme_table() {
 
 #[test]
 fn run_argument_parsing() {
-    assert_eq!(eval::parse_runs("1..300").unwrap().len(), 300);
-    assert_eq!(eval::parse_runs("5").unwrap(), vec![1, 2, 3, 4, 5]);
-    assert_eq!(eval::parse_runs("3,7").unwrap(), vec![3, 7]);
-    assert!(eval::parse_runs("0..3").is_err());
-    assert!(eval::parse_runs("x").is_err());
-    assert_eq!(eval::parse_shard("1/3").unwrap(), (1, 3));
-    assert!(eval::parse_shard("3/3").is_err());
+    assert_eq!(drcc_host::cli::parse_runs("1..300").unwrap().len(), 300);
+    assert_eq!(
+        drcc_host::cli::parse_runs("5").unwrap(),
+        vec![1, 2, 3, 4, 5]
+    );
+    assert_eq!(drcc_host::cli::parse_runs("3,7").unwrap(), vec![3, 7]);
+    assert!(drcc_host::cli::parse_runs("0..3").is_err());
+    assert!(drcc_host::cli::parse_runs("x").is_err());
+    assert_eq!(drcc_host::cli::parse_shard("1/3").unwrap(), (1, 3));
+    assert!(drcc_host::cli::parse_shard("3/3").is_err());
 }

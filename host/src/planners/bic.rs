@@ -37,7 +37,9 @@
 //! stops it (the reference's "cell = its generator"); both count as fallbacks.
 //! BIC uses no forecast: only the pedestrians' current positions.
 
-use super::{CostParams, Planner, PlannerInput, PlannerStep, TargetTrajectory, dist2, saturate};
+use super::{
+    CostParams, Planner, PlannerError, PlannerInput, PlannerStep, TargetTrajectory, dist2, saturate,
+};
 
 /// Which plant the BIC plans for.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -469,7 +471,7 @@ impl Planner for Bic {
         false
     }
 
-    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, String> {
+    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, PlannerError> {
         self.target.replan_if_deviated(
             input.robot,
             input.time,
@@ -486,6 +488,8 @@ impl Planner for Bic {
             feasible: d.feasible,
             plan: vec![[p[0] + u[0] * input.dt, p[1] + u[1] * input.dt]],
             objective: dist2(d.lq, u).sqrt(),
+            considered: input.pedestrians.len(),
+            held_forecasts: 0,
         })
     }
 }

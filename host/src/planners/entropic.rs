@@ -29,8 +29,8 @@
 //! the RSSAC notebook), re-planned beyond 2 m of deviation.
 
 use super::{
-    CostParams, Planner, PlannerInput, PlannerStep, TargetTrajectory, commit_schedule,
-    entropic_risk, sample_grid, steps_in,
+    CostParams, Planner, PlannerError, PlannerInput, PlannerStep, TargetTrajectory,
+    commit_schedule, entropic_risk, sample_grid, steps_in,
 };
 
 /// Configuration of the entropic-risk search.
@@ -185,7 +185,7 @@ impl Entropic {
 }
 
 impl Planner for Entropic {
-    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, String> {
+    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, PlannerError> {
         self.target.replan_if_deviated(
             input.robot,
             input.time,
@@ -198,12 +198,13 @@ impl Planner for Entropic {
                 best = Some(c);
             }
         }
-        let best = best.ok_or("entropic search: no candidate")?;
+        let best = best.ok_or(PlannerError::NoCandidate("entropic search: no candidate"))?;
         if !best.risk.is_finite() {
-            return Err(format!(
-                "entropic search at t={}: non-finite risk {}",
-                input.time, best.risk
-            ));
+            return Err(PlannerError::NonFinite {
+                planner: "entropic search",
+                time: input.time,
+                value: best.risk,
+            });
         }
         self.schedule = best.schedule;
         let (u, plan) = commit_schedule(&mut self.schedule, input.robot, input.dt);
@@ -213,6 +214,8 @@ impl Planner for Entropic {
             feasible: true,
             plan,
             objective: best.risk,
+            considered: input.pedestrians.len(),
+            held_forecasts: 0,
         })
     }
 }

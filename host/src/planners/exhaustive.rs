@@ -28,8 +28,8 @@
 //! on where it starts), which makes the search exact at a fraction of the naive work.
 
 use super::{
-    CostParams, Planner, PlannerInput, PlannerStep, TargetTrajectory, commit_schedule, dist2,
-    sample_grid, steps_in,
+    CostParams, Planner, PlannerError, PlannerInput, PlannerStep, TargetTrajectory,
+    commit_schedule, dist2, sample_grid, steps_in,
 };
 
 /// Configuration of the exhaustive search.
@@ -270,7 +270,7 @@ impl Exhaustive {
 }
 
 impl Planner for Exhaustive {
-    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, String> {
+    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, PlannerError> {
         self.target.replan_if_deviated(
             input.robot,
             input.time,
@@ -293,6 +293,8 @@ impl Planner for Exhaustive {
             feasible: true,
             plan,
             objective: self.last_objective,
+            considered: input.pedestrians.len(),
+            held_forecasts: 0,
         })
     }
 }

@@ -1,8 +1,9 @@
-//! The comparison table's baselines (DESIGN §6, reference §8), each a [`Planner`] behind the
-//! closed loop of [`crate::sim::run_method`]: same plant (single integrator, `Δt = 0.1 s`,
-//! `|u| ≤ 2 m/s`), same replayed crowd, same forecasts (the raw samples, not only their
-//! moments), same metrics and timing as DRCC-MPC.
+//! The planners behind the closed loop ([`crate::sim::run_method`]), each a [`Planner`]: one
+//! plant (single integrator, `Δt = 0.1 s`, `|u| ≤ 2 m/s`), one replayed crowd, the same
+//! forecasts (the raw samples and their per-step moments), the same metrics and timing.
 //!
+//! - [`drcc`]: DRCC-MPC, the core's constrained CEM with the DR-CVaR constraint (and the risk
+//!   models the comparison needs: tight, exact, Gaussian, mean-only), on the CPU or the GPU.
 //! - [`exhaustive`]: exhaustive search over 9 velocity primitives in 0.4 s segments with the
 //!   expected exponential collision cost (the paper's "Exhaustive", reference §8.2).
 //! - [`bic`]: buffered input cells: an LQ tracker projected onto the robot's buffered Voronoi
@@ -12,8 +13,8 @@
 //!   action control (SAC) perturbation step.
 //!
 //! The baselines share the reference's cost model ([`CostParams`], `params_cost.jl`) and its
-//! target trajectory ([`TargetTrajectory`], `utils.jl` `get_nominal_trajectory`): the cost of
-//! a control sequence `u_0 … u_{K−1}` from `p_0`, for forecast sample `m`, is
+//! target trajectory ([`TargetTrajectory`], `utils.jl` `get_nominal_trajectory`), in [`cost`]:
+//! the cost of a control sequence `u_0 … u_{K−1}` from `p_0`, for forecast sample `m`, is
 //! ```text
 //! J_m = Δt Σ_{k=0}^{K−1} [ ½ c_u |u_k|² + ½ c_p |p_k − r(t_k)|² + Σ_i α e^{−|p_k − a_i^m(t_k)|²/(2λ)} ]
 //!       + β_pos ½ c_p |p_K − r(t_K)|² + β_col Σ_i α e^{−|p_K − a_i^m(t_K)|²/(2λ)}
@@ -21,16 +22,54 @@
 //! (`forward_backward_simulation.jl` `integrate_costs`), with `r` the target trajectory and
 //! `a_i^m` sample `m` of pedestrian `i`'s forecast. The reference integrates on a 0.02 s grid;
 //! these baselines integrate on the plant's 0.1 s control grid (the plant they run on).
+//!
+//! Planners layer: imports the forecasters' types and the replay's interpolation only.
 
 pub mod bic;
+pub mod cost;
+pub mod drcc;
 pub mod entropic;
 pub mod exhaustive;
+
+use drcc_core::{ControllerConfig, Moments};
 
 use crate::replay::Interpolation;
 
 pub use bic::{Bic, BicConfig, BicPlant};
+pub use cost::{
+    CostParams, TargetTrajectory, commit_schedule, dist2, entropic_risk, sample_grid, saturate,
+    steps_in,
+};
+pub use drcc::{Backend, CAPACITY, DrccPlanner, EvalController, EvalPredictions};
 pub use entropic::{Entropic, EntropicConfig};
 pub use exhaustive::{Exhaustive, ExhaustiveConfig};
+
+/// Why a planner could not plan a step (the closed loop adds the time).
+#[derive(Debug, thiserror::Error)]
+pub enum PlannerError {
+    /// The core refused its configuration or a forecast (non-finite, non-PSD, over capacity).
+    #[error(transparent)]
+    Input(#[from] drcc_core::InputError),
+    /// The GPU backend could not be started.
+    #[error("GPU backend: {0}")]
+    Gpu(#[from] drcc_gpu::GpuError),
+    /// The GPU backend failed during a step.
+    #[error(transparent)]
+    GpuStep(#[from] drcc_core::StepError<drcc_gpu::GpuError>),
+    /// A search found no usable candidate.
+    #[error("{0}")]
+    NoCandidate(&'static str),
+    /// The chosen candidate's objective is not a number.
+    #[error("{planner} at t={time}: non-finite risk {value}")]
+    NonFinite {
+        /// The planner.
+        planner: &'static str,
+        /// Simulation time (s).
+        time: f64,
+        /// The objective.
+        value: f64,
+    },
+}
 
 /// One pedestrian as a planner sees it at a control step: where it is now and the forecast in
 /// use.
@@ -47,6 +86,10 @@ pub struct PedestrianForecast<'a> {
     /// `samples[m][h]`: sample `m`'s position at `made_at + (h+1)·Δt_pred`. Empty for planners
     /// that do not use forecasts ([`Planner::uses_forecasts`]).
     pub samples: &'a [Vec<[f64; 2]>],
+    /// The samples' per-step moments in `f32` (sample mean, unbiased covariance;
+    /// `drcc_core::moments::sample_moments`), the DR-CVaR constraint's input. Empty without
+    /// samples.
+    pub moments: &'a [Moments],
 }
 
 impl PedestrianForecast<'_> {
@@ -127,6 +170,11 @@ pub struct PlannerStep {
     pub plan: Vec<[f64; 2]>,
     /// The chosen plan's objective (risk value, cost), for plots and diagnostics.
     pub objective: f64,
+    /// How many of the input's pedestrians (nearest first) the plan took into account: all of
+    /// them, or the first [`CAPACITY`] for DRCC-MPC.
+    pub considered: usize,
+    /// Forecasts that ended before the planner's horizon and were held at their last step.
+    pub held_forecasts: u32,
 }
 
 /// A controller behind the closed loop's interface. One planner serves one run (it may keep a
@@ -137,7 +185,7 @@ pub trait Planner {
         true
     }
     /// The control for this step.
-    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, String>;
+    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, PlannerError>;
 }
 
 /// Which controller a run uses.
@@ -155,39 +203,6 @@ pub enum Method {
 }
 
 impl Method {
-    /// Parses `drcc`, `exhaustive`, `exhaustive-free` (no latency, 4 free segments), `bic`,
-    /// `bic-lqstep` (the cell holds for a 0.4 s LQ step), `bic-reference` (the reference's
-    /// acceleration/velocity mix), `entropic`, `entropic-free` (no latency).
-    pub fn parse(s: &str) -> Result<Self, String> {
-        Ok(match s {
-            "drcc" => Self::Drcc,
-            "exhaustive" => Self::Exhaustive(ExhaustiveConfig::default()),
-            "exhaustive-free" => Self::Exhaustive(ExhaustiveConfig {
-                latency: false,
-                ..ExhaustiveConfig::default()
-            }),
-            "bic" => Self::Bic(BicConfig::default()),
-            "bic-lqstep" => Self::Bic(BicConfig {
-                cell_dt: Some(0.4),
-                ..BicConfig::default()
-            }),
-            "bic-reference" => Self::Bic(BicConfig {
-                plant: BicPlant::ReferenceAcceleration,
-                ..BicConfig::default()
-            }),
-            "entropic" => Self::Entropic(EntropicConfig::default()),
-            "entropic-free" => Self::Entropic(EntropicConfig {
-                latency: false,
-                ..EntropicConfig::default()
-            }),
-            _ => {
-                return Err(format!(
-                    "unknown method {s:?} (drcc, exhaustive, exhaustive-free, bic, bic-lqstep, bic-reference, entropic, entropic-free)"
-                ));
-            }
-        })
-    }
-
     /// Short name, as on the command line.
     pub fn name(&self) -> &'static str {
         match self {
@@ -235,222 +250,21 @@ impl Method {
         matches!(self, Self::Drcc)
     }
 
-    /// The planner for one run from `start` to `goal`, `None` for DRCC-MPC (the core's
-    /// controller, run by the closed loop itself).
-    pub fn planner(&self, start: [f64; 2], goal: [f64; 2]) -> Option<Box<dyn Planner>> {
-        match self {
-            Self::Drcc => None,
-            Self::Exhaustive(c) => Some(Box::new(Exhaustive::new(c.clone(), start, goal))),
-            Self::Bic(c) => Some(Box::new(Bic::new(c.clone(), start, goal))),
-            Self::Entropic(c) => Some(Box::new(Entropic::new(c.clone(), start, goal))),
-        }
-    }
-}
-
-/// The reference baselines' cost weights (`scripts/default_params/params_cost.jl`); the
-/// matrices there are multiples of the identity, `Cep = c_p I`, `Cu = c_u I`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CostParams {
-    /// Position weight `c_p` (0.5): stage cost `½ c_p |p − r|²`.
-    pub position: f64,
-    /// Control weight `c_u` (0.2): stage cost `½ c_u |u|²`.
-    pub control: f64,
-    /// Terminal position factor `β_pos` (0.1).
-    pub terminal_position: f64,
-    /// Collision magnitude `α_col` (100).
-    pub collision: f64,
-    /// Terminal collision factor `β_col` (0.1).
-    pub terminal_collision: f64,
-    /// Collision bandwidth `λ_col` (0.2 m²).
-    pub bandwidth: f64,
-}
-
-impl Default for CostParams {
-    fn default() -> Self {
-        Self {
-            position: 0.5,
-            control: 0.2,
-            terminal_position: 0.1,
-            collision: 100.0,
-            terminal_collision: 0.1,
-            bandwidth: 0.2,
-        }
-    }
-}
-
-/// Commits a velocity schedule (one entry per control step) for one step: returns the control
-/// applied now (its first entry; zero when empty) and the positions the schedule leads to from
-/// `robot` (`p ← p + v·Δt` per entry), and shifts the schedule by one step, appending a zero
-/// control (the reference's `pop` + `push [0, 0]`).
-pub fn commit_schedule(
-    schedule: &mut Vec<[f64; 2]>,
-    robot: [f64; 2],
-    dt: f64,
-) -> ([f64; 2], Vec<[f64; 2]>) {
-    let u = schedule.first().copied().unwrap_or([0.0, 0.0]);
-    let mut plan = Vec::with_capacity(schedule.len());
-    let mut p = robot;
-    for v in schedule.iter() {
-        p = [p[0] + v[0] * dt, p[1] + v[1] * dt];
-        plan.push(p);
-    }
-    if !schedule.is_empty() {
-        schedule.remove(0);
-        schedule.push([0.0, 0.0]);
-    }
-    (u, plan)
-}
-
-/// Squared distances beyond which the collision cost is skipped: `α e^{−d²/(2λ)}` with
-/// `d² > 2λ·50` is below `α·2·10⁻²²`.
-const COLLISION_CUTOFF: f64 = 50.0;
-
-impl CostParams {
-    /// Collision cost `α e^{−|p − a|²/(2λ)}` (`cost.jl` `instant_collision_cost`).
-    pub fn collision_cost(&self, p: [f64; 2], a: [f64; 2]) -> f64 {
-        let d2 = dist2(p, a);
-        let x = d2 / (2.0 * self.bandwidth);
-        if x > COLLISION_CUTOFF {
-            0.0
-        } else {
-            self.collision * (-x).exp()
-        }
-    }
-
-    /// Stage cost without the collision term: `½ c_u |u|² + ½ c_p |p − r|²`.
-    pub fn tracking_cost(&self, p: [f64; 2], r: [f64; 2], u: [f64; 2]) -> f64 {
-        0.5 * self.control * (u[0] * u[0] + u[1] * u[1]) + 0.5 * self.position * dist2(p, r)
-    }
-
-    /// Terminal position cost `β_pos ½ c_p |p − r|²`.
-    pub fn terminal_tracking_cost(&self, p: [f64; 2], r: [f64; 2]) -> f64 {
-        self.terminal_position * 0.5 * self.position * dist2(p, r)
-    }
-}
-
-/// The reference's target trajectory (`utils.jl` `get_nominal_trajectory`): the straight line
-/// from `from` (at time `t0`) to the goal at `speed`, then held at the goal:
-/// `r(t) = from + (goal − from)·clamp((t − t0)/T, 0, 1)`, `T = |goal − from|/speed`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TargetTrajectory {
-    /// Start of the line.
-    pub from: [f64; 2],
-    /// Time at `from` (s).
-    pub t0: f64,
-    /// The goal.
-    pub goal: [f64; 2],
-    /// Travel time `T` (s).
-    pub duration: f64,
-}
-
-impl TargetTrajectory {
-    /// The line from `from` at `t0` to `goal` at `speed` (m/s, > 0).
-    pub fn new(from: [f64; 2], t0: f64, goal: [f64; 2], speed: f64) -> Self {
-        Self {
-            from,
-            t0,
-            goal,
-            duration: dist2(from, goal).sqrt() / speed.max(1e-9),
-        }
-    }
-
-    /// `r(t)`.
-    pub fn at(&self, t: f64) -> [f64; 2] {
-        let w = if self.duration > 0.0 {
-            ((t - self.t0) / self.duration).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        [
-            self.from[0] + w * (self.goal[0] - self.from[0]),
-            self.from[1] + w * (self.goal[1] - self.from[1]),
-        ]
-    }
-
-    /// The reference's re-planning rule (`evaluation.jl`): when the robot at `p` is more than
-    /// `max_deviation` from `r(t)`, the line restarts from `p` at `t`. Returns whether it did.
-    pub fn replan_if_deviated(
-        &mut self,
-        p: [f64; 2],
-        t: f64,
-        max_deviation: f64,
-        speed: f64,
-    ) -> bool {
-        if dist2(p, self.at(t)) > max_deviation * max_deviation {
-            *self = Self::new(p, t, self.goal, speed);
-            true
-        } else {
-            false
-        }
-    }
-}
-
-/// The entropic risk of sampled costs `J_1 … J_N` (`forward_backward_simulation.jl`
-/// `integrate_costs`): `ρ_σ(J) = (1/σ)·log((1/N) Σ_i e^{σ J_i})` for `σ ≠ 0`, the mean for
-/// `σ = 0`. Evaluated as `J* + (1/σ)·log((1/N) Σ_i e^{σ(J_i − J*)})` with `J* = max J` (`σ > 0`)
-/// or `min J` (`σ < 0`), which cannot overflow. `ρ_σ` increases with `σ` from the minimum
-/// (`σ → −∞`) through the mean (`σ → 0`) to the maximum (`σ → ∞`). NaN for no costs.
-pub fn entropic_risk(costs: &[f64], sigma: f64) -> f64 {
-    if costs.is_empty() {
-        return f64::NAN;
-    }
-    let n = costs.len() as f64;
-    if sigma == 0.0 {
-        return costs.iter().sum::<f64>() / n;
-    }
-    let pivot = if sigma > 0.0 {
-        costs.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-    } else {
-        costs.iter().copied().fold(f64::INFINITY, f64::min)
-    };
-    let s: f64 = costs.iter().map(|j| (sigma * (j - pivot)).exp()).sum();
-    pivot + (s / n).ln() / sigma
-}
-
-/// `|a − b|²`.
-pub fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
-    let (x, y) = (a[0] - b[0], a[1] - b[1]);
-    x * x + y * y
-}
-
-/// `u` scaled down to norm `u_max` if longer (radial saturation).
-pub fn saturate(u: [f64; 2], u_max: f64) -> [f64; 2] {
-    let n = (u[0] * u[0] + u[1] * u[1]).sqrt();
-    if n > u_max && n > 0.0 {
-        [u[0] * u_max / n, u[1] * u_max / n]
-    } else {
-        u
-    }
-}
-
-/// Every pedestrian sample's position at the `steps + 1` grid times `t + k·dt`,
-/// `k = 0 … steps`: `out[i][m][k]`. Pedestrians without samples get one "sample", their
-/// forecast origin held (a static obstacle).
-pub fn sample_grid(input: &PlannerInput<'_>, steps: usize) -> Vec<Vec<Vec<[f64; 2]>>> {
-    input
-        .pedestrians
-        .iter()
-        .map(|ped| {
-            let age = input.time - ped.made_at;
-            (0..ped.sample_count())
-                .map(|m| {
-                    (0..=steps)
-                        .map(|k| {
-                            ped.position_at(
-                                m,
-                                age + k as f64 * input.dt,
-                                input.dt_pred,
-                                input.interpolation,
-                            )
-                        })
-                        .collect()
-                })
-                .collect()
+    /// The planner for one run from `start` to `goal`: DRCC-MPC is the core's controller with
+    /// `config` on `backend`, its sampling stream seeded by `seed`; the baselines ignore those.
+    pub fn planner(
+        &self,
+        start: [f64; 2],
+        goal: [f64; 2],
+        config: ControllerConfig,
+        backend: Backend,
+        seed: u64,
+    ) -> Result<Box<dyn Planner>, PlannerError> {
+        Ok(match self {
+            Self::Drcc => Box::new(DrccPlanner::new(config, backend, seed)?),
+            Self::Exhaustive(c) => Box::new(Exhaustive::new(c.clone(), start, goal)),
+            Self::Bic(c) => Box::new(Bic::new(c.clone(), start, goal)),
+            Self::Entropic(c) => Box::new(Entropic::new(c.clone(), start, goal)),
         })
-        .collect()
-}
-
-/// The control steps in one `duration` (both in seconds), at least 1.
-pub fn steps_in(duration: f64, dt: f64) -> usize {
-    ((duration / dt).round() as usize).max(1)
+    }
 }

@@ -1,0 +1,242 @@
+//! The demo run (`drcc demo`): one closed-loop run with its trace, among the real pedestrians of a
+//! scene when the data is there, else in the synthetic crowd ([`crate::scene::synthetic_crowd`]);
+//! its summary ([`summary`]) and per-step CSV ([`trace_csv`]); [`crate::plot::demo_run_svg`] draws
+//! it. Evaluation layer.
+
+use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
+
+use crate::data::{self, DataDir, SceneName};
+use crate::eval::EvalError;
+use crate::forecasters::{PredictorChoice, build_predictor, synthetic_predictor};
+use crate::planners::drcc::controller_config;
+use crate::planners::{Backend, Method};
+use crate::predict::{ForecastSpec, Predictor, SpreadScaled};
+use crate::replay::{Crowd, Interpolation};
+use crate::scene::{load_scene, scene_clock, synthetic_crowd};
+use crate::seeds::run_seed;
+use crate::sim::{self, RunError, RunOutcome, RunSetup};
+use crate::stats::TimeStats;
+
+/// What a demo run is.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// Scene of the real-data demo.
+    pub scene: SceneName,
+    /// Run index (row of `start_positions.csv`).
+    pub run: usize,
+    /// Risk level ε.
+    pub epsilon: f64,
+    /// The synthetic crowd even when data is available.
+    pub synthetic: bool,
+    /// Forecaster.
+    pub forecaster: PredictorChoice,
+    /// Risk model.
+    pub model: RiskModel,
+    /// Risk allocation.
+    pub allocation: RiskAllocation,
+    /// Pedestrians between rows.
+    pub interpolation: Interpolation,
+    /// Time-scale factor of the ETH clock.
+    pub eth_time_scale: f64,
+    /// Forecast samples `M` (at least 2).
+    pub samples: usize,
+    /// Spread factors (tracked, first sightings), as `eval --spread-scale`.
+    pub spread: (f64, f64),
+    /// CPU or GPU candidate evaluation.
+    pub backend: Backend,
+    /// The planner.
+    pub method: Method,
+}
+
+/// Why the demo could not run: its scene, forecaster or run could not be set up (the errors
+/// an evaluation has), or the run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    /// Loading the scene, the start positions or the forecaster.
+    #[error(transparent)]
+    Setup(#[from] EvalError),
+    /// The run failed.
+    #[error(transparent)]
+    Run(#[from] RunError),
+}
+
+/// A demo run and what it ran in.
+pub struct Demo {
+    /// `Hotel run 1 (start index 401), ε = 0.05, cv` or `synthetic crowd, ε = 0.05, cv`.
+    pub label: String,
+    /// Whether it ran among recorded pedestrians.
+    pub real: bool,
+    /// The crowd.
+    pub crowd: Crowd,
+    /// Robot start and goal.
+    pub start: [f64; 2],
+    /// Goal (`−start`).
+    pub goal: [f64; 2],
+    /// The controller configuration.
+    pub config: ControllerConfig,
+    /// Whether the start is within `r_c` of a pedestrian (such runs are excluded in `eval`).
+    pub excluded: bool,
+    /// The run, with its trace.
+    pub outcome: RunOutcome,
+}
+
+/// Whether the shared data folder holds what the real-data demo needs.
+pub fn data_available(data: Option<&DataDir>) -> bool {
+    data.is_some_and(|d| d.all_data("biwi_hotel").is_file() && d.start_positions().is_file())
+}
+
+/// Runs the demo: on real data when `data` holds it and `opts.synthetic` is off, else in the
+/// synthetic crowd from `(−5, −1)`. The seed is the run seed of the scene (or `synthetic`),
+/// run and ε.
+pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError> {
+    let spec = ForecastSpec {
+        samples: opts.samples.max(2),
+        ..ForecastSpec::default()
+    };
+    let config = controller_config(opts.model, opts.allocation, opts.epsilon);
+    let real = !opts.synthetic && data_available(data);
+    let (crowd, predictor, start, label): (Crowd, Box<dyn Predictor>, [f64; 2], String) = match data
+        .filter(|_| real)
+    {
+        Some(data) => {
+            let clock = scene_clock(opts.scene, opts.eth_time_scale);
+            let sc = load_scene(data, opts.scene, None, clock, opts.interpolation)
+                .map_err(EvalError::from)?;
+            let pr =
+                build_predictor(data, &opts.forecaster, &sc, &spec).map_err(EvalError::from)?;
+            let starts =
+                data::load_start_positions(&data.start_positions()).map_err(EvalError::from)?;
+            let start = *starts
+                .get(opts.run.wrapping_sub(1))
+                .ok_or(EvalError::RunOutOfRange {
+                    run: opts.run,
+                    max: starts.len(),
+                })?;
+            let label = format!(
+                "{} run {} (start index {}), ε = {}",
+                opts.scene, opts.run, sc.crowd.start, opts.epsilon
+            );
+            (sc.crowd, pr, start, label)
+        }
+        None => (
+            synthetic_crowd(),
+            Box::new(synthetic_predictor(&spec)),
+            [-5.0, -1.0],
+            format!("synthetic crowd, ε = {}", opts.epsilon),
+        ),
+    };
+    let predictor =
+        SpreadScaled::wrap(predictor, opts.spread.0, opts.spread.1).map_err(EvalError::from)?;
+    let label = format!("{label}, {}", predictor.name());
+    let goal = [-start[0], -start[1]];
+    let scene = if real {
+        opts.scene.as_str()
+    } else {
+        "synthetic"
+    };
+    let setup = RunSetup {
+        start,
+        goal,
+        duration: sim::RUN_DURATION,
+        config,
+        spec,
+        seed: run_seed(scene, opts.run, opts.epsilon),
+        trace: true,
+        backend: opts.backend,
+    };
+    let r_c = f64::from(config.risk.collision_radius);
+    let excluded = sim::starts_in_collision(&crowd, start, r_c);
+    let outcome = sim::run_method(&crowd, predictor.as_ref(), &setup, &opts.method)?;
+    Ok(Demo {
+        label,
+        real,
+        crowd,
+        start,
+        goal,
+        config,
+        excluded,
+        outcome,
+    })
+}
+
+/// The per-step CSV of a demo run: time, robot, control, feasibility, the plan's largest
+/// constraint value, the pedestrians given to the planner and the nearest of them.
+pub fn trace_csv(demo: &Demo) -> String {
+    let mut csv = String::from(
+        "t,robot_x,robot_y,u_x,u_y,feasible,max_risk,pedestrians,nearest_id,nearest_distance\n",
+    );
+    let Some(trace) = demo.outcome.trace.as_ref() else {
+        return csv;
+    };
+    for s in &trace.snapshots {
+        let near = s
+            .pedestrians
+            .iter()
+            .map(|p| {
+                (
+                    p.id,
+                    ((p.position[0] - s.robot[0]).powi(2) + (p.position[1] - s.robot[1]).powi(2))
+                        .sqrt(),
+                )
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        csv.push_str(&format!(
+            "{:.1},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}\n",
+            s.time,
+            s.robot[0],
+            s.robot[1],
+            s.control[0],
+            s.control[1],
+            s.feasible,
+            s.max_risk,
+            s.pedestrians.len(),
+            near.map(|n| n.0.to_string()).unwrap_or_default(),
+            near.map(|n| format!("{:.4}", n.1)).unwrap_or_default()
+        ));
+    }
+    csv
+}
+
+/// What `drcc demo` prints: the planner and the run, start and goal, the DESIGN §4 metrics, the
+/// control updates and their timing.
+pub fn summary(demo: &Demo, method: &Method) -> String {
+    let out = &demo.outcome;
+    let stats = TimeStats::of(&out.comp_ms);
+    let m = &out.metrics;
+    let (start, goal) = (demo.start, demo.goal);
+    let mut s = format!("{} demo: {}\n", method.label(), demo.label);
+    s += &format!(
+        "  start ({:.3}, {:.3}) -> goal ({:.3}, {:.3}){}\n",
+        start[0],
+        start[1],
+        goal[0],
+        goal[1],
+        if demo.excluded {
+            "  [start within r_c of a pedestrian: excluded in eval]"
+        } else {
+            ""
+        }
+    );
+    s += &format!(
+        "  collisions (step, pedestrian pairs < 0.4 m): {}\n",
+        m.collisions
+    );
+    s += &format!(
+        "  minimum distance: {}\n",
+        m.min_distance
+            .map(|d| format!("{d:.4} m"))
+            .unwrap_or_else(|| "n/a (no pedestrian)".into())
+    );
+    s += &format!("  success: {}\n", m.success);
+    s += &format!("  positional cost: {:.2}\n", m.positional_cost);
+    s += &format!("  final distance to goal: {:.3} m\n", m.final_goal_distance);
+    s += &format!(
+        "  control updates: {} (infeasible: {}), max visible pedestrians: {}\n",
+        stats.n, out.infeasible_steps, out.max_visible
+    );
+    s += &format!(
+        "  comp time per update: mean {:.2} ± {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        stats.mean, stats.std, stats.p99, stats.max
+    );
+    s
+}

@@ -1,0 +1,184 @@
+//! The paper's evaluation protocol (DESIGN §4): which runs, scenes, ε, forecaster and method an
+//! evaluation covers ([`EvalOptions`], [`all_methods`] for the full comparison). Running them is
+//! [`run`], summarising [`summary`], combining shard files [`merge`]; the Markdown / CSV / JSON
+//! reports and figures are [`report`]. Evaluation layer: imports the closed loop and below;
+//! only [`report`] draws.
+
+pub mod merge;
+pub mod report;
+pub mod run;
+pub mod summary;
+
+use drcc_core::{RiskAllocation, RiskModel};
+
+use crate::data::{DataDir, SceneName};
+use crate::forecasters::PredictorChoice;
+use crate::planners::drcc::{allocation_name, model_name};
+use crate::planners::{Backend, BicConfig, CAPACITY, EntropicConfig, ExhaustiveConfig, Method};
+use crate::replay::Interpolation;
+
+pub use merge::merge;
+pub use run::{EvalError, EvalFile, RunRecord, evaluate, evaluate_set};
+pub use summary::{Paired, Summary, paired, summarize};
+
+/// Most runs one `--runs` may name (the protocol file has 1000 start positions).
+pub const MAX_RUNS: usize = 100_000;
+
+/// Options of an evaluation.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// Run indices (1-based rows of `start_positions.csv`).
+    pub runs: Vec<usize>,
+    /// Scenes.
+    pub scenes: Vec<SceneName>,
+    /// Risk levels.
+    pub epsilons: Vec<f64>,
+    /// Forecaster.
+    pub predictor: PredictorChoice,
+    /// Risk model.
+    pub model: RiskModel,
+    /// Risk allocation.
+    pub allocation: RiskAllocation,
+    /// Pedestrian interpolation between rows.
+    pub interpolation: Interpolation,
+    /// Time-scale factor of the ETH clock (1 = paper, 5/3 = physical).
+    pub eth_time_scale: f64,
+    /// Forecast samples `M`.
+    pub samples: usize,
+    /// `Some((i, n))`: only runs with index `≡ i (mod n)`.
+    pub shard: Option<(usize, usize)>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// Override the start index of every scene (on the 0.4 s grid).
+    pub start_index: Option<i64>,
+    /// Factor on the forecast's spread about its mean for pedestrians observed at least twice
+    /// ([`crate::predict::SpreadScaled`]; 1 = as forecast).
+    pub spread_scale: f64,
+    /// The factor for first sightings (one observed position); `spread_scale` unless set apart.
+    pub spread_scale_fresh: f64,
+    /// CPU or GPU candidate evaluation.
+    pub backend: Backend,
+    /// The controller: DRCC-MPC (with `model`, `allocation`, each ε) or a baseline, which is run
+    /// once per scene and run (see [`EvalOptions::epsilon_free`]).
+    pub method: Method,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        Self {
+            runs: (1..=300).collect(),
+            scenes: vec![SceneName::Eth, SceneName::Hotel],
+            epsilons: vec![0.05, 0.1, 0.15],
+            predictor: PredictorChoice::Cv,
+            model: RiskModel::Paper,
+            allocation: RiskAllocation::PerStep,
+            interpolation: Interpolation::Linear,
+            eth_time_scale: 1.0,
+            samples: 30,
+            shard: None,
+            progress: true,
+            start_index: None,
+            spread_scale: 1.0,
+            spread_scale_fresh: 1.0,
+            backend: Backend::Cpu,
+            method: Method::Drcc,
+        }
+    }
+}
+
+impl EvalOptions {
+    /// Method label for reports, e.g. `DRCC-MPC cv/paper/per-step`.
+    /// Baselines: `Exhaustive search (9 primitives × 4 segments) cv`, `BIC` (no forecaster).
+    pub fn method(&self) -> String {
+        let mut m = match &self.method {
+            Method::Drcc => format!(
+                "DRCC-MPC {}/{}/{}",
+                self.predictor.label(),
+                model_name(self.model),
+                allocation_name(self.allocation)
+            ),
+            b if b.uses_forecasts() => format!("{} {}", b.label(), self.predictor.label()),
+            b => b.label(),
+        };
+        if self.interpolation == Interpolation::ZeroOrderHold {
+            m.push_str("/zoh");
+        }
+        if self.method.uses_forecasts() {
+            if (self.spread_scale_fresh - self.spread_scale).abs() > 1e-12 {
+                m.push_str(&format!(
+                    "/spread×{},first×{}",
+                    self.spread_scale, self.spread_scale_fresh
+                ));
+            } else if (self.spread_scale - 1.0).abs() > 1e-12 {
+                m.push_str(&format!("/spread×{}", self.spread_scale));
+            }
+        }
+        if (self.eth_time_scale - 1.0).abs() > 1e-12 {
+            m.push_str(&format!("/eth-clock×{:.3}", self.eth_time_scale));
+        }
+        m
+    }
+}
+
+impl EvalOptions {
+    /// The `meta` object of the JSON file: the tool, method, scenes, ε list, run count, shard,
+    /// samples, data folder, threads, wall time (s) and the controller's pedestrian capacity.
+    pub fn meta(&self, data: &DataDir, wall_s: f64) -> serde_json::Value {
+        serde_json::json!({
+            "tool": concat!("drcc ", env!("CARGO_PKG_VERSION")),
+            "method": self.method(),
+            "scenes": self.scenes.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+            "epsilons": self.epsilons,
+            "runs": self.runs.len(),
+            "shard": self.shard.map(|(i, n)| format!("{i}/{n}")),
+            "samples": self.samples,
+            "data": data.root.display().to_string(),
+            "threads": rayon::current_num_threads(),
+            "wall_s": wall_s,
+            "capacity": CAPACITY,
+        })
+    }
+
+    /// Whether the method ignores ε: every baseline, and DRCC-MPC with the mean-only model.
+    /// Such a method runs once per scene and run, with the run seed (so the forecast samples)
+    /// of the first ε in `epsilons`, and its records carry `epsilon = 0` (printed `–`).
+    pub fn epsilon_free(&self) -> bool {
+        !self.method.uses_epsilon() || self.model == RiskModel::MeanOnly
+    }
+
+    /// The ε list this method runs: `epsilons`, or only its first for an ε-free method.
+    pub fn run_epsilons(&self) -> Vec<f64> {
+        if self.epsilon_free() {
+            self.epsilons.iter().take(1).copied().collect()
+        } else {
+            self.epsilons.clone()
+        }
+    }
+}
+
+/// The rows of the full comparison (`drcc eval --all-methods`, the paper's Table I), as
+/// variants of `base` (which fixes the runs, scenes, ε list, forecaster and clock):
+/// DRCC-MPC with the paper's and the tight (Cantelli) risk model at every ε; the Gaussian
+/// chance constraint at every ε; the mean-only constraint; the exhaustive search; BIC; the
+/// RSSAC-style entropic-risk search (the last four ε-free).
+pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
+    let drcc = |model| EvalOptions {
+        method: Method::Drcc,
+        model,
+        allocation: RiskAllocation::PerStep,
+        ..base.clone()
+    };
+    let baseline = |method| EvalOptions {
+        method,
+        ..drcc(RiskModel::Paper)
+    };
+    vec![
+        drcc(RiskModel::Paper),
+        drcc(RiskModel::Tight),
+        drcc(RiskModel::Gaussian),
+        drcc(RiskModel::MeanOnly),
+        baseline(Method::Exhaustive(ExhaustiveConfig::default())),
+        baseline(Method::Bic(BicConfig::default())),
+        baseline(Method::Entropic(EntropicConfig::default())),
+    ]
+}

@@ -1,0 +1,216 @@
+//! The forecaster factory: which forecaster a run uses ([`PredictorChoice`]) and how it is built
+//! for a scene — constant velocity fitted on the scene's leave-one-out train split, the oracle,
+//! a forecast file, or the learned forecaster (fitted at start-up or read from a model file that
+//! must not have seen the replayed recording) — the forecaster of the synthetic demo, and the
+//! forecast export (`drcc export-forecasts`). Forecasters layer: imports data, scenes and the
+//! forecasters.
+
+use std::path::PathBuf;
+
+use rand_core::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+use crate::data::{DataDir, DataError, SceneName};
+use crate::learned::{self, LearnedError, Model, ModelError};
+use crate::predict::{
+    ConstantVelocity, CrowdQuery, CvNoise, FileForecasts, ForecastSpec, Oracle, PredictError,
+    Predictor,
+};
+use crate::scene::{LoadedScene, load_tracks};
+use crate::seeds::{combine, hash_str};
+
+/// Why a forecaster could not be built or run.
+#[derive(Debug, thiserror::Error)]
+pub enum ForecasterError {
+    /// A data, split or forecast file could not be read.
+    #[error(transparent)]
+    Data(#[from] DataError),
+    /// A model file could not be read or written.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The learned forecaster could not be fitted or built.
+    #[error(transparent)]
+    Learned(#[from] LearnedError),
+    /// A forecast failed.
+    #[error(transparent)]
+    Predict(#[from] PredictError),
+    /// A model file fitted on the recording the run replays.
+    #[error(
+        "{}: fitted on {}, from the {scene} recording this run replays, so it would forecast \
+         futures it was fitted on; fit one without it: drcc fit-forecaster --scene {scene} --out FILE",
+        path.display(),
+        sources.join(", ")
+    )]
+    SeenScene {
+        /// The model file.
+        path: PathBuf,
+        /// Its training files from the replayed scene.
+        sources: Vec<String>,
+        /// The replayed scene.
+        scene: SceneName,
+    },
+    /// A forecast of the export failed.
+    #[error("row {row}, pedestrian {id}: {source}")]
+    Export {
+        /// The dataset row.
+        row: i64,
+        /// The pedestrian.
+        id: u32,
+        /// Why.
+        source: PredictError,
+    },
+}
+
+/// Which forecaster to use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PredictorChoice {
+    /// Constant velocity with noise calibrated on the scene's train split.
+    Cv,
+    /// Recorded future.
+    Oracle,
+    /// Samples from a CSV file; `{scene}` in the path is replaced by the scene name.
+    File(String),
+    /// The learned forecaster ([`crate::learned`]): fitted on the scene's leave-one-out train
+    /// split at start-up (`None`), or read from a model file (`{scene}` replaced).
+    Learned(Option<String>),
+}
+
+impl PredictorChoice {
+    /// Short label.
+    pub fn label(&self) -> String {
+        match self {
+            Self::Cv => "cv".into(),
+            Self::Oracle => "oracle".into(),
+            Self::File(p) => format!("file:{p}"),
+            Self::Learned(None) => "learned".into(),
+            Self::Learned(Some(p)) => format!("learned:{p}"),
+        }
+    }
+}
+
+/// Fits the CV noise on `scene`'s leave-one-out train split (0.4 s rows, 10 steps).
+pub fn fit_cv_noise(
+    data: &DataDir,
+    scene: SceneName,
+    spec: &ForecastSpec,
+) -> Result<CvNoise, ForecasterError> {
+    let train = load_tracks(data, &scene.train_sequences(), true)?;
+    Ok(CvNoise::fit_named(&train, spec.dt, spec.steps))
+}
+
+/// Fits the learned forecaster on `scene`'s leave-one-out train split.
+pub fn fit_learned(
+    data: &DataDir,
+    scene: SceneName,
+    config: learned::Config,
+    seed: u64,
+    progress: impl FnMut(usize),
+) -> Result<Model, ForecasterError> {
+    let sets = load_tracks(data, &scene.train_sequences(), true)?;
+    Ok(Model::fit(&sets, config, seed, progress)?)
+}
+
+/// Builds the forecaster for a scene.
+pub fn build_predictor(
+    data: &DataDir,
+    choice: &PredictorChoice,
+    scene: &LoadedScene,
+    spec: &ForecastSpec,
+) -> Result<Box<dyn Predictor>, ForecasterError> {
+    Ok(match choice {
+        PredictorChoice::Cv => {
+            Box::new(ConstantVelocity::new(fit_cv_noise(data, scene.name, spec)?))
+        }
+        PredictorChoice::Oracle => Box::new(Oracle::new(scene.crowd.clone())),
+        PredictorChoice::File(p) => {
+            let path = PathBuf::from(p.replace("{scene}", scene.name.as_str()));
+            Box::new(FileForecasts::load(&path)?)
+        }
+        PredictorChoice::Learned(path) => {
+            let (model, label) = match path {
+                None => (
+                    fit_learned(data, scene.name, learned::Config::default(), 1, |_| {})?,
+                    "learned".to_string(),
+                ),
+                Some(p) => {
+                    let path = PathBuf::from(p.replace("{scene}", scene.name.as_str()));
+                    let model = Model::load(&path)?;
+                    let own = model.sources_from(scene.name);
+                    if !own.is_empty() {
+                        return Err(ForecasterError::SeenScene {
+                            sources: own.iter().map(|s| s.to_string()).collect(),
+                            path,
+                            scene: scene.name,
+                        });
+                    }
+                    (model, format!("learned:{}", path.display()))
+                }
+            };
+            Box::new(learned::Learned::new(model, label)?)
+        }
+    })
+}
+
+/// The CV noise used without data (no train split to fit on): isotropic, standard deviation
+/// `0.06 m · h` at forecast step `h`, the same for every regime.
+pub fn default_cv_noise(spec: &ForecastSpec) -> CvNoise {
+    let c: Vec<[f64; 3]> = (1..=spec.steps)
+        .map(|h| {
+            let s = 0.06 * h as f64;
+            [s * s, 0.0, s * s]
+        })
+        .collect();
+    CvNoise {
+        moving: c.clone(),
+        slow: c.clone(),
+        fresh: c,
+        speed_threshold: 0.2,
+        counts: [0; 3],
+    }
+}
+
+/// The synthetic forecaster: CV with [`default_cv_noise`].
+pub fn synthetic_predictor(spec: &ForecastSpec) -> ConstantVelocity {
+    ConstantVelocity::new(default_cv_noise(spec))
+}
+
+/// The forecast file of `drcc export-forecasts` (the `file:` forecaster's format,
+/// `crate::predict::FileForecasts`): every pedestrian present at each 0.4 s row
+/// `start … start + rows` of the scene's test file, with its history as the closed loop sees it
+/// (up to 8 positions while present), `spec.samples` × `spec.steps` positions. Deterministic:
+/// the sample stream of (row, pedestrian) is seeded by both.
+pub fn export_forecasts(
+    scene: &LoadedScene,
+    predictor: &dyn Predictor,
+    spec: &ForecastSpec,
+    rows: i64,
+) -> Result<String, ForecasterError> {
+    use std::fmt::Write as _;
+    let crowd = &scene.crowd;
+    let mut out = String::from("timestep,ped_id,sample,step,x,y\n");
+    for r in 0..=rows {
+        let t = r as f64 * spec.dt;
+        let timestep = crowd.start + r;
+        let present = crowd.present(t);
+        let states = crowd.states(&present, t, spec.dt);
+        for &(id, p) in &present {
+            let q = CrowdQuery::new(crowd, id, p, t, spec.dt, &states);
+            let seed = combine(combine(hash_str("export"), timestep as u64), u64::from(id));
+            let mut rng = Pcg64Mcg::seed_from_u64(seed);
+            let samples = predictor
+                .predict(&q.query(), spec, &mut rng)
+                .map_err(|source| ForecasterError::Export {
+                    row: timestep,
+                    id,
+                    source,
+                })?;
+            for (m, s) in samples.iter().enumerate() {
+                for (h, x) in s.iter().enumerate() {
+                    // `{:?}` prints the shortest text that reads back to the same f64.
+                    let _ = writeln!(out, "{timestep},{id},{m},{},{:?},{:?}", h + 1, x[0], x[1]);
+                }
+            }
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,218 @@
+//! DRCC-MPC as a [`Planner`]: the core's constrained CEM ([`drcc_core::Controller`]) at the
+//! paper's size with room for [`CAPACITY`] pedestrians, fed the forecasts' per-step moments
+//! interpolated onto the controller grid (linear, or zero-order hold for a held replay), on the
+//! CPU or on `drcc-gpu`'s compute shader. Also the names of the core's risk models and
+//! allocations as the command line and the reports spell them.
+
+use drcc_core::{
+    Controller, ControllerConfig, Moments, Plan, Predictions, RiskAllocation, RiskModel, Status,
+    Vec2,
+};
+use rand_core::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+use crate::replay::Interpolation;
+use crate::seeds::combine;
+
+use super::{PedestrianForecast, Planner, PlannerError, PlannerInput, PlannerStep};
+
+/// Largest number of pedestrians the evaluation controller considers; beyond it the nearest
+/// `CAPACITY` are kept and the run reports it.
+pub const CAPACITY: usize = 32;
+
+/// The evaluation controller: the paper's `K = 40`, `N = 400`, `E = 40`, with room for
+/// [`CAPACITY`] pedestrians (ETH has up to 27 in one frame).
+pub type EvalController = Controller<40, 400, 40, CAPACITY>;
+
+/// Predictions sized for [`EvalController`].
+pub type EvalPredictions = Predictions<CAPACITY, 40>;
+
+/// Which evaluator runs the CEM's candidates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Backend {
+    /// The core's streaming evaluation on the CPU.
+    #[default]
+    Cpu,
+    /// `drcc-gpu`'s compute shader (one evaluator per worker thread); the same plans as the
+    /// CPU up to the GPU's rounding (bit-identical on Mesa's lavapipe).
+    Gpu,
+}
+
+thread_local! {
+    static GPU: std::cell::RefCell<Option<drcc_gpu::GpuEvaluator>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// One control step on the GPU backend, creating this thread's evaluator on first use. No
+/// adapter is an error naming the backend, not a panic.
+fn gpu_step(
+    controller: &mut EvalController,
+    robot: Vec2,
+    goal: Vec2,
+    preds: &EvalPredictions,
+    rng: &mut Pcg64Mcg,
+) -> Result<Plan<40>, PlannerError> {
+    GPU.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        let gpu = match slot.as_mut() {
+            Some(gpu) => gpu,
+            None => slot.insert(drcc_gpu::GpuEvaluator::new()?),
+        };
+        Ok(*controller.step_batched(robot, goal, preds, rng, gpu)?)
+    })
+}
+
+/// The control step's position in `f32`, as the core takes it.
+pub fn v2(p: [f64; 2]) -> Vec2 {
+    Vec2::new(p[0] as f32, p[1] as f32)
+}
+
+/// Moments on the controller grid for a zero-order-hold world: at `τ = age + (k+1)·Δt` after
+/// the forecast, node `⌊τ/Δt_pred⌋` (node 0 = the observed position `origin` with zero
+/// covariance, node `j` = forecast step `j`), held at the last step past its end. This matches
+/// a replay that holds each 0.4 s row until the next (the reference's lagging hold, DESIGN ref.
+/// §2.2, aligned with the forecast time). Returns the moments and whether the forecast was held.
+pub fn zoh_moments(
+    origin: Vec2,
+    moments: &[Moments],
+    age: f64,
+    dt_pred: f64,
+    dt: f64,
+) -> ([Moments; 40], bool) {
+    let origin = Moments {
+        mean: origin,
+        cov: drcc_core::Sym2::ZERO,
+    };
+    let mut out = [origin; 40];
+    let mut held = false;
+    for (k, m) in out.iter_mut().enumerate() {
+        let tau = age + (k + 1) as f64 * dt;
+        let j = (tau / dt_pred + 1e-6).floor() as usize;
+        if j > 0 {
+            held |= j > moments.len();
+            if let Some(last) = moments.get(j.min(moments.len()).wrapping_sub(1)) {
+                *m = *last;
+            }
+        }
+    }
+    (out, held)
+}
+
+/// DRCC-MPC behind the closed loop: the evaluation controller, its predictions buffer and its
+/// sampling stream (seeded from the run seed), and the backend that evaluates the candidates.
+pub struct DrccPlanner {
+    controller: Box<EvalController>,
+    predictions: Box<EvalPredictions>,
+    rng: Pcg64Mcg,
+    backend: Backend,
+}
+
+impl DrccPlanner {
+    /// The controller with `config` (checked by the core) on `backend`; the CEM's samples come
+    /// from a PCG stream seeded by `combine(seed, 0xC0470011)`.
+    pub fn new(
+        config: ControllerConfig,
+        backend: Backend,
+        seed: u64,
+    ) -> Result<Self, PlannerError> {
+        Ok(Self {
+            controller: Box::new(EvalController::new(config)?),
+            predictions: Box::new(EvalPredictions::new()),
+            rng: Pcg64Mcg::seed_from_u64(combine(seed, 0xC047_0011)),
+            backend,
+        })
+    }
+
+    /// Loads the nearest [`CAPACITY`] pedestrians' moments on the controller grid; returns how
+    /// many it loaded and how many of their forecasts ended before the horizon.
+    fn load(&mut self, input: &PlannerInput<'_>) -> Result<(usize, u32), PlannerError> {
+        let peds: &[PedestrianForecast<'_>] =
+            &input.pedestrians[..input.pedestrians.len().min(CAPACITY)];
+        self.predictions.clear();
+        let mut held = 0u32;
+        for p in peds {
+            let age = input.time - p.made_at;
+            let h = if input.interpolation == Interpolation::ZeroOrderHold {
+                let (steps, h) = zoh_moments(v2(p.origin), p.moments, age, input.dt_pred, input.dt);
+                self.predictions.push(p.id, &steps)?;
+                h
+            } else {
+                self.predictions.push_forecast(
+                    p.id,
+                    v2(p.origin),
+                    p.moments,
+                    input.dt_pred as f32,
+                    age as f32,
+                    input.dt as f32,
+                )?
+            };
+            held += u32::from(h);
+        }
+        Ok((peds.len(), held))
+    }
+}
+
+impl Planner for DrccPlanner {
+    fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, PlannerError> {
+        let (considered, held_forecasts) = self.load(input)?;
+        let (robot, goal) = (v2(input.robot), v2(input.goal));
+        let plan = match self.backend {
+            Backend::Cpu => *self
+                .controller
+                .step(robot, goal, &self.predictions, &mut self.rng)?,
+            Backend::Gpu => gpu_step(
+                &mut self.controller,
+                robot,
+                goal,
+                &self.predictions,
+                &mut self.rng,
+            )?,
+        };
+        Ok(PlannerStep {
+            control: [f64::from(plan.control.x), f64::from(plan.control.y)],
+            updated: true,
+            feasible: plan.status == Status::Feasible,
+            plan: plan
+                .positions
+                .iter()
+                .map(|p| [f64::from(p.x), f64::from(p.y)])
+                .collect(),
+            objective: f64::from(plan.max_risk),
+            considered,
+            held_forecasts,
+        })
+    }
+}
+
+/// The controller configuration of the evaluation: the paper's, with the chosen risk settings.
+pub fn controller_config(
+    model: RiskModel,
+    allocation: RiskAllocation,
+    epsilon: f64,
+) -> ControllerConfig {
+    let mut cfg = ControllerConfig::default();
+    cfg.risk.model = model;
+    cfg.risk.allocation = allocation;
+    cfg.risk.epsilon = epsilon as f32;
+    cfg
+}
+
+/// Name of a risk model as used on the command line.
+pub fn model_name(m: RiskModel) -> &'static str {
+    match m {
+        RiskModel::Paper => "paper",
+        RiskModel::Tight => "tight",
+        RiskModel::Exact => "exact",
+        RiskModel::ReferenceCompat => "reference",
+        RiskModel::Gaussian => "gaussian",
+        RiskModel::MeanOnly => "mean-only",
+    }
+}
+
+/// Name of a risk allocation.
+pub fn allocation_name(a: RiskAllocation) -> &'static str {
+    match a {
+        RiskAllocation::PerStep => "per-step",
+        RiskAllocation::Joint => "joint",
+    }
+}
