@@ -5,11 +5,40 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
+# The GPU equivalence tests run on whatever Vulkan adapter there is; on a machine without one,
+# Mesa's software driver (lavapipe) is one. Install it if missing (Debian/Ubuntu; as root, or
+# with sudo), the way check-nostd.sh installs QEMU, so that a green run means the GPU checks ran.
+# DRCC_REQUIRE_GPU=0 lets them skip instead (e.g. a machine where nothing may be installed).
+export DRCC_REQUIRE_GPU="${DRCC_REQUIRE_GPU:-1}"
+if [ "$DRCC_REQUIRE_GPU" = 1 ]; then
+    missing=()
+    for pkg in mesa-vulkan-drivers libvulkan1; do
+        dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+    done
+    if ((${#missing[@]} > 0)); then
+        echo "==> installing ${missing[*]} (Vulkan for the GPU tests)"
+        SUDO=""
+        [ "$(id -u)" -eq 0 ] || SUDO=sudo
+        if ! command -v apt-get >/dev/null ||
+            ! { $SUDO apt-get update -qq &&
+                DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq \
+                    --no-install-recommends "${missing[@]}"; }; then
+            echo "test.sh: the GPU tests need a Vulkan driver: install ${missing[*]}" \
+                "(Debian: sudo apt-get install ${missing[*]}), or run with DRCC_REQUIRE_GPU=0" \
+                "to skip them" >&2
+            exit 1
+        fi
+    fi
+fi
+
 # Mesa's software Vulkan driver (GPU tests) wants a runtime directory.
 if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
     export XDG_RUNTIME_DIR="${TMPDIR:-/tmp}/xdg-runtime-$(id -u)"
     mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 fi
+
+echo "==> rustfmt, clippy"
+rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
 echo "==> cargo fmt --check"
 cargo fmt --all -- --check
