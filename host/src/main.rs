@@ -213,7 +213,7 @@ struct Common {
     samples: usize,
     /// Scale every forecast's spread about its mean (covariance × S²): `S`, or `S,F` for
     /// factor F on first sightings (one observed position) and S on the rest. For the paper's
-    /// bound, spread × S at ε is the same as ε/S² (README, "Forecasters").
+    /// bound, spread × S at ε is the same as ε/S² (docs/forecasters.md).
     #[arg(long, default_value = "1")]
     spread_scale: String,
     /// Output folder.

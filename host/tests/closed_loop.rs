@@ -295,7 +295,7 @@ fn oracle_collides_only_with_pedestrians_it_could_not_see() {
 
 #[test]
 fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
-    // ETH runs 91 and 96 collide with the CV forecaster at ε = 0.05 (README), so the success
+    // ETH runs 91 and 96 collide with the CV forecaster at ε = 0.05 (docs/evaluation.md), so the success
     // rates are not all 100 %.
     let d = common::data();
     let opts = EvalOptions {
@@ -350,7 +350,7 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
     let sums = eval::summarize(&one);
     assert!(eval::report::frontier_lines(&sums).is_empty());
     // The diagnostics name the pedestrians hit, with the number of runs: recounted from the
-    // collision events of the colliding runs (README: ETH's ε = 0.05 contacts are with 241/242).
+    // collision events of the colliding runs (docs/evaluation.md: ETH's ε = 0.05 contacts are with 241/242).
     let mut want: Vec<(u32, usize)> = Vec::new();
     for r in &one {
         let mut ids: Vec<u32> = r.collision_events.iter().map(|e| e.id).collect();
@@ -414,7 +414,7 @@ fn the_exact_mcnemar_p_value_matches_integer_binomials() {
 #[test]
 fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing_copies() {
     // CV and CV with its spread doubled (the paper's bound at ε/4) on the same ETH runs; 91 and
-    // 96 collide with CV at ε = 0.05 (README).
+    // 96 collide with CV at ε = 0.05 (docs/evaluation.md).
     let d = common::data();
     let base = EvalOptions {
         runs: vec![91, 96, 97, 98, 99],

@@ -127,7 +127,7 @@ proptest! {
     /// The paper's bound is linear in `Σ`: a forecast whose spread is scaled by `τ` (covariance
     /// by `τ²`) gives at `ε` the constraint values of the unscaled forecast at `ε/τ²`. So a
     /// forecaster that is over- or under-confident by a factor acts on the controller as a
-    /// change of `ε` (README, "Forecasters and forecast quality").
+    /// change of `ε` (docs/forecasters.md).
     #[test]
     fn paper_spread_and_epsilon_trade_one_for_one(
         (c, phi, slack) in cases(),

@@ -89,7 +89,7 @@
 //! best-of-20 ADE than either component alone, and the speed limit at the 0.9 or 0.95 quantile
 //! lowers the average FDE further (0.4050 and 0.4052 against 0.4075 without it and 0.4097 for
 //! retrieval alone; ADE 0.2257 / 0.2255 / 0.2257 / 0.2290). Without the limit the mixture lowers
-//! DRCC-MPC's closed-loop success on ETH (README, "Forecasters and forecast quality").
+//! DRCC-MPC's closed-loop success on ETH (docs/forecasters.md).
 //!
 //! # Model file (`.dfm`, little-endian)
 //! ```text
@@ -190,7 +190,7 @@ pub struct Config {
 
 impl Default for Config {
     /// The defaults, chosen on the validation parts of the training sequences
-    /// (`drcc forecast-eval --split val`; README, "Forecasters and forecast quality").
+    /// (`drcc forecast-eval --split val`; docs/forecasters.md).
     fn default() -> Self {
         Self {
             k: 64,
