@@ -16,15 +16,19 @@ DATA="${DRCC_DATA:-$ROOT/../shared/data}"
 [[ "${2:-}" == --data ]] && DATA="$3"
 WORK="$(mktemp -d)"
 trap 'git -C "$ROOT" worktree remove --force "$WORK/base-src" >/dev/null 2>&1 || true; rm -rf "$WORK"' EXIT
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+# The base gets a target folder of its own: cargo fingerprints a workspace's crates by paths
+# relative to the workspace root, so a base built into the working tree's target folder would
+# pass for the working tree's build (and the other way round).
+TARGET="${CARGO_TARGET_DIR:-$ROOT/target}"
+BASE_TARGET="$TARGET/same-behaviour-base"
 
-echo "==> building drcc at $BASE"
+echo "==> building drcc at $BASE (into $BASE_TARGET)"
 git -C "$ROOT" worktree add --detach "$WORK/base-src" "$BASE" >/dev/null
-(cd "$WORK/base-src" && cargo build --release --locked --bin drcc)
-cp "$CARGO_TARGET_DIR/release/drcc" "$WORK/drcc-base"
+(cd "$WORK/base-src" && CARGO_TARGET_DIR="$BASE_TARGET" cargo build --release --locked --bin drcc)
+cp "$BASE_TARGET/release/drcc" "$WORK/drcc-base"
 echo "==> building drcc from the working tree"
-(cd "$ROOT" && cargo build --release --locked --bin drcc)
-cp "$CARGO_TARGET_DIR/release/drcc" "$WORK/drcc-new"
+(cd "$ROOT" && CARGO_TARGET_DIR="$TARGET" cargo build --release --locked --bin drcc)
+cp "$TARGET/release/drcc" "$WORK/drcc-new"
 
 runset() {
     local b=$1 o=$2

@@ -1,7 +1,7 @@
 //! The demo run (`drcc demo`): one closed-loop run with its trace, among the real pedestrians of a
 //! scene when the data is there, else in the synthetic crowd ([`crate::scene::synthetic_crowd`]);
-//! its summary ([`summary`]) and per-step CSV ([`trace_csv`]); [`crate::plot::demo_run_svg`] draws
-//! it. Evaluation layer.
+//! its summary ([`summary`]) and per-step CSV ([`trace_csv`]); the CLI draws it with
+//! [`crate::plot::demo_svg`]. Evaluation layer.
 
 use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
 

@@ -449,7 +449,7 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
     let csv_path = c.out.join("demo.csv");
     write_file(&csv_path, demo::trace_csv(&d).as_bytes())?;
     println!("  per-step trace: {}", csv_path.display());
-    let svg = plot::demo_run_svg(
+    let svg = demo_figure(
         &d,
         &format!("{}: {}", opts.method.label(), d.label),
         moments_at,
@@ -458,6 +458,28 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
     write_file(&path, svg.as_bytes())?;
     println!("  figure: {}", path.display());
     Ok(())
+}
+
+/// The demo figure: the run's path, the pedestrians' tracks, and the forecasts and their
+/// ellipses at the control steps `moments_at`.
+fn demo_figure(d: &demo::Demo, title: &str, moments_at: Vec<usize>) -> Result<String, CliError> {
+    let trace = d
+        .outcome
+        .trace
+        .as_ref()
+        .ok_or(CliError::Usage("the run has no trace".into()))?;
+    let dt = f64::from(d.config.plant.dt);
+    let tracks = d.crowd.sampled_tracks(0.0, sim::RUN_DURATION, dt);
+    Ok(plot::demo_svg(&plot::DemoFigure {
+        title: title.to_string(),
+        trace,
+        tracks: &tracks,
+        start: d.start,
+        goal: d.goal,
+        collision_radius: f64::from(d.config.risk.collision_radius),
+        moments_at,
+        forecast_radius: 4.0,
+    })?)
 }
 
 fn cmd_sweep(a: &EvalArgs) -> Result<(), CliError> {

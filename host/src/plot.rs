@@ -4,28 +4,7 @@
 use drcc_core::{Moments, Sym2};
 use plotters::prelude::*;
 
-use crate::demo::Demo;
 use crate::sim::Trace;
-
-/// The figure of a demo run ([`crate::demo::run`]): the run's path, the pedestrians' tracks, and the forecasts and their
-/// ellipses at the control steps `moments_at`.
-pub fn demo_run_svg(demo: &Demo, title: &str, moments_at: Vec<usize>) -> Result<String, PlotError> {
-    let Some(trace) = demo.outcome.trace.as_ref() else {
-        return Err(PlotError("the run has no trace".into()));
-    };
-    let dt = f64::from(demo.config.plant.dt);
-    let tracks = demo.crowd.sampled_tracks(0.0, crate::sim::RUN_DURATION, dt);
-    demo_svg(&DemoFigure {
-        title: title.to_string(),
-        trace,
-        tracks: &tracks,
-        start: demo.start,
-        goal: demo.goal,
-        collision_radius: f64::from(demo.config.risk.collision_radius),
-        moments_at,
-        forecast_radius: 4.0,
-    })
-}
 
 /// Points of the 1-σ ellipse `{μ + x : xᵀ Σ⁻¹ x = 1}` (`n` points, closed).
 pub fn covariance_ellipse(mean: [f64; 2], cov: Sym2, n: usize) -> Vec<(f64, f64)> {
