@@ -8,6 +8,10 @@ import json, sys, os
 TIMED = {"comp", "frame_ms_learned", "frame_ms_cv", "crowded_frame_ms_learned"}
 DROP = {"comp_ms", "wall_s", "threads"}
 def strip(v, key=None):
+    if key == "seed" and isinstance(v, str):
+        return v  # seeds are written as strings since issue 19; old files hold numbers
+    if key == "seed" and v is not None:
+        return str(v)
     if isinstance(v, dict):
         if key in TIMED:
             return {"n": v.get("n")}
@@ -17,7 +21,8 @@ def strip(v, key=None):
     return v
 def load(p):
     with open(p) as f:
-        return strip(json.load(f, parse_float=lambda s: s))  # floats compared as text
+        # floats compared as their text; integers exactly (a seed above 2^53 too)
+        return strip(json.load(f, parse_float=lambda s: s))
 def diff(a, b, path="$", out=None):
     if out is None: out = []
     if type(a) != type(b): out.append(f"{path}: type {type(a).__name__} vs {type(b).__name__}")

@@ -39,6 +39,49 @@ pub enum DataErrorKind {
         /// The pedestrian id.
         id: u32,
     },
+    /// A forecast step of 0 (steps count from 1: step `h` is `h·Δt_pred` after the forecast).
+    StepZero,
+    /// The same (timestep, pedestrian, sample, step) appears twice in a forecast file.
+    DuplicateForecast {
+        /// Timestep.
+        timestep: i64,
+        /// Pedestrian.
+        id: u32,
+        /// Sample.
+        sample: usize,
+        /// Step.
+        step: usize,
+        /// Line of the first copy.
+        first_line: usize,
+    },
+    /// A forecast of a file misses (sample, step) entries: every sample `0 … M−1` must have every
+    /// step `1 … H` (a cut-off file ends in one such forecast).
+    IncompleteForecast {
+        /// Timestep.
+        timestep: i64,
+        /// Pedestrian.
+        id: u32,
+        /// Samples `M` (the largest sample index + 1).
+        samples: usize,
+        /// Steps `H` (the largest step).
+        steps: usize,
+        /// Entries present, of `M·H`.
+        present: usize,
+        /// The first missing entry, `(sample, step)`.
+        first_missing: (usize, usize),
+    },
+    /// A forecast with another sample count than the file's first forecast (every forecast of a
+    /// file comes from one forecaster with one `M`; a cut-off file ends in a shorter one).
+    SampleCount {
+        /// Timestep.
+        timestep: i64,
+        /// Pedestrian.
+        id: u32,
+        /// Its samples.
+        samples: usize,
+        /// The first forecast's samples.
+        expected: usize,
+    },
     /// An integer field is larger than this format allows.
     TooLarge {
         /// The offending token.
@@ -81,6 +124,42 @@ impl fmt::Display for DataError {
             DataErrorKind::Duplicate { id } => {
                 write!(f, "duplicate row for pedestrian {id} at this frame")
             }
+            DataErrorKind::StepZero => write!(
+                f,
+                "field {}: step 0: steps count from 1 (step h is h·0.4 s after the forecast)",
+                self.column
+            ),
+            DataErrorKind::DuplicateForecast {
+                timestep,
+                id,
+                sample,
+                step,
+                first_line,
+            } => write!(
+                f,
+                "duplicate row: timestep {timestep}, pedestrian {id}, sample {sample}, step {step} is already on line {first_line}"
+            ),
+            DataErrorKind::IncompleteForecast {
+                timestep,
+                id,
+                samples,
+                steps,
+                present,
+                first_missing,
+            } => write!(
+                f,
+                "the forecast of timestep {timestep}, pedestrian {id} (first row here) has {present} of its {samples} samples × {steps} steps; sample {}, step {} is missing (is the file cut off?)",
+                first_missing.0, first_missing.1
+            ),
+            DataErrorKind::SampleCount {
+                timestep,
+                id,
+                samples,
+                expected,
+            } => write!(
+                f,
+                "the forecast of timestep {timestep}, pedestrian {id} (first row here) has {samples} samples, the file's first forecast {expected} (is the file cut off?)"
+            ),
             DataErrorKind::TooLarge { token, max } => {
                 write!(
                     f,

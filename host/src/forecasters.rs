@@ -37,7 +37,8 @@ pub enum ForecasterError {
     /// A model file fitted on the recording the run replays.
     #[error(
         "{}: fitted on {}, from the {scene} recording this run replays, so it would forecast \
-         futures it was fitted on; fit one without it: drcc fit-forecaster --scene {scene} --out FILE",
+         futures it was fitted on; fit one without it: drcc fit-forecaster --scene {scene} --out DIR, \
+         then --forecaster learned:DIR/forecaster-{scene}.dfm",
         path.display(),
         sources.join(", ")
     )]

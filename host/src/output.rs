@@ -55,3 +55,22 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         source,
     })
 }
+
+/// Makes sure `dir` is a folder the tool can write in, before any computation: creates it (and
+/// its parents) if missing, and writes and removes a probe file there. A path that exists as a
+/// file is an error saying so.
+pub fn prepare_dir(dir: &Path) -> Result<(), WriteError> {
+    let fail = |source| WriteError {
+        path: dir.to_path_buf(),
+        source,
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(fail(std::io::Error::other(
+            "exists and is not a folder (--out names a folder)",
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(fail)?;
+    let probe = dir.join(format!(".drcc-write-test.{}", std::process::id()));
+    std::fs::File::create(&probe).map_err(fail)?;
+    std::fs::remove_file(&probe).map_err(fail)
+}

@@ -231,7 +231,7 @@ fn synthetic_demo_runs_without_files() {
         backend: drcc_host::planners::Backend::Cpu,
     };
     let out = sim::run(&crowd, &pred, &setup).unwrap();
-    let tr = out.trace.unwrap();
+    let tr = out.trace.clone().unwrap();
     let tracks = crowd.sampled_tracks(0.0, 3.0, 0.1);
     let fig = drcc_host::plot::DemoFigure {
         title: "t".into(),
@@ -242,6 +242,7 @@ fn synthetic_demo_runs_without_files() {
         collision_radius: 0.4,
         moments_at: vec![0, 10],
         forecast_radius: 4.0,
+        collisions: &out.collision_events,
     };
     let svg = drcc_host::plot::demo_svg(&fig).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("</svg>"));
@@ -497,9 +498,9 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     let other = write("other", &other);
     let err = eval::merge(&[a.clone(), other.clone()]).unwrap_err();
     match &err {
-        MergeError::Disagree {
-            path, run, first, ..
-        } => assert_eq!((path, *run, first), (&other, 97, &a)),
+        MergeError::Disagree { at, first, .. } => {
+            assert_eq!((&at.path, at.run, first), (&other, 97, &a))
+        }
         e => panic!("not a disagreement: {e}"),
     }
     let err = err.to_string();
@@ -518,7 +519,7 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     let bad = write("bad", &bad);
     let err = eval::merge(&[a, bad.clone()]).unwrap_err();
     assert!(
-        matches!(&err, MergeError::Damaged { path, run: r, .. } if *path == bad && *r == run),
+        matches!(&err, MergeError::Damaged { at, .. } if at.path == bad && at.run == run),
         "{err}"
     );
     let err = err.to_string();

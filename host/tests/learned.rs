@@ -838,8 +838,25 @@ fn an_exported_forecast_file_drives_the_closed_loop() {
         assert!(r.error.is_none(), "run {}: {:?}", r.run, r.error);
         assert!(r.metrics.is_some());
     }
-    // A file without one of the needed forecasts makes the run fail with a located error.
-    let cut: String = csv.lines().take(1000).collect::<Vec<_>>().join("\n");
+    // A file cut off inside a forecast is refused on loading, naming the file and line.
+    let per_forecast = spec.samples * spec.steps;
+    let cut: String = csv
+        .lines()
+        .take(1 + per_forecast + 7)
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(&path, cut).unwrap();
+    let e = eval::evaluate(&data, &opts).unwrap_err().to_string();
+    assert!(
+        e.contains(&format!("hotel.csv:{}:1:", 2 + per_forecast)) && e.contains("cut off"),
+        "{e}"
+    );
+    // A whole file without one of the needed forecasts makes the run fail with a located error.
+    let cut: String = csv
+        .lines()
+        .take(1 + 3 * per_forecast)
+        .collect::<Vec<_>>()
+        .join("\n");
     std::fs::write(&path, cut).unwrap();
     let recs = eval::evaluate(&data, &opts).unwrap();
     assert!(

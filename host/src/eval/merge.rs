@@ -1,12 +1,54 @@
 //! Combining the JSON files of several shards (or runs of the same configuration) into one set
 //! of runs, refusing damaged files and copies of a run that disagree.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use crate::data::SceneName;
 use crate::scoring::check::SumsError;
 
+use super::run::RecordError;
 use super::{EvalFile, RunRecord};
+
+/// The run a merge error is about: the file and the run's scene, number, ε and method.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunAt {
+    /// The file.
+    pub path: PathBuf,
+    /// The run's scene.
+    pub scene: String,
+    /// The run.
+    pub run: usize,
+    /// Its ε.
+    pub epsilon: f64,
+    /// Its method label.
+    pub method: String,
+}
+
+impl RunAt {
+    fn of(path: &Path, r: &RunRecord) -> Box<Self> {
+        Box::new(Self {
+            path: path.to_path_buf(),
+            scene: r.scene.clone(),
+            run: r.run,
+            epsilon: r.epsilon,
+            method: r.method.clone(),
+        })
+    }
+}
+
+impl std::fmt::Display for RunAt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: {} run {} at ε {} of {:?}",
+            self.path.display(),
+            self.scene,
+            self.run,
+            self.epsilon,
+            self.method
+        )
+    }
+}
 
 /// Why shard files could not be merged; each names the file (and the run) it is about.
 #[derive(Debug, thiserror::Error)]
@@ -28,48 +70,46 @@ pub enum MergeError {
         source: serde_json::Error,
     },
     /// A run's forecast sums do not fit together.
-    #[error("{}: {scene} run {run} at ε {epsilon} of {method:?}: forecast_check.{source}", path.display())]
+    #[error("{at}: forecast_check.{source}")]
     Damaged {
+        /// The run.
+        at: Box<RunAt>,
+        /// What is wrong.
+        source: SumsError,
+    },
+    /// A run that cannot be right (a hand-edited or damaged file).
+    #[error("{at}: {source}")]
+    Invalid {
+        /// The run.
+        at: Box<RunAt>,
+        /// What is wrong.
+        source: RecordError,
+    },
+    /// A file without runs.
+    #[error("{}: holds no runs", path.display())]
+    NoRuns {
         /// The file.
         path: PathBuf,
-        /// The run's scene.
-        scene: String,
-        /// The run.
-        run: usize,
-        /// Its ε.
-        epsilon: f64,
-        /// Its method label.
-        method: String,
-        /// What is wrong.
-        source: Box<SumsError>,
     },
     /// Two copies of one run disagree.
     #[error(
-        "{}: {scene} run {run} at ε {epsilon} of {method:?} differs from the same run in {} \
-         (another code version or options under one method label); merge only files of one \
-         configuration",
-        path.display(),
+        "{at} differs in its {field} from the same run in {} (another code version or options \
+         under one method label); merge only files of one configuration",
         first.display()
     )]
     Disagree {
-        /// The file with the second copy.
-        path: PathBuf,
-        /// The run's scene.
-        scene: String,
-        /// The run.
-        run: usize,
-        /// Its ε.
-        epsilon: f64,
-        /// Its method label.
-        method: String,
+        /// The run, in the file with the second copy.
+        at: Box<RunAt>,
         /// The file with the first copy.
         first: PathBuf,
+        /// The first field that differs: `start`, `seed`, `excluded`, `error` or `metrics`.
+        field: &'static str,
     },
 }
 
 /// Reads shard JSON files and combines their runs (a run present in several files — same
 /// method, scene, ε and run — is kept once, the first seen). Each run's forecast sums must pass
-/// [`sim::ForecastCheck::check`]. Runs are deterministic, so two
+/// [`crate::scoring::ForecastCheck::check`]. Runs are deterministic, so two
 /// copies of a run must agree on start, seed, outcome and metrics (timings may differ). Copies
 /// that disagree come from different code or options under one method label: an error.
 /// Runs are sorted by method order of appearance, scene, ε and run.
@@ -86,15 +126,20 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, MergeError> {
             path: f.clone(),
             source,
         })?;
+        if ef.runs.is_empty() {
+            return Err(MergeError::NoRuns { path: f.clone() });
+        }
         for r in ef.runs {
+            if let Err(source) = r.check() {
+                return Err(MergeError::Invalid {
+                    at: RunAt::of(f, &r),
+                    source,
+                });
+            }
             if let Err(source) = r.forecast_check.check() {
                 return Err(MergeError::Damaged {
-                    path: f.clone(),
-                    scene: r.scene,
-                    run: r.run,
-                    epsilon: r.epsilon,
-                    method: r.method,
-                    source: Box::new(source),
+                    at: RunAt::of(f, &r),
+                    source,
                 });
             }
             let key = (
@@ -111,16 +156,20 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, MergeError> {
                 std::collections::hash_map::Entry::Occupied(o) => {
                     let (first, i) = *o.get();
                     let q = &all[i];
-                    let same = (q.start, q.seed, q.excluded, &q.error, &q.metrics)
-                        == (r.start, r.seed, r.excluded, &r.error, &r.metrics);
-                    if !same {
+                    let differs = [
+                        ("start", q.start != r.start),
+                        ("seed", q.seed != r.seed),
+                        ("excluded", q.excluded != r.excluded),
+                        ("error", q.error != r.error),
+                        ("metrics", q.metrics != r.metrics),
+                    ]
+                    .into_iter()
+                    .find(|(_, d)| *d);
+                    if let Some((field, _)) = differs {
                         return Err(MergeError::Disagree {
-                            path: f.clone(),
-                            scene: r.scene,
-                            run: r.run,
-                            epsilon: r.epsilon,
-                            method: r.method,
+                            at: RunAt::of(f, &r),
                             first: files[first].clone(),
+                            field,
                         });
                     }
                 }

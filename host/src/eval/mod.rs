@@ -19,7 +19,7 @@ use crate::replay::Interpolation;
 
 pub use merge::merge;
 pub use run::{EvalError, EvalFile, RunRecord, evaluate, evaluate_set};
-pub use summary::{Paired, Summary, paired, summarize};
+pub use summary::{Failure, Paired, Summary, failures, paired, summarize};
 
 /// Most runs one `--runs` may name (the protocol file has 1000 start positions).
 pub const MAX_RUNS: usize = 100_000;

@@ -52,7 +52,8 @@ pub struct RunRecord {
     pub epsilon: f64,
     /// Method label (see [`EvalOptions::method`]).
     pub method: String,
-    /// Run seed.
+    /// Run seed, written as a decimal string ([`seed_text`]).
+    #[serde(with = "seed_text")]
     pub seed: u64,
     /// Start position.
     pub start: [f64; 2],
@@ -119,18 +120,9 @@ pub fn evaluate_set(
         samples: opts.samples,
         ..ForecastSpec::default()
     };
+    // The runs are checked before the scenes and forecasters are loaded (a learned forecaster
+    // is fitted at start-up).
     let starts = data::load_start_positions(&data.start_positions())?;
-    let mut scenes = Vec::new();
-    for &s in &opts.scenes {
-        let clock = scene_clock(s, opts.eth_time_scale);
-        let sc = load_scene(data, s, opts.start_index, clock, opts.interpolation)?;
-        let pr = SpreadScaled::wrap(
-            build_predictor(data, &opts.predictor, &sc, &spec)?,
-            opts.spread_scale,
-            opts.spread_scale_fresh,
-        )?;
-        scenes.push((sc, pr));
-    }
     let runs: Vec<usize> = match opts.shard {
         Some((i, n)) => opts.runs.iter().copied().filter(|r| r % n == i).collect(),
         None => opts.runs.clone(),
@@ -142,6 +134,17 @@ pub fn evaluate_set(
                 max: starts.len(),
             });
         }
+    }
+    let mut scenes = Vec::new();
+    for &s in &opts.scenes {
+        let clock = scene_clock(s, opts.eth_time_scale);
+        let sc = load_scene(data, s, opts.start_index, clock, opts.interpolation)?;
+        let pr = SpreadScaled::wrap(
+            build_predictor(data, &opts.predictor, &sc, &spec)?,
+            opts.spread_scale,
+            opts.spread_scale_fresh,
+        )?;
+        scenes.push((sc, pr));
     }
     let mut jobs = Vec::new();
     for (ri, row) in rows.iter().enumerate() {
@@ -244,4 +247,116 @@ fn run_one(
         Err(e) => rec.error = Some(e.to_string()),
     }
     rec
+}
+
+/// Seeds in the JSON files as decimal strings: as JSON numbers, seeds above 2⁵³ lose digits in
+/// jq or JavaScript, and a file filtered through them would then fail `drcc merge`. Files that
+/// hold seeds as numbers (written before) still load; a number that is not an exact integer
+/// (a rounded seed) is refused, saying so.
+pub mod seed_text {
+    use serde::de::{self, Visitor};
+    use serde::{Deserializer, Serializer};
+
+    /// Writes `seed` as a string.
+    pub fn serialize<S: Serializer>(seed: &u64, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&seed.to_string())
+    }
+
+    /// Reads a seed written as a string or as an integer.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        struct Seed;
+        impl Visitor<'_> for Seed {
+            type Value = u64;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a seed: a decimal string or an integer below 2^64")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<u64, E> {
+                v.parse()
+                    .map_err(|_| E::custom(format!("seed {v:?} is not an integer below 2^64")))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<u64, E> {
+                Ok(v)
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<u64, E> {
+                u64::try_from(v).map_err(|_| E::custom(format!("seed {v} is negative")))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<u64, E> {
+                Err(E::custom(format!(
+                    "seed {v} is not an exact integer (rounded by a JSON tool? drcc writes seeds as strings)"
+                )))
+            }
+        }
+        d.deserialize_any(Seed)
+    }
+}
+
+/// A run record read back that cannot be right: the field and what is wrong.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} {problem}")]
+pub struct RecordError {
+    /// The field.
+    pub field: &'static str,
+    /// What is wrong with it.
+    pub problem: String,
+}
+
+impl RunRecord {
+    /// Checks what a record read back must hold: ε 0 (a method that ignores it) or in (0, 1), a
+    /// 1-based run, a finite start, and metrics, timings and collision distances that are finite
+    /// and not negative, with `success` meaning no collision.
+    pub fn check(&self) -> Result<(), RecordError> {
+        let bad = |field, problem: String| Err(RecordError { field, problem });
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        if !(self.epsilon == 0.0 || (self.epsilon > 0.0 && self.epsilon < 1.0)) {
+            return bad(
+                "epsilon",
+                format!("= {}: not 0 (ε-free) or in (0, 1)", self.epsilon),
+            );
+        }
+        if self.run == 0 {
+            return bad("run", "= 0: runs count from 1".into());
+        }
+        if !self.start.iter().all(|x| x.is_finite()) {
+            return bad("start", format!("= {:?}: not finite", self.start));
+        }
+        if let Some(m) = &self.metrics {
+            if let Some(d) = m.min_distance.filter(|d| !non_negative(*d)) {
+                return bad(
+                    "metrics.min_distance",
+                    format!("= {d}: negative or not finite"),
+                );
+            }
+            for (field, v) in [
+                ("metrics.positional_cost", m.positional_cost),
+                ("metrics.final_goal_distance", m.final_goal_distance),
+            ] {
+                if !non_negative(v) {
+                    return bad(field, format!("= {v}: negative or not finite"));
+                }
+            }
+            if m.success != (m.collisions == 0) {
+                return bad(
+                    "metrics.success",
+                    format!("= {} with {} collisions", m.success, m.collisions),
+                );
+            }
+        }
+        if let Some(t) = self.comp_ms.iter().find(|t| !non_negative(**t)) {
+            return bad("comp_ms", format!("holds {t}: negative or not finite"));
+        }
+        if let Some(e) = self
+            .collision_events
+            .iter()
+            .find(|e| !(non_negative(e.distance) && non_negative(e.time)))
+        {
+            return bad(
+                "collision_events",
+                format!(
+                    "holds a distance {} at time {}: negative or not finite",
+                    e.distance, e.time
+                ),
+            );
+        }
+        Ok(())
+    }
 }

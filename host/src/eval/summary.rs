@@ -228,3 +228,63 @@ pub fn paired(records: &[RunRecord]) -> Vec<Paired> {
     }
     out
 }
+
+/// One distinct error of an evaluation's failed runs and the runs it hit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    /// The error, as recorded in the runs' `error` field.
+    pub error: String,
+    /// The runs: `(method, scene, ε, run)`, in record order.
+    pub runs: Vec<(String, String, f64, usize)>,
+}
+
+impl Failure {
+    /// The runs grouped by method, scene and ε: `DRCC-MPC cv/paper/per-step, hotel, ε 0.05: runs
+    /// 1, 2, 3` (groups joined by `; `).
+    pub fn runs_text(&self) -> String {
+        // (method, scene, ε) and its runs.
+        type Group<'a> = ((&'a str, &'a str, f64), Vec<usize>);
+        let mut groups: Vec<Group<'_>> = Vec::new();
+        for (m, s, e, r) in &self.runs {
+            let key = (m.as_str(), s.as_str(), *e);
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, v)) => v.push(*r),
+                None => groups.push((key, vec![*r])),
+            }
+        }
+        groups
+            .iter()
+            .map(|((m, s, e), runs)| {
+                let eps = if *e == 0.0 {
+                    String::new()
+                } else {
+                    format!(", ε {e}")
+                };
+                let list: Vec<String> = runs.iter().map(usize::to_string).collect();
+                format!(
+                    "{m}, {s}{eps}: run{} {}",
+                    if runs.len() == 1 { "" } else { "s" },
+                    list.join(", ")
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+}
+
+/// The distinct errors of the failed runs in `records` (first-seen order), each with its runs.
+pub fn failures(records: &[RunRecord]) -> Vec<Failure> {
+    let mut out: Vec<Failure> = Vec::new();
+    for r in records {
+        let Some(e) = &r.error else { continue };
+        let run = (r.method.clone(), r.scene.clone(), r.epsilon, r.run);
+        match out.iter_mut().find(|f| &f.error == e) {
+            Some(f) => f.runs.push(run),
+            None => out.push(Failure {
+                error: e.clone(),
+                runs: vec![run],
+            }),
+        }
+    }
+    out
+}

@@ -1,7 +1,11 @@
-//! The command line's values: every parser of a flag's text (`--runs 1..300`, `--eps 0.05,0.1`,
-//! `--method entropic`, …) in one place, each failing with a [`ValueError`] that names the flag,
-//! the value and what would be valid; and [`CliError`], every error a command can end with. The
-//! fuzz target `cli_values` drives these parsers. CLI layer: the top of the host.
+//! The command line: every parser of a flag's text (`--runs 1..300`, `--eps 0.05,0.1`,
+//! `--method entropic`, …) in this module, each failing with a [`ValueError`] that names the
+//! flag, the value and what would be valid; [`CliError`], every error a command can end with;
+//! the flags as clap parses them ([`args`]) and the commands ([`commands`]). The fuzz target
+//! `cli_values` drives the parsers. CLI layer: the top of the host.
+
+pub mod args;
+pub mod commands;
 
 use std::path::PathBuf;
 
@@ -98,6 +102,15 @@ pub enum CliError {
     /// The worker threads.
     #[error("--threads: {0}")]
     Threads(#[from] rayon::ThreadPoolBuildError),
+    /// Some runs of an evaluation failed (each error was printed with its runs; the reports,
+    /// which record them, were written).
+    #[error("{failed} of {total} runs failed (see above; the reports record each error)")]
+    RunsFailed {
+        /// Runs that failed.
+        failed: usize,
+        /// Runs in all.
+        total: usize,
+    },
     /// A file named on the command line that cannot be used.
     #[error("{}: {message}", path.display())]
     File {
@@ -163,8 +176,8 @@ pub fn parse_allocation(s: &str) -> Result<RiskAllocation, ValueError> {
     }
 }
 
-/// `--runs`: `A..B` (inclusive, 1-based), `N` (= `1..N`) or a comma list; at most [`MAX_RUNS`]
-/// runs (fuzz/regressions/cli_values).
+/// `--runs`: `A..B` (inclusive, 1-based), `N` (= `1..N`) or a comma list without repeats; at
+/// most [`MAX_RUNS`] runs (fuzz/regressions/cli_values).
 pub fn parse_runs(s: &str) -> Result<Vec<usize>, ValueError> {
     let bad = || {
         ValueError::new(
@@ -191,7 +204,7 @@ pub fn parse_runs(s: &str) -> Result<Vec<usize>, ValueError> {
         if v.contains(&0) {
             return Err(bad());
         }
-        return Ok(v);
+        return no_repeats("runs", s, v);
     }
     let n: usize = s.trim().parse().map_err(|_| bad())?;
     if n == 0 || n > MAX_RUNS {
@@ -202,7 +215,13 @@ pub fn parse_runs(s: &str) -> Result<Vec<usize>, ValueError> {
 
 /// `--shard I/N` (`0 ≤ I < N`).
 pub fn parse_shard(s: &str) -> Result<(usize, usize), ValueError> {
-    let bad = || ValueError::new("shard", s, "a shard I/N with 0 <= I < N");
+    let bad = || {
+        ValueError::new(
+            "shard",
+            s,
+            "a shard I/N with 0 <= I < N (shards count from 0: 0/2 and 1/2)",
+        )
+    };
     let (i, n) = s.split_once('/').ok_or_else(bad)?;
     let (i, n): (usize, usize) = (
         i.trim().parse().map_err(|_| bad())?,
@@ -277,14 +296,33 @@ pub fn parse_backend(s: &str) -> Result<Backend, ValueError> {
     }
 }
 
-/// `--eps`: a comma list of risk levels, each in `(0, 1)`.
+/// `--eps`: a comma list of risk levels, each in `(0, 1)`, none twice.
 pub fn parse_eps_list(s: &str) -> Result<Vec<f64>, ValueError> {
-    s.split(',')
+    let v = s
+        .split(',')
         .map(|x| match x.trim().parse::<f64>() {
             Ok(e) if e > 0.0 && e < 1.0 => Ok(e),
             _ => Err(ValueError::new("eps", x, "in (0, 1)")),
         })
-        .collect()
+        .collect::<Result<Vec<f64>, _>>()?;
+    no_repeats("eps", s, v)
+}
+
+/// `v` (parsed from `s`) if no value repeats: a repeated run, scene or ε would be counted twice
+/// in the means and shrink the reported standard deviations.
+fn no_repeats<T: PartialEq + std::fmt::Debug>(
+    flag: &'static str,
+    s: &str,
+    v: Vec<T>,
+) -> Result<Vec<T>, ValueError> {
+    match v.iter().enumerate().find(|(i, x)| v[..*i].contains(x)) {
+        Some((_, x)) => Err(ValueError::new(
+            flag,
+            s,
+            format!("a list without repeats ({x:?} is given twice)"),
+        )),
+        None => Ok(v),
+    }
 }
 
 /// One scene name for `flag` (`eth`, `hotel`, `univ`, `zara1`, `zara2`).
@@ -293,9 +331,13 @@ pub fn parse_scene(flag: &'static str, s: &str) -> Result<SceneName, ValueError>
         .ok_or_else(|| ValueError::new(flag, s, "a scene (eth, hotel, univ, zara1, zara2)"))
 }
 
-/// `--scenes`: a comma list of scene names.
+/// `--scenes`: a comma list of scene names, none twice.
 pub fn parse_scenes(s: &str) -> Result<Vec<SceneName>, ValueError> {
-    s.split(',').map(|x| parse_scene("scenes", x)).collect()
+    let v = s
+        .split(',')
+        .map(|x| parse_scene("scenes", x.trim()))
+        .collect::<Result<Vec<_>, _>>()?;
+    no_repeats("scenes", s, v)
 }
 
 /// `--eth-clock`: `paper` (0.4 s per row), `physical` (0.667 s per row) or a positive,
