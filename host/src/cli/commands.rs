@@ -83,12 +83,24 @@ fn epsilon(e: f64) -> Result<f64, ValueError> {
     }
 }
 
+/// What `eval` and `sweep` share before they compute: the options from the flags (`--runs`,
+/// `--scenes` and `--eps` in `selection`), the data folder, and the output folder made ready.
+fn prepare_eval(
+    c: &Common,
+    selection: [&str; 3],
+    shard: Option<&str>,
+    run: &RunArgs,
+) -> Result<(EvalOptions, DataDir), CliError> {
+    let opts = eval_options(c, selection, shard, run)?;
+    let data = locate(c.data.as_deref())?;
+    prepare_dir(&c.out)?;
+    Ok((opts, data))
+}
+
 /// The options `eval` and `sweep` share, from the flags.
 fn eval_options(
     c: &Common,
-    runs: &str,
-    scenes: &str,
-    eps: &str,
+    [runs, scenes, eps]: [&str; 3],
     shard: Option<&str>,
     run: &RunArgs,
 ) -> Result<EvalOptions, CliError> {
@@ -153,16 +165,12 @@ fn check_runs(records: &[RunRecord]) -> Result<(), CliError> {
 }
 
 fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
-    let opts = eval_options(
+    let (opts, data) = prepare_eval(
         &a.common,
-        &a.runs,
-        &a.scenes,
-        &a.eps,
+        [&a.runs, &a.scenes, &a.eps],
         a.shard.as_deref(),
         &a.run,
     )?;
-    let data = locate(a.common.data.as_deref())?;
-    prepare_dir(&a.common.out)?;
     let rows = if a.all_methods {
         eval::all_methods(&opts)
     } else {
@@ -286,16 +294,12 @@ fn demo_figure(d: &demo::Demo, title: &str, moments_at: Vec<usize>) -> Result<St
 }
 
 fn cmd_sweep(a: &SweepArgs) -> Result<(), CliError> {
-    let opts = eval_options(
+    let (opts, data) = prepare_eval(
         &a.common,
-        &a.runs,
-        &a.scenes,
-        &a.eps,
+        [&a.runs, &a.scenes, &a.eps],
         a.shard.as_deref(),
         &a.run,
     )?;
-    let data = locate(a.common.data.as_deref())?;
-    prepare_dir(&a.common.out)?;
     let t0 = Instant::now();
     let records = with_threads(a.run.threads, || eval::evaluate(&data, &opts))??;
     let wall = t0.elapsed().as_secs_f64();
