@@ -189,6 +189,19 @@ fn a_data_folder_that_holds_no_data_is_an_error_not_the_synthetic_crowd() {
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
     assert!(stderr(&o).contains("/nonexistent/data"), "{}", stderr(&o));
     assert!(!stdout(&o).contains("synthetic"), "{}", stdout(&o));
+    // The same through DRCC_DATA.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_drcc"))
+        .args(["demo", "--out"])
+        .arg(dir.path().join("out"))
+        .env("DRCC_DATA", "/nonexistent/env-data")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("/nonexistent/env-data"),
+        "{}",
+        stderr(&o)
+    );
     // Asked for, the synthetic crowd still runs.
     let o = drcc(&["demo", "--synthetic"], Some(&dir.path().join("out")));
     assert!(o.status.success(), "{}", stderr(&o));

@@ -244,10 +244,11 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
             .dt,
     );
     let moments_at = super::parse_times(&a.at, sim::RUN_DURATION, dt)?;
-    // A folder named with --data must hold the data; only its absence falls back to the
-    // synthetic crowd.
-    let data = match (&c.data, a.synthetic) {
-        (Some(p), false) => Some(locate(Some(p))?),
+    // A folder named with --data or DRCC_DATA must hold the data; only the absence of any data
+    // folder falls back to the synthetic crowd.
+    let named = c.data.is_some() || std::env::var_os("DRCC_DATA").is_some();
+    let data = match (named, a.synthetic) {
+        (true, false) => Some(locate(c.data.as_deref())?),
         _ => DataDir::locate(None),
     };
     if a.synthetic || !demo::data_available(data.as_ref()) {
