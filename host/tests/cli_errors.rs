@@ -536,3 +536,35 @@ fn trade_off_labels_alternate_and_spread_factors_are_labelled() {
     );
     assert!(svg.contains("\n1.00\n"));
 }
+
+/// A negative value is the flag's value, refused by the flag's own check (clap would take it
+/// for another flag and say only "unexpected argument").
+#[test]
+fn negative_values_reach_the_flags_own_checks() {
+    for (args, want) in [
+        (
+            &["eval", "--eps", "-0.1"][..],
+            "--eps: \"-0.1\" is not in (0, 1)",
+        ),
+        (
+            &["eval", "--spread-scale", "-1"][..],
+            "--spread-scale: \"-1\" is not",
+        ),
+        (
+            &["eval", "--runs", "-3"][..],
+            "--runs: \"-3\" is not a run list",
+        ),
+        (
+            &["demo", "--at", "-1"][..],
+            "--at: \"-1\" is not a time within the run",
+        ),
+        (
+            &["demo", "--eps", "-1"][..],
+            "--eps: \"-1\" is not in (0, 1)",
+        ),
+    ] {
+        let o = drcc(args, None);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+    }
+}

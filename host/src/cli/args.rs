@@ -216,7 +216,7 @@ pub struct Common {
     pub interp: String,
     /// ETH clock: paper (0.4 s per row, time-compressed) | physical (0.667 s per row), or a
     /// time-scale factor.
-    #[arg(long, default_value = "paper")]
+    #[arg(long, default_value = "paper", allow_hyphen_values = true)]
     pub eth_clock: String,
     /// Forecast samples M (2 to 1000).
     #[arg(long, default_value_t = 30)]
@@ -224,7 +224,7 @@ pub struct Common {
     /// Scale every forecast's spread about its mean (covariance × S²): `S`, or `S,F` for
     /// factor F on first sightings (one observed position) and S on the rest. For the paper's
     /// bound, spread × S at ε is the same as ε/S² (docs/forecasters.md).
-    #[arg(long, default_value = "1")]
+    #[arg(long, default_value = "1", allow_hyphen_values = true)]
     pub spread_scale: String,
     /// Output folder.
     #[arg(long, default_value = "out")]
@@ -246,13 +246,13 @@ pub struct EvalArgs {
     pub common: Common,
     /// Runs: A..B (inclusive), N (the first N runs, 1..N) or a list 3,7,9, each a row of
     /// start_positions.csv counted from 1; no run twice.
-    #[arg(long, default_value = "1..300")]
+    #[arg(long, default_value = "1..300", allow_hyphen_values = true)]
     pub runs: String,
     /// Scenes (eth, hotel, univ, zara1, zara2), none twice.
     #[arg(long, default_value = "eth,hotel")]
     pub scenes: String,
     /// Risk levels ε, each in (0, 1), none twice.
-    #[arg(long, default_value = "0.05,0.1,0.15")]
+    #[arg(long, default_value = "0.05,0.1,0.15", allow_hyphen_values = true)]
     pub eps: String,
     /// Only the runs with index ≡ I (mod N), shards counted from 0 (0/4, 1/4, 2/4, 3/4);
     /// writes eval-shard-I-of-N.{md,csv,json} (all-methods-shard-I-of-N with --all-methods),
@@ -277,13 +277,17 @@ pub struct SweepArgs {
     pub common: Common,
     /// Runs: A..B (inclusive), N (the first N runs, 1..N) or a list 3,7,9, each a row of
     /// start_positions.csv counted from 1; no run twice.
-    #[arg(long, default_value = "1..50")]
+    #[arg(long, default_value = "1..50", allow_hyphen_values = true)]
     pub runs: String,
     /// Scenes (eth, hotel, univ, zara1, zara2), none twice.
     #[arg(long, default_value = "hotel")]
     pub scenes: String,
     /// The risk levels ε of the sweep, each in (0, 1), none twice.
-    #[arg(long, default_value = "0.01,0.05,0.1,0.15,0.2,0.3")]
+    #[arg(
+        long,
+        default_value = "0.01,0.05,0.1,0.15,0.2,0.3",
+        allow_hyphen_values = true
+    )]
     pub eps: String,
     /// Only the runs with index ≡ I (mod N), shards counted from 0 (0/4, 1/4, 2/4, 3/4);
     /// writes sweep-shard-I-of-N.{md,csv,json,svg}, for `drcc merge`.
@@ -328,7 +332,7 @@ pub struct DemoArgs {
     #[arg(long)]
     pub synthetic: bool,
     /// Times (s) at which forecasts and ellipses are drawn.
-    #[arg(long, default_value = "0,2.4,4.8,7.2")]
+    #[arg(long, default_value = "0,2.4,4.8,7.2", allow_hyphen_values = true)]
     pub at: String,
 }
 
