@@ -27,7 +27,7 @@ use crate::replay::{Clock, Interpolation};
 use crate::scene;
 use crate::sim;
 
-/// Most forecast samples a command takes (`--samples`).
+/// Most forecast samples a command takes (`--samples`, `--best-of`).
 pub const MAX_SAMPLES: usize = 1000;
 
 /// Runs the command `cli` names.
@@ -251,11 +251,11 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
         (true, false) => Some(locate(c.data.as_deref())?),
         _ => DataDir::locate(None),
     };
-    if a.synthetic || !demo::data_available(data.as_ref()) {
-        eprintln!("demo: using the synthetic crowd (no data folder found, or --synthetic)");
-    }
     prepare_dir(&c.out)?;
     let d = demo::run(data.as_ref(), &opts)?;
+    if !d.real {
+        eprintln!("demo: using the synthetic crowd (no data folder found, or --synthetic)");
+    }
     println!("{}", demo::summary(&d, &opts.method));
     let csv_path = c.out.join("demo.csv");
     write_file(&csv_path, demo::trace_csv(&d).as_bytes())?;
@@ -420,12 +420,12 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), CliError> {
     let opts = ForecastEvalOptions {
         scenes: super::parse_scenes(&a.scenes)?,
         best_of: match a.best_of {
-            1..=1000 => a.best_of,
+            1..=MAX_SAMPLES => a.best_of,
             n => {
                 return Err(ValueError {
                     flag: "best-of",
                     value: n.to_string(),
-                    expected: "a sample count from 1 to 1000".into(),
+                    expected: format!("a sample count from 1 to {MAX_SAMPLES}"),
                 }
                 .into());
             }

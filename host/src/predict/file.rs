@@ -151,7 +151,7 @@ impl FileForecasts {
             let h = rows.iter().map(|r| r.1).max().unwrap_or(1);
             // Where each (sample, step) was read; every one must be there exactly once.
             let mut at = vec![vec![0usize; h]; m];
-            let mut s = vec![vec![[f64::NAN; 2]; h]; m];
+            let mut s = vec![vec![[0.0; 2]; h]; m];
             for &(si, st, p, line) in rows {
                 let first_line = at[si][st - 1];
                 if first_line != 0 {
@@ -242,19 +242,8 @@ impl Predictor for FileForecasts {
                 query.id
             )));
         }
+        // Every (sample, step) is there: `load` refuses a forecast with one missing.
         let h = spec.steps.min(s[0].len());
-        let mut out = Vec::with_capacity(s.len());
-        for (m, sample) in s.iter().enumerate() {
-            let row: Vec<[f64; 2]> = sample[..h].to_vec();
-            if row.iter().any(|p| !p[0].is_finite() || !p[1].is_finite()) {
-                return Err(PredictError(format!(
-                    "{}: timestep {ts} pedestrian {} sample {m}: missing steps",
-                    self.path.display(),
-                    query.id
-                )));
-            }
-            out.push(row);
-        }
-        Ok(out)
+        Ok(s.iter().map(|sample| sample[..h].to_vec()).collect())
     }
 }
