@@ -10,6 +10,26 @@ use crate::geom::Vec2;
 use crate::moments::Moments;
 use crate::risk::{self, RiskModel};
 
+/// Which plan a control step returns (and whose first input is applied).
+///
+/// Only the choice among plans changes: every plan returned as [`crate::Status::Feasible`]
+/// satisfies the risk constraint, whichever rule picked it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanChoice {
+    /// The lowest-cost feasible candidate of all iterations, else the lowest risk score (the
+    /// paper's Algorithm 1). Its first input is one sample of the CEM distribution, so it
+    /// carries that distribution's noise from step to step.
+    BestSample,
+    /// The sampling distribution's mean after the last refit, made admissible
+    /// ([`crate::dynamics::Dynamics::limit`]) and evaluated once more, when it is feasible;
+    /// else [`PlanChoice::BestSample`]'s plan.
+    Mean,
+    /// The mean of the last iteration's elites (unsmoothed), made admissible and evaluated once
+    /// more, when that iteration had feasible elites and the mean is feasible; else
+    /// [`PlanChoice::BestSample`]'s plan.
+    EliteMean,
+}
+
 /// Settings of the cross-entropy iterations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CemConfig {
@@ -28,26 +48,46 @@ pub struct CemConfig {
     /// Start each step from the previous plan shifted by one step (its last input repeated)
     /// instead of zero. The reference code starts from zero.
     pub warm_start: bool,
+    /// Which plan the step returns.
+    pub choice: PlanChoice,
+    /// Time correlation `β ∈ [0, 1)` of the sampling noise: per axis
+    /// `ξ_0 = η_0`, `ξ_k = β ξ_{k−1} + √(1−β²) η_k` with `η_k ~ N(0, 1)` independent, so each
+    /// `ξ_k ~ N(0, 1)` and `corr(ξ_j, ξ_k) = β^|j−k|` (an AR(1) process: a candidate's
+    /// deviation from the mean persists for about `1/(1−β)` steps, as sustained manoeuvres
+    /// do). `0` (the paper's): white noise.
+    pub noise_correlation: f32,
+}
+
+impl CemConfig {
+    /// The settings of the paper's controller as this project has run it since its first
+    /// release: `I = 5`, `α = 0.8`, `s_min = 0.05 m/s`, warm start on, the best sample applied.
+    pub const PAPER: Self = Self {
+        iterations: 5,
+        smoothing: 0.8,
+        std_min: 0.05,
+        warm_start: true,
+        choice: PlanChoice::BestSample,
+        noise_correlation: 0.0,
+    };
 }
 
 impl Default for CemConfig {
-    /// `I = 5`, `α = 0.8`, `s_min = 0.05 m/s`, warm start on.
+    /// [`CemConfig::PAPER`] with the smooth choice [`PlanChoice::Mean`].
     fn default() -> Self {
         Self {
-            iterations: 5,
-            smoothing: 0.8,
-            std_min: 0.05,
-            warm_start: true,
+            choice: PlanChoice::Mean,
+            ..Self::PAPER
         }
     }
 }
 
-/// Rolls out `p[k+1] = f(p[k], u[k])` from `p0`; `positions[k]` receives `p[k+1]`.
-pub fn rollout<D: Dynamics>(plant: &D, p0: Vec2, inputs: &[Vec2], positions: &mut [Vec2]) {
-    let mut p = p0;
+/// Rolls out `x[k+1] = f(x[k], u[k])` from `x0`; `positions[k]` receives the position of
+/// `x[k+1]`.
+pub fn rollout<D: Dynamics>(plant: &D, x0: D::State, inputs: &[Vec2], positions: &mut [Vec2]) {
+    let mut x = x0;
     for (u, out) in inputs.iter().zip(positions.iter_mut()) {
-        p = plant.step(p, *u);
-        *out = p;
+        x = plant.step(x, *u);
+        *out = plant.position(x);
     }
 }
 

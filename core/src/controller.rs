@@ -8,8 +8,8 @@
 //! | part | count per step |
 //! |---|---|
 //! | normal pairs drawn (one 64-bit draw each; ≈3 % take the Ziggurat's slow path) | `I·(N−1)·K` |
-//! | rollouts of `K` steps, with their cost | `I·N + 1` |
-//! | risk pair evaluations (square root, divisions) | at most `(I·N + 1)·K·P` |
+//! | rollouts of `K` steps, with their cost | `I·N + 2` (`I·N + 1` with [`PlanChoice::BestSample`]) |
+//! | risk pair evaluations (square root, divisions) | at most `(I·N + 2)·K·P` |
 //! | exact model only: secular-equation iterations per pair | at most 60 |
 //! | elite offers (each `O(E)`) | at most `I·N` |
 //! | refits | `I·E·K` |
@@ -21,9 +21,9 @@
 
 use rand_core::Rng;
 
-use crate::cem::{self, CemConfig, EliteSet, Evaluation, RiskContext};
+use crate::cem::{self, CemConfig, EliteSet, Evaluation, PlanChoice, RiskContext};
 use crate::cost::CostWeights;
-use crate::dynamics::{InputBound, SingleIntegrator};
+use crate::dynamics::{Plant, Pose};
 use crate::error::{InputError, MAX_MAGNITUDE, check_point};
 use crate::geom::Vec2;
 use crate::moments::Predictions;
@@ -43,23 +43,33 @@ pub struct RiskConfig {
     pub collision_radius: f32,
 }
 
-impl Default for RiskConfig {
+impl RiskConfig {
     /// Paper model, per-step allocation, `ε = 0.05`, `r_c = 0.4 m`.
+    pub const PAPER: Self = Self {
+        model: RiskModel::Paper,
+        allocation: RiskAllocation::PerStep,
+        epsilon: 0.05,
+        collision_radius: 0.4,
+    };
+}
+
+impl Default for RiskConfig {
+    /// [`RiskConfig::PAPER`].
     fn default() -> Self {
-        Self {
-            model: RiskModel::Paper,
-            allocation: RiskAllocation::PerStep,
-            epsilon: 0.05,
-            collision_radius: 0.4,
-        }
+        Self::PAPER
     }
 }
 
 /// Everything that configures a [`Controller`].
+///
+/// The default is the smooth controller: the paper's plant, cost, risk and CEM, with an
+/// acceleration limit of 2 m/s² and the CEM mean applied ([`PlanChoice::Mean`]);
+/// [`ControllerConfig::PAPER`] is the paper's controller as this project ran it before.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct ControllerConfig {
-    /// The plant (paper: single integrator, `Δt = 0.1 s`, `|u| ≤ 2 m/s`).
-    pub plant: SingleIntegrator,
+    /// The plant (paper: single integrator, `Δt = 0.1 s`, `|u| ≤ 2 m/s`, no acceleration
+    /// limit; default: the same with `a_max = 2 m/s²`).
+    pub plant: Plant,
     /// Cost weights (paper: `Q = Q_K = 0.5 I`, `R = 0.05 I`, `γ = 0.99`).
     pub cost: CostWeights,
     /// Risk constraint.
@@ -69,18 +79,55 @@ pub struct ControllerConfig {
 }
 
 impl ControllerConfig {
+    /// The paper's controller exactly as this project ran it before the smooth default:
+    /// [`Plant::PAPER`] (no acceleration limit), the paper's cost and risk settings,
+    /// [`CemConfig::PAPER`] (best sample applied).
+    pub const PAPER: Self = Self {
+        plant: Plant::PAPER,
+        cost: CostWeights::PAPER,
+        risk: RiskConfig::PAPER,
+        cem: CemConfig::PAPER,
+    };
+
     /// Checks every field; the error names the first one out of range.
     pub fn validate(&self) -> Result<(), InputError> {
         let bad = |field| Err(InputError::InvalidConfig { field });
         let ok_pos = |v: f32| v.is_finite() && v > 0.0 && v <= MAX_MAGNITUDE;
         let ok_nonneg = |v: f32| v.is_finite() && (0.0..=MAX_MAGNITUDE).contains(&v);
-        if !ok_pos(self.plant.dt) {
+        // A bound below 1e-6 would make its square subnormal and the norm projection inexact.
+        let ok_bound = |v: f32| ok_pos(v) && v >= 1.0e-6;
+        // A rate limit per step (`a·Δt`) bounds an increment the same way.
+        let ok_rate = |a: Option<f32>, dt: f32| a.is_none_or(|a| ok_pos(a) && ok_bound(a * dt));
+        let dt = self.plant.dt();
+        if !ok_pos(dt) {
             return bad("plant.dt");
         }
-        // u_max below 1e-6 m/s would make u_max² subnormal and the norm projection inexact.
-        let u_max = self.plant.bound.u_max();
-        if !(ok_pos(u_max) && u_max >= 1.0e-6) {
-            return bad("plant.bound");
+        match self.plant {
+            Plant::SingleIntegrator(p) => {
+                if !ok_bound(p.bound.u_max()) {
+                    return bad("plant.bound");
+                }
+                if !ok_rate(p.accel_max, dt) {
+                    return bad("plant.accel_max");
+                }
+            }
+            Plant::DiffDrive(p) => {
+                if !ok_bound(p.v_max) {
+                    return bad("plant.v_max");
+                }
+                if !(p.v_min.is_finite() && p.v_min <= 0.0 && p.v_min >= -MAX_MAGNITUDE) {
+                    return bad("plant.v_min");
+                }
+                if !ok_bound(p.omega_max) {
+                    return bad("plant.omega_max");
+                }
+                if !ok_rate(p.accel_max, dt) {
+                    return bad("plant.accel_max");
+                }
+                if !ok_rate(p.alpha_max, dt) {
+                    return bad("plant.alpha_max");
+                }
+            }
         }
         if !ok_nonneg(self.cost.position) {
             return bad("cost.position");
@@ -106,7 +153,11 @@ impl ControllerConfig {
         if !(self.cem.smoothing >= 0.0 && self.cem.smoothing < 1.0) {
             return bad("cem.smoothing");
         }
-        if !(ok_pos(self.cem.std_min) && self.cem.std_min <= self.plant.bound.u_max()) {
+        if !(self.cem.noise_correlation >= 0.0 && self.cem.noise_correlation < 1.0) {
+            return bad("cem.noise_correlation");
+        }
+        let s0 = self.plant.initial_std();
+        if !(ok_pos(self.cem.std_min) && self.cem.std_min <= libm::fminf(s0.x, s0.y)) {
             return bad("cem.std_min");
         }
         Ok(())
@@ -169,6 +220,11 @@ pub struct Controller<const K: usize, const N: usize, const E: usize, const P: u
     normal: Normal,
     mean: [Vec2; K],
     std: [Vec2; K],
+    /// The last iteration's elite mean (for [`PlanChoice::EliteMean`]), valid if `elite_mean_ok`.
+    elite_mean: [Vec2; K],
+    elite_mean_ok: bool,
+    /// The input applied before this step, `u[−1]` of the acceleration limit.
+    previous: Vec2,
     elites: EliteSet<E, K>,
     screen: [[cem::Screen; P]; K],
     candidate: [Vec2; K],
@@ -203,6 +259,9 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             normal: Normal::new(),
             mean: [Vec2::ZERO; K],
             std: [Vec2::ZERO; K],
+            elite_mean: [Vec2::ZERO; K],
+            elite_mean_ok: false,
+            previous: Vec2::ZERO,
             elites: EliteSet::new(),
             screen: [[cem::Screen::default(); P]; K],
             candidate: [Vec2::ZERO; K],
@@ -217,9 +276,26 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         &self.config
     }
 
-    /// Forgets the previous plan, so the next step starts from zero (a new episode).
+    /// Forgets the previous plan, so the next step starts from zero (a new episode), with the
+    /// robot at rest (previous input zero).
     pub fn reset(&mut self) {
         self.has_plan = false;
+        self.previous = Vec2::ZERO;
+    }
+
+    /// The input `u[−1]` the acceleration limit counts the next step's first increment from:
+    /// the control of the last plan, zero after construction or [`Self::reset`].
+    pub fn previous_input(&self) -> Vec2 {
+        self.previous
+    }
+
+    /// Tells the controller which input was actually applied last (for example after an
+    /// emergency stop overrode the plan), so the next step's first input is limited from it.
+    /// It is projected onto the input bound.
+    pub fn set_previous_input(&mut self, u: Vec2) -> Result<(), InputError> {
+        check_point(u, "previous_input")?;
+        self.previous = self.config.plant.project(u);
+        Ok(())
     }
 
     /// The last plan, if a step has run since construction or [`Self::reset`].
@@ -242,15 +318,20 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         }
     }
 
-    /// One control step: plans from robot position `robot` towards `goal` against the
-    /// pedestrians' moments on the controller grid, drawing all randomness from `rng`.
+    /// One control step: plans from the robot's pose `robot` (a [`Vec2`] position converts
+    /// with heading 0, which is all the single integrator needs; a differential-drive plant
+    /// needs the true heading) towards `goal` against the pedestrians' moments on the
+    /// controller grid, drawing all randomness from `rng`.
     ///
     /// Algorithm (DESIGN §1.7): for `I` iterations draw `N` input sequences
-    /// `u = bound(m + s ⊙ ξ)`, `ξ ~ N(0, I)` (candidate 0 is `bound(m)` itself), roll out, and
-    /// keep the `E` lowest-cost feasible candidates, or — while none is feasible — the `E`
-    /// lowest risk scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, s_elite)`. The
-    /// returned plan is the best over all iterations: the lowest-cost feasible candidate, else
-    /// the lowest risk score ([`Status::NoFeasibleSample`]).
+    /// `u = limit(m + s ⊙ ξ)`, `ξ ~ N(0, I)` (candidate 0 is `limit(m)` itself), where `limit`
+    /// projects onto the input bound and the acceleration limit counted from the previously
+    /// applied input ([`crate::dynamics::Dynamics::limit`]); roll out, and keep the `E`
+    /// lowest-cost feasible candidates, or — while none is feasible — the `E` lowest risk
+    /// scores; refit `m ← α m + (1−α) m_elite`, `s ← max(s_min, s_elite)`. The best plan over
+    /// all iterations is the lowest-cost feasible candidate, else the lowest risk score
+    /// ([`Status::NoFeasibleSample`]); [`CemConfig::choice`] decides whether it or the
+    /// (feasible) CEM mean is returned.
     ///
     /// Candidates are evaluated one at a time as they are drawn (streaming), with early exits:
     /// a candidate that cannot enter a full feasible elite set on cost is not risk-checked.
@@ -259,11 +340,12 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// generator state give bit-identical outputs on every target.
     pub fn step<G: Rng + ?Sized>(
         &mut self,
-        robot: Vec2,
+        robot: impl Into<Pose>,
         goal: Vec2,
         predictions: &Predictions<P, K>,
         rng: &mut G,
     ) -> Result<&Plan<K>, InputError> {
+        let robot = robot.into();
         let ctx = self.begin(robot, goal, predictions)?;
         let cfg = self.config;
         let peds = predictions.steps();
@@ -273,9 +355,15 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             let mut feasible_mode = false;
             for c in 0..N {
                 self.draw_candidate(c, rng);
-                cem::rollout(&cfg.plant, robot, &self.candidate, &mut self.positions);
-                let cost =
-                    cem::trajectory_cost(&cfg.cost, robot, goal, &self.candidate, &self.positions);
+                cfg.plant
+                    .rollout(robot, &self.candidate, &mut self.positions);
+                let cost = cem::trajectory_cost(
+                    &cfg.cost,
+                    robot.position,
+                    goal,
+                    &self.candidate,
+                    &self.positions,
+                );
                 let index = c as u32;
                 if feasible_mode {
                     if !self.elites.accepts(cost) {
@@ -317,18 +405,20 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// `feasible_candidates` count may differ (the streaming path skips some checks).
     pub fn step_batched<G: Rng + ?Sized, B: BatchEvaluator<K, P>>(
         &mut self,
-        robot: Vec2,
+        robot: impl Into<Pose>,
         goal: Vec2,
         predictions: &Predictions<P, K>,
         rng: &mut G,
         backend: &mut B,
     ) -> Result<&Plan<K>, StepError<B::Error>> {
+        let robot = robot.into();
         let ctx = self
             .begin(robot, goal, predictions)
             .map_err(StepError::Input)?;
         let cfg = self.config;
         let problem = Problem {
-            robot,
+            robot: robot.position,
+            heading: robot.heading,
             goal,
             predictions,
             risk: ctx,
@@ -362,15 +452,16 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// repeated; else zero; standard deviation `u_max`).
     fn begin(
         &mut self,
-        robot: Vec2,
+        robot: Pose,
         goal: Vec2,
         predictions: &Predictions<P, K>,
     ) -> Result<RiskContext, InputError> {
-        check_point(robot, "robot")?;
+        check_point(robot.position, "robot")?;
+        check_point(Vec2::new(robot.heading, 0.0), "robot.heading")?;
         check_point(goal, "goal")?;
         let ctx = self.risk_context(predictions.len());
         cem::build_screen(&ctx, predictions.steps(), &mut self.screen);
-        let u_max = self.config.plant.bound.u_max();
+        let s0 = self.config.plant.initial_std();
         let warm = self.config.cem.warm_start && self.has_plan;
         for k in 0..K {
             self.mean[k] = if warm {
@@ -378,25 +469,39 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             } else {
                 Vec2::ZERO
             };
-            self.std[k] = Vec2::new(u_max, u_max);
+            self.std[k] = s0;
         }
+        self.elite_mean_ok = false;
         Ok(ctx)
     }
 
-    /// Draws candidate `c` into `self.candidate`: `bound(m)` for `c = 0`, else
-    /// `bound(m + s ⊙ ξ)` with `ξ` from two standard normals per step.
+    /// Draws candidate `c` into `self.candidate`: `limit(m)` for `c = 0`, else
+    /// `limit(m + s ⊙ ξ)` with `ξ` from two standard normals per step (`limit` from the
+    /// previous input, [`crate::dynamics::Dynamics::limit`]).
+    ///
+    /// With a noise correlation `β > 0` the normals are filtered,
+    /// `ξ_k = β ξ_{k−1} + √(1−β²) η_k` ([`CemConfig::noise_correlation`]); the draws are the
+    /// same.
     fn draw_candidate<G: Rng + ?Sized>(&mut self, c: usize, rng: &mut G) {
-        let bound = self.config.plant.bound;
+        let beta = self.config.cem.noise_correlation;
+        let keep = libm::sqrtf(1.0 - beta * beta);
+        let mut xi = Vec2::ZERO;
         for k in 0..K {
             let m = self.mean[k];
             self.candidate[k] = if c == 0 {
-                bound.apply(m)
+                m
             } else {
                 let s = self.std[k];
-                let (xi_x, xi_y) = self.normal.sample_pair(rng);
-                bound.apply(Vec2::new(m.x + s.x * xi_x, m.y + s.y * xi_y))
+                let (eta_x, eta_y) = self.normal.sample_pair(rng);
+                xi = if beta == 0.0 || k == 0 {
+                    Vec2::new(eta_x, eta_y)
+                } else {
+                    Vec2::new(beta * xi.x + keep * eta_x, beta * xi.y + keep * eta_y)
+                };
+                Vec2::new(m.x + s.x * xi.x, m.y + s.y * xi.y)
             };
         }
+        self.config.plant.limit(self.previous, &mut self.candidate);
     }
 
     /// Keeps the iteration's best elite if it beats the best so far, then refits.
@@ -414,35 +519,76 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                 best.have = true;
             }
         }
-        self.refit(self.config.cem, self.config.plant.bound);
+        self.refit(self.config.cem, self.config.plant, feasible_mode);
     }
 
     /// Evaluates the chosen plan fully, for the figures the caller logs, and stores it.
+    ///
+    /// With [`PlanChoice::Mean`] or [`PlanChoice::EliteMean`] the mean is made admissible,
+    /// rolled out and fully evaluated; it replaces the best plan only when it is feasible.
     fn finish(
         &mut self,
-        robot: Vec2,
+        robot: Pose,
         goal: Vec2,
         ctx: &RiskContext,
         predictions: &Predictions<P, K>,
         best: &Best<K>,
     ) -> &Plan<K> {
         let cfg = self.config;
-        cem::rollout(&cfg.plant, robot, &best.inputs, &mut self.positions);
-        let summary = cem::risk_summary(ctx, &self.positions, predictions.steps());
+        let peds = predictions.steps();
+        let mean = match cfg.cem.choice {
+            PlanChoice::BestSample => None,
+            PlanChoice::Mean => Some(self.mean),
+            PlanChoice::EliteMean => self.elite_mean_ok.then_some(self.elite_mean),
+        };
+        if let Some(mut inputs) = mean {
+            cfg.plant.limit(self.previous, &mut inputs);
+            cfg.plant.rollout(robot, &inputs, &mut self.positions);
+            let summary = cem::risk_summary(ctx, &self.positions, peds);
+            let feasible = summary.max_risk <= 0.0;
+            if feasible || (!best.feasible && summary.score <= best.key) {
+                return self.store(robot, goal, &inputs, feasible, summary, best.feasible_count);
+            }
+        }
+        cfg.plant.rollout(robot, &best.inputs, &mut self.positions);
+        let summary = cem::risk_summary(ctx, &self.positions, peds);
+        let inputs = best.inputs;
+        self.store(
+            robot,
+            goal,
+            &inputs,
+            best.feasible,
+            summary,
+            best.feasible_count,
+        )
+    }
+
+    /// Stores the plan `inputs` (whose positions are in `self.positions`) as the step's result.
+    fn store(
+        &mut self,
+        robot: Pose,
+        goal: Vec2,
+        inputs: &[Vec2; K],
+        feasible: bool,
+        summary: cem::RiskSummary,
+        feasible_count: u32,
+    ) -> &Plan<K> {
+        let cfg = self.config;
         self.plan = Plan {
-            control: best.inputs[0],
-            inputs: best.inputs,
+            control: inputs[0],
+            inputs: *inputs,
             positions: self.positions,
-            status: if best.feasible {
+            status: if feasible {
                 Status::Feasible
             } else {
                 Status::NoFeasibleSample
             },
-            cost: cem::trajectory_cost(&cfg.cost, robot, goal, &best.inputs, &self.positions),
+            cost: cem::trajectory_cost(&cfg.cost, robot.position, goal, inputs, &self.positions),
             max_risk: summary.max_risk,
             risk_score: summary.score,
-            feasible_candidates: best.feasible_count,
+            feasible_candidates: feasible_count,
         };
+        self.previous = inputs[0];
         self.has_plan = true;
         &self.plan
     }
@@ -452,13 +598,18 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// The elites are summed in increasing candidate index, so the result depends only on
     /// which candidates are elite, not on the order they were offered in (a backend that skips
     /// candidates which cannot be elite gives the same bits).
-    fn refit(&mut self, cem_cfg: CemConfig, bound: InputBound) {
+    ///
+    /// The unsmoothed elite mean is kept for [`PlanChoice::EliteMean`] when the elites were
+    /// feasible (`feasible_mode`).
+    fn refit(&mut self, cem_cfg: CemConfig, plant: Plant, feasible_mode: bool) {
         let order = self.elites.index_order();
         let all = self.elites.inputs();
         let n = all.len();
         if n == 0 {
+            self.elite_mean_ok = false;
             return;
         }
+        self.elite_mean_ok = feasible_mode;
         let elites = || order[..n].iter().filter_map(|&s| all.get(s));
         let a = cem_cfg.smoothing;
         let inv_n = 1.0 / n as f32;
@@ -468,6 +619,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                 sum += e[k];
             }
             let me = sum * inv_n;
+            self.elite_mean[k] = me;
             let (mut vx, mut vy) = (0.0f32, 0.0f32);
             if n > 1 {
                 for e in elites() {
@@ -480,7 +632,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                 vy *= inv;
             }
             let m = self.mean[k];
-            self.mean[k] = bound.apply(Vec2::new(
+            self.mean[k] = plant.project(Vec2::new(
                 a * m.x + (1.0 - a) * me.x,
                 a * m.y + (1.0 - a) * me.y,
             ));
@@ -543,6 +695,8 @@ fn select<const E: usize, const K: usize>(
 pub struct Problem<'a, const K: usize, const P: usize> {
     /// Robot position `p[0]`.
     pub robot: Vec2,
+    /// Robot heading `θ[0]` (rad; only a differential-drive plant reads it).
+    pub heading: f32,
     /// Goal `g`.
     pub goal: Vec2,
     /// Pedestrian moments on the controller grid.
@@ -550,7 +704,7 @@ pub struct Problem<'a, const K: usize, const P: usize> {
     /// Risk model, radius, per-pair `ε` and discount.
     pub risk: RiskContext,
     /// The plant.
-    pub plant: SingleIntegrator,
+    pub plant: Plant,
     /// Cost weights.
     pub cost: CostWeights,
     /// Candidates per iteration (`N`).
@@ -558,11 +712,19 @@ pub struct Problem<'a, const K: usize, const P: usize> {
 }
 
 impl<const K: usize, const P: usize> Problem<'_, K, P> {
+    /// The robot's pose `(robot, heading)`.
+    pub fn pose(&self) -> Pose {
+        Pose {
+            position: self.robot,
+            heading: self.heading,
+        }
+    }
+
     /// Full evaluation of one candidate: rollout, cost (DESIGN §1.6) and risk summary
     /// ([`cem::risk_summary`]). This is the reference a batch backend must reproduce;
     /// `positions` receives `p[1..=K]`.
     pub fn evaluate(&self, inputs: &[Vec2; K], positions: &mut [Vec2; K]) -> Evaluation {
-        cem::rollout(&self.plant, self.robot, inputs, positions);
+        self.plant.rollout(self.pose(), inputs, positions);
         let cost = cem::trajectory_cost(&self.cost, self.robot, self.goal, inputs, positions);
         let s = cem::risk_summary(&self.risk, positions, self.predictions.steps());
         Evaluation {
@@ -618,20 +780,24 @@ impl<B: core::fmt::Debug + core::fmt::Display> core::error::Error for StepError<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::{InputBound, SingleIntegrator};
 
     /// Fuzz regression (fuzz/regressions/controller_step): a bound so small that `u_max²` is
     /// subnormal cannot be projected exactly, so the configuration rejects it.
     #[test]
     fn tiny_input_bound_is_rejected() {
-        let mut c = ControllerConfig::default();
-        c.plant.bound = InputBound::Norm(1.0e-20);
+        let mut c = ControllerConfig::PAPER;
+        let mut plant = SingleIntegrator::PAPER;
+        plant.bound = InputBound::Norm(1.0e-20);
+        c.plant = Plant::SingleIntegrator(plant);
         assert_eq!(
             c.validate(),
             Err(InputError::InvalidConfig {
                 field: "plant.bound"
             })
         );
-        c.plant.bound = InputBound::Norm(1.0e-6);
+        plant.bound = InputBound::Norm(1.0e-6);
+        c.plant = Plant::SingleIntegrator(plant);
         c.cem.std_min = 1.0e-6;
         assert_eq!(c.validate(), Ok(()));
     }

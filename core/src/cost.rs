@@ -23,18 +23,21 @@ pub struct CostWeights {
 }
 
 impl Default for CostWeights {
-    /// The paper's weights: `Q = Q_K = 0.5 I`, `R = 0.05 I`, `γ = 0.99`.
+    /// [`CostWeights::PAPER`].
     fn default() -> Self {
-        Self {
-            position: 0.5,
-            terminal: 0.5,
-            input: 0.05,
-            discount: 0.99,
-        }
+        Self::PAPER
     }
 }
 
 impl CostWeights {
+    /// The paper's weights: `Q = Q_K = 0.5 I`, `R = 0.05 I`, `γ = 0.99`.
+    pub const PAPER: Self = Self {
+        position: 0.5,
+        terminal: 0.5,
+        input: 0.05,
+        discount: 0.99,
+    };
+
     /// Stage cost `q|p − g|² + r|u|²` (undiscounted).
     pub fn stage(&self, p: Vec2, u: Vec2, goal: Vec2) -> f32 {
         self.position * (p - goal).norm_squared() + self.input * u.norm_squared()

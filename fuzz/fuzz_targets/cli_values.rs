@@ -11,7 +11,7 @@
 use drcc_host::cli::{
     parse_allocation, parse_backend, parse_eps_list, parse_eth_clock, parse_floats,
     parse_forecaster, parse_interpolation, parse_method, parse_model, parse_runs, parse_scene,
-    parse_shard, parse_spread_scale, parse_split, parse_times,
+    parse_shard, parse_split, parse_spread_scale, parse_times,
 };
 use drcc_host::planners::drcc::{allocation_name, model_name};
 use libfuzzer_sys::fuzz_target;
@@ -51,7 +51,10 @@ fuzz_target!(|data: &[u8]| {
         assert!(eps.iter().all(|e| *e > 0.0 && *e < 1.0), "{s:?} -> {eps:?}");
     }
     if let Ok((a, b)) = parse_spread_scale(s) {
-        assert!(a > 0.0 && a.is_finite() && b > 0.0 && b.is_finite(), "{s:?}");
+        assert!(
+            a > 0.0 && a.is_finite() && b > 0.0 && b.is_finite(),
+            "{s:?}"
+        );
     }
     if let Ok(c) = parse_eth_clock(s) {
         assert!(c > 0.0 && c.is_finite(), "{s:?} -> {c}");

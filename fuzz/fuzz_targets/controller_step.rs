@@ -3,15 +3,16 @@
 //! covariances, duplicated / coincident pedestrians, pushes beyond capacity).
 //!
 //! Invariants: nothing panics; construction and each step return an error value or a plan whose
-//! control (and every planned input) is finite and within the input bound, whose positions,
+//! control (and every planned input) is finite, within the input bound and (for a plant with
+//! acceleration limits) within `a_max·Δt` of the input before it, whose positions,
 //! cost, max_risk and risk score are finite, whose status agrees with max_risk; a push beyond
 //! capacity is `CapacityExceeded`; and `step_batched` with a backend that evaluates like the
 //! core (`Problem::evaluate`) gives a bit-identical plan, as its documentation promises.
 #![no_main]
 
-use drcc_core::cem::{CemConfig, Evaluation};
+use drcc_core::cem::{CemConfig, Evaluation, PlanChoice};
 use drcc_core::cost::CostWeights;
-use drcc_core::dynamics::{InputBound, SingleIntegrator};
+use drcc_core::dynamics::{DiffDrive, InputBound, Plant, SingleIntegrator};
 use drcc_core::{
     BatchEvaluator, Controller, ControllerConfig, InputError, Moments, Plan, Predictions, Problem,
     RiskAllocation, RiskConfig, RiskModel, Status, Sym2, Vec2,
@@ -47,13 +48,26 @@ fn config(s: &mut Src) -> ControllerConfig {
     let mut c = ControllerConfig::default();
     let flags = s.u8();
     if flags & 1 != 0 {
-        c.plant = SingleIntegrator {
-            dt: s.f32_pos(),
-            bound: if s.bool() {
-                InputBound::Box(s.f32_pos())
-            } else {
-                InputBound::Norm(s.f32_pos())
-            },
+        let accel = |s: &mut Src| if s.bool() { Some(s.f32_pos()) } else { None };
+        c.plant = if s.bool() {
+            Plant::SingleIntegrator(SingleIntegrator {
+                dt: s.f32_pos(),
+                bound: if s.bool() {
+                    InputBound::Box(s.f32_pos())
+                } else {
+                    InputBound::Norm(s.f32_pos())
+                },
+                accel_max: accel(s),
+            })
+        } else {
+            Plant::DiffDrive(DiffDrive {
+                dt: s.f32_pos(),
+                v_max: s.f32_pos(),
+                v_min: -s.f32_pos(),
+                omega_max: s.f32_pos(),
+                accel_max: accel(s),
+                alpha_max: accel(s),
+            })
         };
     }
     if flags & 2 != 0 {
@@ -84,6 +98,12 @@ fn config(s: &mut Src) -> ControllerConfig {
         smoothing: if flags & 16 != 0 { s.f32_pos() } else { 0.8 },
         std_min: if flags & 32 != 0 { s.f32_pos() } else { 0.05 },
         warm_start: s.bool(),
+        choice: match s.u8() % 3 {
+            0 => PlanChoice::BestSample,
+            1 => PlanChoice::Mean,
+            _ => PlanChoice::EliteMean,
+        },
+        noise_correlation: if flags & 64 != 0 { s.f32_pos() } else { 0.9 },
     };
     c
 }
@@ -170,24 +190,54 @@ fn predictions(s: &mut Src, preds: &mut Preds) {
     }
 }
 
-fn check_plan(plan: &Plan<K>, cfg: &ControllerConfig) {
-    let bound = cfg.plant.bound;
-    let u_max = bound.u_max();
-    let within = |u: Vec2| {
+/// `|x − y| ≤ limit·Δt`, allowing `f32` rounding of the projection (relative 1e-5 of the
+/// increment bound, or of the operands' size where that is larger).
+fn rate_ok(x: f32, y: f32, limit: Option<f32>, dt: f32) -> bool {
+    limit.is_none_or(|a| {
+        let slack = 1e-5 * (a * dt).max(x.abs().max(y.abs()));
+        (x - y).abs() <= a * dt + slack
+    })
+}
+
+fn check_plan(plan: &Plan<K>, cfg: &ControllerConfig, prev: Vec2) {
+    let dt = cfg.plant.dt();
+    let within = |u: Vec2, last: Vec2| {
         u.is_finite()
-            && match bound {
-                InputBound::Norm(_) => u.norm() <= u_max,
-                InputBound::Box(_) => u.max_abs() <= u_max,
+            && match cfg.plant {
+                Plant::SingleIntegrator(p) => {
+                    let ok = match p.bound {
+                        InputBound::Norm(m) => u.norm() <= m,
+                        InputBound::Box(m) => u.max_abs() <= m,
+                    };
+                    let (d, size) = ((u - last).norm(), u.norm().max(last.norm()));
+                    ok && p
+                        .accel_max
+                        .is_none_or(|a| d <= a * dt + 1e-5 * (a * dt).max(size))
+                }
+                Plant::DiffDrive(p) => {
+                    u.x >= p.v_min
+                        && u.x <= p.v_max
+                        && u.y.abs() <= p.omega_max
+                        && rate_ok(u.x, last.x, p.accel_max, dt)
+                        && rate_ok(u.y, last.y, p.alpha_max, dt)
+                }
             }
     };
     assert!(
-        within(plan.control),
-        "control {:?} outside {bound:?}",
-        plan.control
+        within(plan.control, prev),
+        "control {:?} outside {:?} from {prev:?}",
+        plan.control,
+        cfg.plant
     );
     assert_eq!(plan.control.to_bits_pair(), plan.inputs[0].to_bits_pair());
+    let mut last = prev;
     for (k, u) in plan.inputs.iter().enumerate() {
-        assert!(within(*u), "input {k} {u:?} outside {bound:?}");
+        assert!(
+            within(*u, last),
+            "input {k} {u:?} outside {:?} from {last:?}",
+            cfg.plant
+        );
+        last = *u;
     }
     for (k, p) in plan.positions.iter().enumerate() {
         assert!(p.is_finite(), "position {k} not finite: {p:?}");
@@ -232,10 +282,11 @@ fn same_plan(a: &Plan<K>, b: &Plan<K>) -> bool {
 struct Reference {
     problem: Option<(
         Vec2,
+        f32,
         Vec2,
         Preds,
         drcc_core::cem::RiskContext,
-        SingleIntegrator,
+        Plant,
         CostWeights,
         usize,
     )>,
@@ -247,6 +298,7 @@ impl BatchEvaluator<K, P> for Reference {
     fn begin(&mut self, p: &Problem<'_, K, P>) -> Result<(), ()> {
         self.problem = Some((
             p.robot,
+            p.heading,
             p.goal,
             p.predictions.clone(),
             p.risk,
@@ -260,9 +312,11 @@ impl BatchEvaluator<K, P> for Reference {
         self.pushed.push((index, *inputs));
     }
     fn evaluate(&mut self, visit: &mut dyn FnMut(u32, &[Vec2; K], Evaluation)) -> Result<(), ()> {
-        let (robot, goal, preds, risk, plant, cost, candidates) = self.problem.as_ref().ok_or(())?;
+        let (robot, heading, goal, preds, risk, plant, cost, candidates) =
+            self.problem.as_ref().ok_or(())?;
         let problem = Problem {
             robot: *robot,
+            heading: *heading,
             goal: *goal,
             predictions: preds,
             risk: *risk,
@@ -293,6 +347,7 @@ fuzz_target!(|data: &[u8]| {
     for _ in 0..steps {
         let (robot, goal) = (vec2(&mut s), vec2(&mut s));
         let mut twin = ctl.clone();
+        let prev = ctl.previous_input();
         let mut twin_rng = rng.clone();
         let streamed = ctl.step(robot, goal, &preds, &mut rng).map(|p| *p);
         let mut backend = Reference {
@@ -304,7 +359,7 @@ fuzz_target!(|data: &[u8]| {
             .map(|p| *p);
         match (&streamed, &batched) {
             (Ok(a), Ok(b)) => {
-                check_plan(a, &cfg);
+                check_plan(a, &cfg, prev);
                 assert!(
                     same_plan(a, b),
                     "step and step_batched differ:\n{a:?}\n{b:?}"

@@ -84,6 +84,9 @@ pub enum GpuError {
     },
     /// The problem's risk model has no GPU implementation.
     UnsupportedModel(RiskModel),
+    /// The problem's plant has no GPU implementation (the shader rolls out the single
+    /// integrator only; the differential drive runs on the CPU).
+    UnsupportedPlant(&'static str),
     /// A buffer would exceed the device's limits.
     TooLarge {
         /// Which buffer.
@@ -113,6 +116,10 @@ impl fmt::Display for GpuError {
                 "GPU batch incomplete: {pushed} of {expected} candidates pushed"
             ),
             Self::UnsupportedModel(m) => write!(f, "risk model {m:?} has no GPU implementation"),
+            Self::UnsupportedPlant(p) => write!(
+                f,
+                "plant {p} has no GPU implementation (the shader rolls out the single integrator); use the CPU backend"
+            ),
             Self::TooLarge { what, bytes, limit } => write!(
                 f,
                 "GPU buffer {what} needs {bytes} bytes, the device allows {limit}"
@@ -785,7 +792,7 @@ fn params_words<const K: usize, const P: usize>(
         f(problem.robot.y),
         f(problem.goal.x),
         f(problem.goal.y),
-        f(problem.plant.dt),
+        f(problem.plant.dt()),
         f(w.position),
         f(w.terminal),
         f(w.input),
@@ -807,6 +814,9 @@ impl<const K: usize, const P: usize> BatchEvaluator<K, P> for GpuEvaluator {
         self.step = None;
         let model =
             model_code(problem.risk.model).ok_or(GpuError::UnsupportedModel(problem.risk.model))?;
+        if problem.plant.single_integrator().is_none() {
+            return Err(GpuError::UnsupportedPlant("differential drive"));
+        }
         // One invocation per candidate, 64 per workgroup, one dispatch dimension.
         let max_candidates = u64::from(self.max_groups) * u64::from(WORKGROUP);
         if problem.candidates as u64 > max_candidates {

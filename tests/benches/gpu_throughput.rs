@@ -16,7 +16,7 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use drcc_core::cem::{Evaluation, RiskContext};
 use drcc_core::cost::CostWeights;
-use drcc_core::dynamics::SingleIntegrator;
+use drcc_core::dynamics::{Plant, SingleIntegrator};
 use drcc_core::{BatchEvaluator, Problem, RiskModel, Vec2};
 use drcc_gpu::GpuEvaluator;
 use rand_core::{Rng, SeedableRng};
@@ -55,7 +55,8 @@ fn benches(c: &mut Criterion) {
             epsilon: 0.05,
             discount: 0.99,
         },
-        plant,
+        plant: Plant::SingleIntegrator(plant),
+        heading: 0.0,
         cost: CostWeights::default(),
         candidates: 0,
     };

@@ -9,7 +9,7 @@
 
 use drcc_core::cem::{Evaluation, RiskContext};
 use drcc_core::cost::CostWeights;
-use drcc_core::dynamics::SingleIntegrator;
+use drcc_core::dynamics::Plant;
 use drcc_core::{Moments, Predictions, Problem, Sym2, Vec2};
 use rand_core::Rng;
 
@@ -608,18 +608,21 @@ pub struct RecordedBatch<const K: usize, const P: usize> {
     pub inputs: Vec<[Vec2; K]>,
     /// Robot position of the problem.
     pub robot: Vec2,
+    /// Robot heading of the problem.
+    pub heading: f32,
     /// Goal of the problem.
     pub goal: Vec2,
     /// Predictions of the problem (a copy).
     pub preds: Predictions<P, K>,
     /// Risk context, plant and cost weights of the problem; `None` before [`Self::begin`].
-    pub config: Option<(RiskContext, SingleIntegrator, CostWeights)>,
+    pub config: Option<(RiskContext, Plant, CostWeights)>,
 }
 
 impl<const K: usize, const P: usize> RecordedBatch<K, P> {
     /// Records the problem of a new batch, and `p.candidates` zero candidates.
     pub fn begin(&mut self, p: &Problem<'_, K, P>) {
         (self.robot, self.goal, self.preds) = (p.robot, p.goal, p.predictions.clone());
+        self.heading = p.heading;
         self.config = Some((p.risk, p.plant, p.cost));
         self.inputs = vec![[Vec2::ZERO; K]; p.candidates];
     }
@@ -635,6 +638,7 @@ impl<const K: usize, const P: usize> RecordedBatch<K, P> {
         let (risk, plant, cost) = self.config?;
         Some(Problem {
             robot: self.robot,
+            heading: self.heading,
             goal: self.goal,
             predictions: &self.preds,
             risk,

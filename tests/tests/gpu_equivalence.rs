@@ -26,7 +26,7 @@ use std::io::Write;
 
 use drcc_core::cem::{Evaluation, RiskContext};
 use drcc_core::cost::CostWeights;
-use drcc_core::dynamics::{InputBound, SingleIntegrator};
+use drcc_core::dynamics::{InputBound, Plant, SingleIntegrator};
 use drcc_core::{
     BatchEvaluator, Controller, ControllerConfig, Moments, Predictions, Problem, RiskModel, Status,
     Sym2, Vec2,
@@ -157,7 +157,7 @@ fn risk_scale(model: RiskModel, p: Vec2, m: &Moments, rc: f32, eps: f32) -> f64 
 /// and risk score (`Σ γ^k` of the step scales).
 fn scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
     let mut pos = [Vec2::ZERO; 40];
-    drcc_core::cem::rollout(&problem.plant, problem.robot, u, &mut pos);
+    problem.plant.rollout(problem.pose(), u, &mut pos);
     let ctx = &problem.risk;
     let (mut max_s, mut score_s, mut g) = (1.0f64, 0.0f64, 1.0f64);
     for (k, p) in pos.iter().enumerate() {
@@ -222,7 +222,8 @@ fn per_candidate_equivalence() {
                 epsilon,
                 discount: 0.99,
             },
-            plant,
+            plant: Plant::SingleIntegrator(plant),
+            heading: 0.0,
             cost: CostWeights::default(),
             candidates: 0,
         };
@@ -327,7 +328,7 @@ const EXACT_FEASIBILITY_BAND: f32 = 1e-4;
 /// `f32` formula on both backends and adds only the rounding of the running score sum.
 fn exact_scales(problem: &Problem<'_, 40, 16>, u: &[Vec2; 40]) -> (f64, f64) {
     let mut pos = [Vec2::ZERO; 40];
-    drcc_core::cem::rollout(&problem.plant, problem.robot, u, &mut pos);
+    problem.plant.rollout(problem.pose(), u, &mut pos);
     let ctx = &problem.risk;
     let (mut max_s, mut score_s, mut g) = (1.0f64, 0.0f64, 1.0f64);
     for (k, p) in pos.iter().enumerate() {
@@ -552,7 +553,8 @@ fn exact_problem<'a>(
             epsilon,
             discount: 0.99,
         },
-        plant: SingleIntegrator::default(),
+        plant: Plant::SingleIntegrator(SingleIntegrator::default()),
+        heading: 0.0,
         cost: CostWeights::default(),
         candidates: 0,
     }
@@ -596,7 +598,7 @@ fn exact_scenes(
         let preds = make(&mut rng, count, robot, goal);
         let epsilon = epsilons[(scene / 2) % 4];
         let problem = exact_problem(robot, goal, &preds, epsilon);
-        let cands = candidates(&mut rng, 2048, problem.plant.bound);
+        let cands = candidates(&mut rng, 2048, InputBound::Norm(2.0));
         compare_exact(
             &mut g,
             &problem,
@@ -828,8 +830,13 @@ impl BatchEvaluator<40, 16> for Tee<'_> {
     }
 }
 
-fn scene_config(model: RiskModel, epsilon: f32) -> ControllerConfig {
-    let mut cfg = ControllerConfig::default();
+/// The smooth default or the paper's controller, with the risk settings.
+fn scene_config(model: RiskModel, epsilon: f32, paper: bool) -> ControllerConfig {
+    let mut cfg = if paper {
+        ControllerConfig::PAPER
+    } else {
+        ControllerConfig::default()
+    };
     cfg.risk.model = model;
     cfg.risk.epsilon = epsilon;
     cfg
@@ -910,11 +917,17 @@ fn controller_cases(
         ..Config::default()
     });
     let stats = std::cell::RefCell::new((0usize, 0usize, 0usize, 0usize, 0.0f32, 0usize));
-    let strategy = (any_seed(), 0usize..=16, 0usize..models.len(), 0usize..3);
+    let strategy = (
+        any_seed(),
+        0usize..=16,
+        0usize..models.len(),
+        0usize..3,
+        proptest::bool::ANY,
+    );
     runner
-        .run(&strategy, |(seed, count, model, eps)| {
+        .run(&strategy, |(seed, count, model, eps, paper)| {
             let model = models[model];
-            let cfg = scene_config(model, [0.05, 0.1, 0.15][eps]);
+            let cfg = scene_config(model, [0.05, 0.1, 0.15][eps], paper);
             let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
             let (robot, goal) = endpoints(&mut rng);
             let preds = random_crowd::<16, 40, _>(&mut rng, count, robot, goal);
@@ -1030,7 +1043,8 @@ fn reduction_visits_a_superset_of_the_elites() {
                 epsilon: 0.1,
                 discount: 0.99,
             },
-            plant,
+            plant: Plant::SingleIntegrator(plant),
+            heading: 0.0,
             cost: CostWeights::default(),
             candidates: n,
         };
@@ -1206,7 +1220,8 @@ fn reduction_ties_fall_back_and_incomplete_batches_are_errors() {
             epsilon: 0.1,
             discount: 0.99,
         },
-        plant: SingleIntegrator::default(),
+        plant: Plant::SingleIntegrator(SingleIntegrator::default()),
+        heading: 0.0,
         cost: CostWeights::default(),
         candidates: n,
     };
@@ -1233,4 +1248,30 @@ fn reduction_ties_fall_back_and_incomplete_batches_are_errors() {
             expected: n
         })
     );
+}
+
+/// The shader rolls out the single integrator only: a differential-drive problem is refused
+/// with an error that names the plant, and a controller step on the GPU backend passes it on.
+#[test]
+fn diff_drive_is_refused_with_an_error() {
+    let Some(mut g) = gpu("diff_drive_is_refused_with_an_error") else {
+        return;
+    };
+    let cfg = ControllerConfig {
+        plant: Plant::DiffDrive(drcc_core::dynamics::DiffDrive::default()),
+        ..ControllerConfig::default()
+    };
+    let mut ctl = Controller::<40, 400, 40, 16>::new(cfg).unwrap();
+    let preds = Predictions::<16, 40>::new();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
+    let r = ctl.step_batched(Vec2::ZERO, Vec2::new(3.0, 0.0), &preds, &mut rng, &mut g);
+    match r {
+        Err(drcc_core::StepError::Backend(e @ drcc_gpu::GpuError::UnsupportedPlant(_))) => {
+            assert!(e.to_string().contains("differential drive"), "{e}");
+        }
+        other => panic!(
+            "expected UnsupportedPlant, got {:?}",
+            other.map(|p| p.control)
+        ),
+    }
 }

@@ -1,9 +1,10 @@
 //! Hostile inputs never panic: every step gives either an error value or a finite control
 //! within the input bound. And the optimizer's feasibility shortcut never changes an answer.
 
+use drcc_core::cem::PlanChoice;
 use drcc_core::cem::{self, RiskContext};
 use drcc_core::controller::RiskConfig;
-use drcc_core::dynamics::{InputBound, SingleIntegrator};
+use drcc_core::dynamics::{DiffDrive, InputBound, Plant, SingleIntegrator};
 use drcc_core::risk::{RiskAllocation, RiskModel};
 use drcc_core::{Controller, ControllerConfig, InputError, Moments, Predictions, Sym2, Vec2};
 use proptest::prelude::*;
@@ -48,33 +49,56 @@ fn config() -> impl Strategy<Value = ControllerConfig> {
         any::<bool>(),
         prop_oneof![3 => Just(0.99f32), 1 => nasty()],
         0usize..4,
+        (
+            prop_oneof![1 => Just(None), 2 => Just(Some(2.0f32)), 1 => nasty().prop_map(Some)],
+            0u8..3,
+            any::<bool>(),
+        ),
     )
-        .prop_map(|(dt, umax, boxed, eps, rc, model, joint, gamma, iters)| {
-            let mut c = ControllerConfig {
-                plant: SingleIntegrator {
-                    dt,
-                    bound: if boxed {
-                        InputBound::Box(umax)
-                    } else {
-                        InputBound::Norm(umax)
+        .prop_map(
+            |(dt, umax, boxed, eps, rc, model, joint, gamma, iters, (accel, choice, diff))| {
+                let plant = if diff {
+                    Plant::DiffDrive(DiffDrive {
+                        dt,
+                        v_max: umax,
+                        accel_max: accel,
+                        ..DiffDrive::default()
+                    })
+                } else {
+                    Plant::SingleIntegrator(SingleIntegrator {
+                        dt,
+                        bound: if boxed {
+                            InputBound::Box(umax)
+                        } else {
+                            InputBound::Norm(umax)
+                        },
+                        accel_max: accel,
+                    })
+                };
+                let mut c = ControllerConfig {
+                    plant,
+                    risk: RiskConfig {
+                        model,
+                        allocation: if joint {
+                            RiskAllocation::Joint
+                        } else {
+                            RiskAllocation::PerStep
+                        },
+                        epsilon: eps,
+                        collision_radius: rc,
                     },
-                },
-                risk: RiskConfig {
-                    model,
-                    allocation: if joint {
-                        RiskAllocation::Joint
-                    } else {
-                        RiskAllocation::PerStep
-                    },
-                    epsilon: eps,
-                    collision_radius: rc,
-                },
-                ..ControllerConfig::default()
-            };
-            c.cost.discount = gamma;
-            c.cem.iterations = iters;
-            c
-        })
+                    ..ControllerConfig::default()
+                };
+                c.cost.discount = gamma;
+                c.cem.iterations = iters;
+                c.cem.choice = [
+                    PlanChoice::BestSample,
+                    PlanChoice::Mean,
+                    PlanChoice::EliteMean,
+                ][usize::from(choice)];
+                c
+            },
+        )
 }
 
 type Small = Controller<6, 24, 4, 3>;
@@ -115,13 +139,25 @@ proptest! {
         }
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
         if let Ok(plan) = ctl.step(Vec2::new(robot.0, robot.1), Vec2::new(goal.0, goal.1), &preds, &mut rng) {
-            let u_max = config.plant.bound.u_max();
-            prop_assert!(plan.control.is_finite());
-            let limit = match config.plant.bound {
-                InputBound::Norm(_) => plan.control.norm(),
-                InputBound::Box(_) => plan.control.max_abs(),
-            };
-            prop_assert!(limit <= u_max, "control {:?} exceeds {}", plan.control, u_max);
+            let u = plan.control;
+            prop_assert!(u.is_finite());
+            // From rest: the first input is within the acceleration limit as well as the bound.
+            let step = |a: Option<f32>| a.map_or(f32::INFINITY, |a| a * config.plant.dt() * (1.0 + 1e-5));
+            match config.plant {
+                Plant::SingleIntegrator(p) => {
+                    let u_max = p.bound.u_max();
+                    let limit = match p.bound {
+                        InputBound::Norm(_) => u.norm(),
+                        InputBound::Box(_) => u.max_abs(),
+                    };
+                    prop_assert!(limit <= u_max, "control {:?} exceeds {}", u, u_max);
+                    prop_assert!(u.norm() <= step(p.accel_max), "control {:?} from rest", u);
+                }
+                Plant::DiffDrive(p) => {
+                    prop_assert!(u.x >= p.v_min && u.x <= p.v_max && u.y.abs() <= p.omega_max, "{:?}", u);
+                    prop_assert!(u.x.abs() <= step(p.accel_max) && u.y.abs() <= step(p.alpha_max), "{:?}", u);
+                }
+            }
             prop_assert!(plan.max_risk.is_finite() && plan.cost.is_finite() && plan.risk_score.is_finite());
         }
     }

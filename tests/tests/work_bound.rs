@@ -69,6 +69,7 @@ impl BatchEvaluator<40, 16> for CountingBackend {
         let (robot, goal, preds, config, risk) = self.problem.as_ref().expect("begin");
         let problem = Problem {
             robot: *robot,
+            heading: 0.0,
             goal: *goal,
             predictions: preds,
             risk: *risk,
