@@ -72,10 +72,12 @@ impl CemConfig {
 }
 
 impl Default for CemConfig {
-    /// [`CemConfig::PAPER`] with the smooth choice [`PlanChoice::Mean`].
+    /// The smooth controller's: [`CemConfig::PAPER`] with [`PlanChoice::Mean`] and noise
+    /// correlation `β = 0.9` (chosen by measurement, docs/motion.md).
     fn default() -> Self {
         Self {
             choice: PlanChoice::Mean,
+            noise_correlation: 0.9,
             ..Self::PAPER
         }
     }

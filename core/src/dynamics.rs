@@ -55,7 +55,9 @@ fn shrink_to_norm(u: Vec2, m: f32) -> Vec2 {
     // few rounds; bounded so a step never loops).
     let mut s = u * (m / libm::sqrtf(n2));
     for _ in 0..4 {
-        if s.norm() <= m {
+        // The squared test decides most cases without a square root (software on a
+        // Cortex-M4F) and implies the norm test, so the result is the same as with it alone.
+        if s.norm_squared() <= m * m || s.norm() <= m {
             break;
         }
         s = s * (1.0 - f32::EPSILON);
