@@ -1,20 +1,22 @@
 //! The demo run (`drcc demo`): one closed-loop run with its trace, among the real pedestrians of a
 //! scene when the data is there, else in the synthetic crowd ([`crate::scene::synthetic_crowd`]);
-//! its summary ([`summary`]) and per-step CSV ([`trace_csv`]); the CLI draws it with
-//! [`crate::plot::demo_svg`]. Evaluation layer.
+//! its summary ([`summary`], with the motion metrics of [`crate::motion`]) and per-step CSV
+//! ([`trace_csv`]); the CLI draws it with [`crate::plot::demo_svg`] (the map and, beneath it,
+//! the velocity profile). Evaluation layer.
 
 use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
 
 use crate::data::{self, DataDir, SceneName};
 use crate::eval::EvalError;
 use crate::forecasters::{PredictorChoice, build_predictor, synthetic_predictor};
-use crate::planners::drcc::controller_config;
+use crate::motion;
+use crate::planners::drcc::{ControlOptions, controller_config};
 use crate::planners::{Backend, Method};
 use crate::predict::{ForecastSpec, Predictor, SpreadScaled};
 use crate::replay::{Crowd, Interpolation};
 use crate::scene::{load_scene, scene_clock, synthetic_crowd};
 use crate::seeds::run_seed;
-use crate::sim::{self, RunError, RunOutcome, RunSetup};
+use crate::sim::{self, RunError, RunOutcome, RunSetup, Trace};
 use crate::stats::TimeStats;
 
 /// What a demo run is.
@@ -46,6 +48,8 @@ pub struct DemoOptions {
     pub backend: Backend,
     /// The planner.
     pub method: Method,
+    /// DRCC-MPC's robot, acceleration limit and plan choice.
+    pub control: ControlOptions,
 }
 
 /// Why the demo could not run: its scene, forecaster or run could not be set up (the errors
@@ -93,7 +97,7 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
         samples: opts.samples.max(2),
         ..ForecastSpec::default()
     };
-    let config = controller_config(opts.model, opts.allocation, opts.epsilon);
+    let config = controller_config(opts.model, opts.allocation, opts.epsilon, &opts.control);
     let real = !opts.synthetic && data_available(data);
     let (crowd, predictor, start, label): (Crowd, Box<dyn Predictor>, [f64; 2], String) = match data
         .filter(|_| real)
@@ -159,16 +163,30 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
     })
 }
 
+/// The control step of a demo run's trace (s): the time between its first two snapshots, or
+/// the run's length over its steps for a run of one step.
+fn control_step(trace: &Trace) -> f64 {
+    match trace.snapshots.as_slice() {
+        [a, b, ..] => b.time - a.time,
+        s => sim::RUN_DURATION / s.len().max(1) as f64,
+    }
+}
+
 /// The per-step CSV of a demo run: time, robot, control, feasibility, the plan's largest
-/// constraint value, the pedestrians given to the planner and the nearest of them.
+/// constraint value, the pedestrians given to the planner and the nearest of them, then the
+/// speed `|u_k|` (m/s) and the acceleration `|u_k − u_{k−1}|/Δt` (m/s², from rest at `k = 0`;
+/// [`motion::accelerations`]).
 pub fn trace_csv(demo: &Demo) -> String {
     let mut csv = String::from(
-        "t,robot_x,robot_y,u_x,u_y,feasible,max_risk,pedestrians,nearest_id,nearest_distance\n",
+        "t,robot_x,robot_y,u_x,u_y,feasible,max_risk,pedestrians,nearest_id,nearest_distance,speed_mps,accel_mps2\n",
     );
     let Some(trace) = demo.outcome.trace.as_ref() else {
         return csv;
     };
-    for s in &trace.snapshots {
+    let controls: Vec<[f64; 2]> = trace.snapshots.iter().map(|s| s.control).collect();
+    let speed = motion::speeds(&controls);
+    let accel = motion::accelerations(&controls, control_step(trace));
+    for (k, s) in trace.snapshots.iter().enumerate() {
         let near = s
             .pedestrians
             .iter()
@@ -181,7 +199,7 @@ pub fn trace_csv(demo: &Demo) -> String {
             })
             .min_by(|a, b| a.1.total_cmp(&b.1));
         csv.push_str(&format!(
-            "{:.1},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}\n",
+            "{:.1},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{:.4},{:.4}\n",
             s.time,
             s.robot[0],
             s.robot[1],
@@ -191,14 +209,16 @@ pub fn trace_csv(demo: &Demo) -> String {
             s.max_risk,
             s.pedestrians.len(),
             near.map(|n| n.0.to_string()).unwrap_or_default(),
-            near.map(|n| format!("{:.4}", n.1)).unwrap_or_default()
+            near.map(|n| format!("{:.4}", n.1)).unwrap_or_default(),
+            speed[k],
+            accel[k]
         ));
     }
     csv
 }
 
 /// What `drcc demo` prints: the planner and the run, start and goal, the DESIGN §4 metrics, the
-/// control updates and their timing.
+/// control updates and their timing, and the motion metrics ([`motion::Motion`]).
 pub fn summary(demo: &Demo, method: &Method) -> String {
     let out = &demo.outcome;
     let stats = TimeStats::of(&out.comp_ms);
@@ -237,6 +257,44 @@ pub fn summary(demo: &Demo, method: &Method) -> String {
     s += &format!(
         "  comp time per update: mean {:.2} ± {:.2} ms, p99 {:.2} ms, max {:.2} ms",
         stats.mean, stats.std, stats.p99, stats.max
+    );
+    s + &motion_lines(&out.motion)
+}
+
+/// The demo summary's motion lines (each starting with a line break).
+fn motion_lines(m: &motion::Motion) -> String {
+    let or_na = |v: Option<f64>, digits: usize, unit: &str| {
+        v.map_or_else(|| "n/a".into(), |x| format!("{x:.digits$}{unit}"))
+    };
+    let goal = match m.time_to_goal {
+        Some(t) => format!("reached (within {} m) at t = {t:.1} s", motion::GOAL_RADIUS),
+        None => format!("not reached (within {} m)", motion::GOAL_RADIUS),
+    };
+    let mut s = format!(
+        "\n  path: {:.2} m, efficiency {}, heading change {}; goal {goal}",
+        m.path_length,
+        or_na(m.path_efficiency, 3, ""),
+        or_na(m.heading_change_per_m, 3, " rad/m"),
+    );
+    s += &format!(
+        "\n  acceleration: mean {:.2} m/s², p95 {:.2} m/s², max {:.2} m/s²; jerk mean {:.1} m/s³",
+        m.accel_mean, m.accel_p95, m.accel_max, m.jerk_mean
+    );
+    s += &format!(
+        "\n  stalled (< {} m/s, away from the goal): {:.1} % of steps",
+        motion::STALL_SPEED,
+        100.0 * m.stalled_fraction
+    );
+    s += &format!(
+        "\n  nearest pedestrian closer than {} m (intimate) / {} m (personal): {:.1} % / {:.1} % of checks; min time to collision: {}",
+        motion::INTIMATE_DISTANCE,
+        motion::PERSONAL_DISTANCE,
+        100.0 * m.intimate_fraction,
+        100.0 * m.personal_fraction,
+        m.min_ttc.map_or_else(
+            || "none (never on a collision course)".into(),
+            |t| format!("{t:.2} s")
+        )
     );
     s
 }

@@ -18,6 +18,7 @@ use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
+use crate::motion::Motion;
 use crate::planners::drcc::v2;
 use crate::planners::{Backend, Method, PedestrianForecast, Planner, PlannerError, PlannerInput};
 use crate::predict::{CrowdQuery, ForecastSpec, PredictError, Predictor, Samples};
@@ -166,6 +167,11 @@ pub struct CollisionEvent {
 pub struct RunOutcome {
     /// DESIGN §4 metrics.
     pub metrics: Metrics,
+    /// Motion and social-navigation metrics ([`Motion::from_run`]): from the applied controls,
+    /// the path, and at each check the pedestrians present with their velocities by backward
+    /// difference over `Δt_pred` = 0.4 s ([`Crowd::states`], the velocity the forecasters'
+    /// neighbour features see; zero for a pedestrian not present 0.4 s before).
+    pub motion: Motion,
     /// Wall time of each control update (prediction + optimization), ms.
     pub comp_ms: Vec<f64>,
     /// Control steps whose plan was [`Status::NoFeasibleSample`].
@@ -312,14 +318,20 @@ pub fn run_method(
     let forecasting = planner.uses_forecasts();
     // The plant's `f32` step (0.1f32 = 0.10000000149…) rounded to the microsecond, so that
     // `k·Δt` lands on the 0.4 s rows exactly instead of drifting past them.
-    let dt = (f64::from(setup.config.plant.dt) * 1e6).round() / 1e6;
+    let dt = (f64::from(setup.config.plant.dt()) * 1e6).round() / 1e6;
     let r_c = f64::from(setup.config.risk.collision_radius);
     let steps = (setup.duration / dt).round() as usize;
     let refresh = ((setup.spec.dt / dt).round() as usize).max(1);
     let goal = setup.goal;
     let mut robot = setup.start;
+    // The differential drive's heading (the holonomic robot's planners return ω = 0): it
+    // starts facing the goal.
+    let mut heading = (goal[1] - robot[1]).atan2(goal[0] - robot[0]);
     let mut path = Vec::with_capacity(steps + 1);
     let mut peds_at = Vec::with_capacity(steps + 1);
+    // For the motion metrics: every applied control, and the pedestrians' states at each check.
+    let mut controls: Vec<[f64; 2]> = Vec::with_capacity(steps);
+    let mut ped_states: Vec<Vec<[f64; 4]>> = Vec::with_capacity(steps + 1);
     let mut forecasts: HashMap<u32, Forecast> = HashMap::new();
     let mut comp_ms = Vec::with_capacity(steps);
     let (mut infeasible, mut capped, mut max_visible, mut held) = (0u32, 0u32, 0usize, 0u32);
@@ -350,6 +362,13 @@ pub fn run_method(
         }
         path.push(robot);
         peds_at.push(present.iter().map(|(_, p)| *p).collect::<Vec<_>>());
+        ped_states.push(
+            crowd
+                .states(&present, t, setup.spec.dt)
+                .into_iter()
+                .map(|(_, s)| s)
+                .collect(),
+        );
         if k == steps {
             break;
         }
@@ -408,6 +427,7 @@ pub fn run_method(
         let input = PlannerInput {
             time: t,
             robot,
+            heading,
             goal,
             dt,
             dt_pred: setup.spec.dt,
@@ -426,6 +446,7 @@ pub fn run_method(
                 control: u,
             });
         }
+        controls.push(u);
         if step.updated {
             comp_ms.push(elapsed);
         }
@@ -461,13 +482,16 @@ pub fn run_method(
             }
         }
         robot = [robot[0] + u[0] * dt, robot[1] + u[1] * dt];
+        heading += step.turn_rate * dt;
     }
     let metrics = Metrics::from_path(&path, &peds_at, goal, dt, r_c);
+    let motion = Motion::from_run(&controls, &path, &ped_states, goal, dt, r_c);
     if let Some(tr) = trace.as_mut() {
         tr.robot = path;
     }
     Ok(RunOutcome {
         metrics,
+        motion,
         comp_ms,
         infeasible_steps: infeasible,
         capped_steps: capped,

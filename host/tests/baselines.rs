@@ -89,6 +89,7 @@ fn input<'a>(
     PlannerInput {
         time: 0.0,
         robot,
+        heading: 0.0,
         goal,
         dt: DT,
         dt_pred: DT_PRED,
@@ -723,6 +724,7 @@ fn methods_parse_and_run_in_the_closed_loop() {
         drcc_core::RiskModel::Paper,
         drcc_core::RiskAllocation::PerStep,
         0.05,
+        &drcc_host::planners::drcc::ControlOptions::default(),
     );
     let setup = drcc_host::sim::RunSetup {
         start: [-5.0, -1.0],

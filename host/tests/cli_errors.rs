@@ -459,8 +459,12 @@ fn flags_are_bounded_documented_and_out_is_always_a_folder() {
 #[test]
 fn figures_say_what_they_show() {
     let dir = tempfile::tempdir().unwrap();
-    // ETH run 96 collides (docs/evaluation.md): the demo marks it and explains its lines.
-    let o = drcc(&["demo", "--scene", "eth", "--run", "96"], Some(dir.path()));
+    // ETH run 96 collides with the paper's controller (docs/evaluation.md): the demo marks it
+    // and explains its lines.
+    let o = drcc(
+        &["demo", "--scene", "eth", "--run", "96", "--paper-cem"],
+        Some(dir.path()),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let svg = std::fs::read_to_string(dir.path().join("demo.svg")).unwrap();
     for t in [
@@ -566,5 +570,45 @@ fn negative_values_reach_the_flags_own_checks() {
         let o = drcc(args, None);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
         assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// DRCC-MPC's motion flags name the flag, the value and what would be valid; the differential
+/// drive is refused for a baseline and for the GPU backend before anything runs.
+#[test]
+fn motion_flags_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, want) in [
+        (
+            &["--accel-max", "-2"][..],
+            "--accel-max: \"-2\" is not an acceleration",
+        ),
+        (&["--accel-max", "fast"][..], "--accel-max: \"fast\""),
+        (
+            &["--plan-choice", "median"][..],
+            "--plan-choice: \"median\" is not a plan choice",
+        ),
+        (
+            &["--noise-correlation", "1"][..],
+            "--noise-correlation: \"1\" is not in [0, 1)",
+        ),
+        (&["--robot", "tank"][..], "--robot: \"tank\" is not a robot"),
+        (
+            &["--robot", "diff-drive", "--method", "bic"][..],
+            "only DRCC-MPC (--method drcc) plans for a differential-drive base",
+        ),
+        (
+            &["--robot", "diff-drive", "--backend", "gpu"][..],
+            "--robot diff-drive runs on --backend cpu",
+        ),
+    ] {
+        for cmd in ["eval", "demo"] {
+            let mut all = vec![cmd];
+            all.extend_from_slice(args);
+            let o = drcc(&all, Some(&dir.path().join(cmd)));
+            assert!(!o.status.success(), "{all:?} succeeded");
+            let e = stderr(&o);
+            assert!(e.contains(want), "{all:?}: {e}");
+        }
     }
 }

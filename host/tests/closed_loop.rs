@@ -29,6 +29,7 @@ fn two_seconds_of_hotel() {
         drcc_core::RiskModel::Paper,
         drcc_core::RiskAllocation::PerStep,
         0.05,
+        &drcc_host::planners::drcc::ControlOptions::default(),
     );
     let setup = RunSetup {
         start,
@@ -219,6 +220,7 @@ fn synthetic_demo_runs_without_files() {
         drcc_core::RiskModel::Paper,
         drcc_core::RiskAllocation::PerStep,
         0.05,
+        &drcc_host::planners::drcc::ControlOptions::default(),
     );
     let setup = RunSetup {
         start: [-5.0, -1.0],
@@ -296,14 +298,15 @@ fn oracle_collides_only_with_pedestrians_it_could_not_see() {
 
 #[test]
 fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
-    // ETH runs 91 and 96 collide with the CV forecaster at ε = 0.05 (docs/evaluation.md), so the success
-    // rates are not all 100 %.
+    // ETH runs 91 and 96 collide with the paper's controller and the CV forecaster at
+    // ε = 0.05 (docs/evaluation.md), so the success rates are not all 100 %.
     let d = common::data();
     let opts = EvalOptions {
         runs: vec![91, 96, 97, 98],
         scenes: vec![SceneName::Eth],
         epsilons: vec![0.3, 0.05],
         progress: false,
+        control: drcc_host::planners::drcc::ControlOptions::PAPER,
         ..EvalOptions::default()
     };
     let recs = eval::evaluate(&d, &opts).unwrap();
@@ -312,7 +315,7 @@ fn the_trade_off_figure_has_one_point_per_epsilon_from_the_runs() {
     let l = &lines[0];
     assert_eq!(
         (l.scene.as_str(), l.label.as_str()),
-        ("ETH", "DRCC-MPC cv/paper/per-step")
+        ("ETH", "DRCC-MPC cv/paper/per-step/paper-cem")
     );
     let eps: Vec<f64> = l.points.iter().map(|p| p.epsilon).collect();
     assert_eq!(eps, [0.05, 0.3], "sorted by ε");

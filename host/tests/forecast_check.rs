@@ -498,6 +498,7 @@ fn the_recorded_future_has_no_error_in_the_closed_loop() {
             drcc_core::RiskModel::Paper,
             drcc_core::RiskAllocation::PerStep,
             0.05,
+            &drcc_host::planners::drcc::ControlOptions::default(),
         ),
         spec,
         seed: 11,

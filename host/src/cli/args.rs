@@ -236,6 +236,29 @@ pub struct Common {
     /// entropic-free (the baselines ignore --model, --allocation and --eps).
     #[arg(long, default_value = "drcc")]
     pub method: String,
+    /// DRCC-MPC as the paper runs it, bit for bit as this tool did before the smooth default:
+    /// no acceleration limit, the best sample applied (--accel-max and --plan-choice still
+    /// override it).
+    #[arg(long)]
+    pub paper_cem: bool,
+    /// DRCC-MPC's acceleration limit a_max (m/s², > 0; the linear one for the diff-drive
+    /// robot), or `none`. Every planned and applied input change is within a_max·Δt.
+    /// Default 2, none with --paper-cem.
+    #[arg(long, allow_hyphen_values = true)]
+    pub accel_max: Option<String>,
+    /// Which plan DRCC-MPC applies: mean (the CEM's mean when feasible, else the best
+    /// sample; default) | elite-mean (the last elites' mean when feasible) | best-sample (the
+    /// paper's; default with --paper-cem).
+    #[arg(long)]
+    pub plan_choice: Option<String>,
+    /// Time correlation β ∈ [0, 1) of DRCC-MPC's sampling noise (0: white, the paper's;
+    /// default 0.9, 0 with --paper-cem).
+    #[arg(long, allow_hyphen_values = true)]
+    pub noise_correlation: Option<String>,
+    /// DRCC-MPC's robot: single-integrator (the paper's, |u| ≤ 2 m/s) | diff-drive (unicycle,
+    /// v ∈ [−0.35, 2] m/s, |ω| ≤ 1.9 rad/s, angular acceleration ≤ 3.5 rad/s²; CPU only).
+    #[arg(long, default_value = "single-integrator")]
+    pub robot: String,
 }
 
 /// `drcc eval`.

@@ -20,7 +20,8 @@ use crate::forecast_eval::{self, ForecastEvalOptions};
 use crate::forecasters::{self, PredictorChoice};
 use crate::learned;
 use crate::output::{prepare_dir, progress_bar, write_file};
-use crate::planners::drcc::{controller_config, model_name};
+use crate::planners::drcc::{ControlOptions, Robot, controller_config, model_name};
+use crate::planners::{Backend, Method};
 use crate::plot;
 use crate::predict::ForecastSpec;
 use crate::replay::{Clock, Interpolation};
@@ -105,6 +106,8 @@ fn eval_options(
     run: &RunArgs,
 ) -> Result<EvalOptions, CliError> {
     let spread = super::parse_spread_scale(&c.spread_scale)?;
+    let method = super::parse_method(&c.method)?;
+    let backend = super::parse_backend(&c.backend)?;
     Ok(EvalOptions {
         runs: super::parse_runs(runs)?,
         scenes: super::parse_scenes(scenes)?,
@@ -120,9 +123,39 @@ fn eval_options(
         start_index: run.start_index,
         spread_scale: spread.0,
         spread_scale_fresh: spread.1,
-        backend: super::parse_backend(&c.backend)?,
-        method: super::parse_method(&c.method)?,
+        control: control_options(c, &method, backend)?,
+        backend,
+        method,
     })
+}
+
+/// DRCC-MPC's motion flags; the differential drive is DRCC-MPC's only, on the CPU.
+fn control_options(
+    c: &Common,
+    method: &Method,
+    backend: Backend,
+) -> Result<ControlOptions, CliError> {
+    let control = super::parse_control(
+        c.paper_cem,
+        c.accel_max.as_deref(),
+        c.plan_choice.as_deref(),
+        c.noise_correlation.as_deref(),
+        &c.robot,
+    )?;
+    if control.robot == Robot::DiffDrive {
+        if *method != Method::Drcc {
+            return Err(CliError::Usage(format!(
+                "--robot diff-drive: only DRCC-MPC (--method drcc) plans for a differential-drive base; {} drives the holonomic robot",
+                method.name()
+            )));
+        }
+        if backend == Backend::Gpu {
+            return Err(CliError::Usage(
+                "--robot diff-drive runs on --backend cpu: the shader rolls out the single integrator only".into(),
+            ));
+        }
+    }
+    Ok(control)
 }
 
 fn with_threads<T: Send>(
@@ -223,6 +256,8 @@ fn cmd_merge(files: &[PathBuf], out: &Path) -> Result<(), CliError> {
 fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
     let c = &a.common;
     let scene = super::parse_scene("scene", &a.scene)?;
+    let method = super::parse_method(&c.method)?;
+    let backend = super::parse_backend(&c.backend)?;
     let opts = demo::DemoOptions {
         scene,
         run: a.run,
@@ -235,13 +270,14 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
         eth_time_scale: super::parse_eth_clock(&c.eth_clock)?,
         samples: samples(c.samples)?,
         spread: super::parse_spread_scale(&c.spread_scale)?,
-        backend: super::parse_backend(&c.backend)?,
-        method: super::parse_method(&c.method)?,
+        control: control_options(c, &method, backend)?,
+        backend,
+        method,
     };
     let dt = f64::from(
-        controller_config(opts.model, opts.allocation, opts.epsilon)
+        controller_config(opts.model, opts.allocation, opts.epsilon, &opts.control)
             .plant
-            .dt,
+            .dt(),
     );
     let moments_at = super::parse_times(&a.at, sim::RUN_DURATION, dt)?;
     // A folder named with --data or DRCC_DATA must hold the data; only the absence of any data
@@ -279,7 +315,7 @@ fn demo_figure(d: &demo::Demo, title: &str, moments_at: Vec<usize>) -> Result<St
         .trace
         .as_ref()
         .ok_or(CliError::Usage("the run has no trace".into()))?;
-    let dt = f64::from(d.config.plant.dt);
+    let dt = f64::from(d.config.plant.dt());
     let tracks = d.crowd.sampled_tracks(0.0, sim::RUN_DURATION, dt);
     Ok(plot::demo_svg(&plot::DemoFigure {
         title: title.to_string(),
@@ -307,7 +343,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<(), CliError> {
     let stem = shard_stem("sweep", opts.shard);
     let summaries = eval::summarize(&records);
     let lines = eval::report::sweep_lines(&summaries, &opts.scenes);
-    let r_c = controller_config(opts.model, opts.allocation, opts.epsilons[0])
+    let r_c = controller_config(opts.model, opts.allocation, opts.epsilons[0], &opts.control)
         .risk
         .collision_radius;
     let svg = plot::sweep_svg(

@@ -9,6 +9,7 @@ pub mod commands;
 
 use std::path::PathBuf;
 
+use drcc_core::cem::PlanChoice;
 use drcc_core::{RiskAllocation, RiskModel};
 
 use crate::data::{DataError, SceneName};
@@ -20,6 +21,7 @@ use crate::forecast_eval::{ForecastEvalError, Split};
 use crate::forecasters::{ForecasterError, PredictorChoice};
 use crate::learned::{ConfigError, LearnedError, ModelError};
 use crate::output::WriteError;
+use crate::planners::drcc::{ControlOptions, Robot};
 use crate::planners::{Backend, BicConfig, BicPlant, EntropicConfig, ExhaustiveConfig, Method};
 use crate::plot::PlotError;
 use crate::replay::{Clock, Interpolation};
@@ -285,6 +287,70 @@ pub fn parse_method(s: &str) -> Result<Method, ValueError> {
             ));
         }
     })
+}
+
+/// `--paper-cem`, `--accel-max`, `--plan-choice` and `--robot`: DRCC-MPC's motion options
+/// (the paper's with `paper_cem`, else the smooth default, then the overrides).
+pub fn parse_control(
+    paper_cem: bool,
+    accel_max: Option<&str>,
+    plan_choice: Option<&str>,
+    noise_correlation: Option<&str>,
+    robot: &str,
+) -> Result<ControlOptions, ValueError> {
+    let mut c = if paper_cem {
+        ControlOptions::PAPER
+    } else {
+        ControlOptions::default()
+    };
+    c.robot = match robot {
+        "single-integrator" => Robot::SingleIntegrator,
+        "diff-drive" => Robot::DiffDrive,
+        _ => {
+            return Err(ValueError::new(
+                "robot",
+                robot,
+                "a robot (single-integrator, diff-drive)",
+            ));
+        }
+    };
+    if let Some(a) = accel_max {
+        c.accel_max = match a {
+            "none" => None,
+            _ => match a.parse::<f64>() {
+                // 1e-5 m/s² keeps a_max·Δt a normal f32 (the core's bound on increments).
+                Ok(v) if v.is_finite() && (1e-5..=1e6).contains(&v) => Some(v),
+                _ => {
+                    return Err(ValueError::new(
+                        "accel-max",
+                        a,
+                        "an acceleration in [1e-5, 1e6] m/s² or none",
+                    ));
+                }
+            },
+        };
+    }
+    if let Some(b) = noise_correlation {
+        c.noise_correlation = match b.parse::<f64>() {
+            Ok(v) if (0.0..1.0).contains(&v) => v,
+            _ => return Err(ValueError::new("noise-correlation", b, "in [0, 1)")),
+        };
+    }
+    if let Some(p) = plan_choice {
+        c.choice = match p {
+            "mean" => PlanChoice::Mean,
+            "elite-mean" => PlanChoice::EliteMean,
+            "best-sample" => PlanChoice::BestSample,
+            _ => {
+                return Err(ValueError::new(
+                    "plan-choice",
+                    p,
+                    "a plan choice (mean, elite-mean, best-sample)",
+                ));
+            }
+        };
+    }
+    Ok(c)
 }
 
 /// `--backend`: `cpu` or `gpu`.

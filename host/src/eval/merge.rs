@@ -102,7 +102,8 @@ pub enum MergeError {
         at: Box<RunAt>,
         /// The file with the first copy.
         first: PathBuf,
-        /// The first field that differs: `start`, `seed`, `excluded`, `error` or `metrics`.
+        /// The first field that differs: `start`, `seed`, `excluded`, `error`, `metrics` or
+        /// `motion` (compared only when both copies have it).
         field: &'static str,
     },
 }
@@ -110,8 +111,10 @@ pub enum MergeError {
 /// Reads shard JSON files and combines their runs (a run present in several files — same
 /// method, scene, ε and run — is kept once, the first seen). Each run's forecast sums must pass
 /// [`crate::scoring::ForecastCheck::check`]. Runs are deterministic, so two
-/// copies of a run must agree on start, seed, outcome and metrics (timings may differ). Copies
-/// that disagree come from different code or options under one method label: an error.
+/// copies of a run must agree on start, seed, outcome and metrics (timings may differ), and on
+/// the motion metrics when both have them; a first copy saved before the motion metrics existed
+/// takes them from a later copy that has them. Copies that disagree come from different code or
+/// options under one method label: an error. Every record keeps its motion metrics.
 /// Runs are sorted by method order of appearance, scene, ε and run.
 pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, MergeError> {
     let mut all: Vec<RunRecord> = Vec::new();
@@ -155,13 +158,18 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, MergeError> {
                 }
                 std::collections::hash_map::Entry::Occupied(o) => {
                     let (first, i) = *o.get();
-                    let q = &all[i];
+                    let q = &mut all[i];
+                    let motion_differs = matches!(
+                        (&q.motion, &r.motion),
+                        (Some(a), Some(b)) if a != b
+                    );
                     let differs = [
                         ("start", q.start != r.start),
                         ("seed", q.seed != r.seed),
                         ("excluded", q.excluded != r.excluded),
                         ("error", q.error != r.error),
                         ("metrics", q.metrics != r.metrics),
+                        ("motion", motion_differs),
                     ]
                     .into_iter()
                     .find(|(_, d)| *d);
@@ -171,6 +179,9 @@ pub fn merge(files: &[PathBuf]) -> Result<Vec<RunRecord>, MergeError> {
                             first: files[first].clone(),
                             field,
                         });
+                    }
+                    if q.motion.is_none() {
+                        q.motion = r.motion;
                     }
                 }
             }

@@ -1,10 +1,11 @@
 //! The paper's evaluation protocol (DESIGN §4): which runs, scenes, ε, forecaster and method an
 //! evaluation covers ([`EvalOptions`], [`all_methods`] for the full comparison). Running them is
 //! [`run`], summarising [`summary`], combining shard files [`merge`]; the Markdown / CSV / JSON
-//! reports and figures are [`report`]. Evaluation layer: imports the closed loop and below;
+//! reports and figures are [`report`] (its motion part [`motion_report`]). Evaluation layer: imports the closed loop and below;
 //! only [`report`] draws.
 
 pub mod merge;
+pub mod motion_report;
 pub mod report;
 pub mod run;
 pub mod summary;
@@ -13,7 +14,7 @@ use drcc_core::{RiskAllocation, RiskModel};
 
 use crate::data::{DataDir, SceneName};
 use crate::forecasters::PredictorChoice;
-use crate::planners::drcc::{allocation_name, model_name};
+use crate::planners::drcc::{ControlOptions, allocation_name, model_name};
 use crate::planners::{Backend, BicConfig, CAPACITY, EntropicConfig, ExhaustiveConfig, Method};
 use crate::replay::Interpolation;
 
@@ -61,6 +62,8 @@ pub struct EvalOptions {
     /// The controller: DRCC-MPC (with `model`, `allocation`, each ε) or a baseline, which is run
     /// once per scene and run (see [`EvalOptions::epsilon_free`]).
     pub method: Method,
+    /// DRCC-MPC's robot, acceleration limit and plan choice (the baselines ignore it).
+    pub control: ControlOptions,
 }
 
 impl Default for EvalOptions {
@@ -82,6 +85,7 @@ impl Default for EvalOptions {
             spread_scale_fresh: 1.0,
             backend: Backend::Cpu,
             method: Method::Drcc,
+            control: ControlOptions::default(),
         }
     }
 }
@@ -91,12 +95,14 @@ impl EvalOptions {
     /// Baselines: `Exhaustive search (9 primitives × 4 segments) cv`, `BIC` (no forecaster).
     pub fn method(&self) -> String {
         let mut m = match &self.method {
-            Method::Drcc => format!(
-                "DRCC-MPC {}/{}/{}",
-                self.predictor.label(),
-                model_name(self.model),
-                allocation_name(self.allocation)
-            ),
+            Method::Drcc => {
+                format!(
+                    "DRCC-MPC {}/{}/{}",
+                    self.predictor.label(),
+                    model_name(self.model),
+                    allocation_name(self.allocation)
+                ) + &self.control.label_suffix()
+            }
             b if b.uses_forecasts() => format!("{} {}", b.label(), self.predictor.label()),
             b => b.label(),
         };
@@ -136,6 +142,7 @@ impl EvalOptions {
             "threads": rayon::current_num_threads(),
             "wall_s": wall_s,
             "capacity": CAPACITY,
+            "controller": self.control.to_json(),
         })
     }
 

@@ -1,6 +1,7 @@
 //! The evaluation's reports: the paper's Table I layout ([`markdown`]), the comparison of several
 //! methods ([`comparison_markdown`], [`paired_markdown`]), the forecast check
-//! ([`forecast_markdown`]), the per-run CSV, and the files and figures [`write_reports`] writes.
+//! ([`forecast_markdown`]), the motion table ([`super::motion_report`]), the per-run CSV, and
+//! the files and figures [`write_reports`] writes.
 //! Reports layer: the only part of the evaluation that draws ([`crate::plot`]).
 
 use std::path::{Path, PathBuf};
@@ -13,6 +14,7 @@ use crate::scoring::spread_factor_label;
 
 use crate::data::SceneName;
 
+use super::motion_report;
 use super::{EvalFile, EvalOptions, Paired, RunRecord, Summary, paired, summarize};
 
 /// Why the reports could not be written.
@@ -73,7 +75,8 @@ fn paper_cells(p: &PaperRow, sep: &str) -> String {
 
 /// The Markdown report: the paper's layout (rows: method/ε; per scene: Collision, Min dist,
 /// Success %, Positional cost, Comp time ms — mean ± std), the paper's published rows next to
-/// ours, then a diagnostics table.
+/// ours, then a diagnostics table, the motion table ([`motion_report::motion_markdown`]) and the
+/// forecast check.
 pub fn markdown(summaries: &[Summary], header: &str) -> String {
     let mut scenes: Vec<String> = Vec::new();
     let mut rows: Vec<(String, f64)> = Vec::new();
@@ -163,6 +166,7 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
             s.capped_runs
         ));
     }
+    out.push_str(&motion_report::motion_markdown(summaries));
     out.push_str(&forecast_markdown(summaries));
     out
 }
@@ -390,7 +394,7 @@ pub fn paired_markdown(pairs: &[Paired]) -> String {
 }
 
 /// `ε` for a table: `–` for the ε-free methods' `0`.
-fn eps_label(e: f64) -> String {
+pub(super) fn eps_label(e: f64) -> String {
     if e == 0.0 {
         "–".into()
     } else {
@@ -411,16 +415,19 @@ fn title(s: &str) -> String {
     }
 }
 
-/// Per-run CSV (no per-step timings).
+/// Per-run CSV (no per-step timings); the motion columns ([`motion_report::CSV_HEADER`]) last.
 pub fn csv(records: &[RunRecord]) -> String {
     let mut out = String::from(
-        "method,scene,epsilon,run,seed,start_x,start_y,excluded,error,collisions,min_distance,success,positional_cost,final_goal_distance,comp_mean_ms,comp_std_ms,comp_p99_ms,comp_max_ms,infeasible_steps,capped_steps,max_visible,held_forecasts\n",
+        "method,scene,epsilon,run,seed,start_x,start_y,excluded,error,collisions,min_distance,success,positional_cost,final_goal_distance,comp_mean_ms,comp_std_ms,comp_p99_ms,comp_max_ms,infeasible_steps,capped_steps,max_visible,held_forecasts",
     );
+    out.push(',');
+    out.push_str(motion_report::CSV_HEADER);
+    out.push('\n');
     for r in records {
         let m = r.metrics.as_ref();
         let f = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
         out.push_str(&format!(
-            "\"{}\",{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "\"{}\",{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.method.replace('"', "'"),
             r.scene,
             r.epsilon,
@@ -442,7 +449,8 @@ pub fn csv(records: &[RunRecord]) -> String {
             r.infeasible_steps,
             r.capped_steps,
             r.max_visible,
-            r.held_forecasts
+            r.held_forecasts,
+            motion_report::csv_cells(r.motion.as_ref())
         ));
     }
     out

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::data::{self, DataDir, DataError};
 use crate::forecasters::{ForecasterError, build_predictor};
+use crate::motion::Motion;
 use crate::output::progress_bar;
 use crate::planners::drcc::controller_config;
 use crate::predict::{ForecastSpec, PredictError, Predictor, SpreadScaled};
@@ -82,6 +83,10 @@ pub struct RunRecord {
     /// that do not forecast, and in files written before it existed).
     #[serde(default)]
     pub forecast_check: ForecastCheck,
+    /// Motion and social-navigation metrics ([`Motion`]; absent when excluded or failed, and
+    /// in files written before they existed, which then show n/a).
+    #[serde(default)]
+    pub motion: Option<Motion>,
 }
 
 /// The file written by `eval` (and read by `merge`).
@@ -198,7 +203,7 @@ fn run_one(
     method: &str,
 ) -> RunRecord {
     let seed = run_seed(sc.name.as_str(), run, epsilon);
-    let config = controller_config(opts.model, opts.allocation, epsilon);
+    let config = controller_config(opts.model, opts.allocation, epsilon, &opts.control);
     let r_c = f64::from(config.risk.collision_radius);
     let mut rec = RunRecord {
         scene: sc.name.as_str().to_string(),
@@ -218,6 +223,7 @@ fn run_one(
         held_forecasts: 0,
         collision_events: Vec::new(),
         forecast_check: ForecastCheck::default(),
+        motion: None,
     };
     if rec.excluded {
         return rec;
@@ -235,6 +241,7 @@ fn run_one(
     match sim::run_method(&sc.crowd, predictor, &setup, &opts.method) {
         Ok(out) => {
             rec.metrics = Some(out.metrics);
+            rec.motion = Some(out.motion);
             rec.comp = TimeStats::of(&out.comp_ms);
             rec.comp_ms = out.comp_ms;
             rec.infeasible_steps = out.infeasible_steps;
@@ -303,7 +310,8 @@ pub struct RecordError {
 impl RunRecord {
     /// Checks what a record read back must hold: ε 0 (a method that ignores it) or in (0, 1), a
     /// 1-based run, a finite start, and metrics, timings and collision distances that are finite
-    /// and not negative, with `success` meaning no collision.
+    /// and not negative, with `success` meaning no collision, and motion metrics that can be
+    /// ([`Motion::invalid`]).
     pub fn check(&self) -> Result<(), RecordError> {
         let bad = |field, problem: String| Err(RecordError { field, problem });
         let non_negative = |v: f64| v.is_finite() && v >= 0.0;
@@ -340,6 +348,9 @@ impl RunRecord {
                     format!("= {} with {} collisions", m.success, m.collisions),
                 );
             }
+        }
+        if let Some((field, problem)) = self.motion.as_ref().and_then(Motion::invalid) {
+            return bad(field, problem);
         }
         if let Some(t) = self.comp_ms.iter().find(|t| !non_negative(**t)) {
             return bad("comp_ms", format!("holds {t}: negative or not finite"));

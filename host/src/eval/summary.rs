@@ -1,9 +1,10 @@
 //! Summaries of an evaluation's runs: per (method, scene, ε) the DESIGN §4 means and standard
-//! deviations with the diagnostics ([`summarize`]), and every method paired run by run against
+//! deviations with the diagnostics and the motion metrics ([`summarize`]), and every method paired run by run against
 //! the first ([`paired`], with the exact McNemar test).
 
 use serde::Serialize;
 
+use crate::motion::{Motion, MotionSummary};
 use crate::scoring::ForecastCheck;
 use crate::sim::Metrics;
 use crate::stats::{TimeStats, mcnemar_exact, mean_std};
@@ -46,6 +47,8 @@ pub struct Summary {
     pub pedestrians_hit: Vec<(u32, usize)>,
     /// The forecasts of every run pooled ([`ForecastCheck`]).
     pub forecast_check: ForecastCheck,
+    /// The motion metrics over the simulated runs that have them ([`MotionSummary::of`]).
+    pub motion: MotionSummary,
 }
 
 /// Groups records by (method, scene, ε), in first-seen order of methods, then scene, then ε.
@@ -71,6 +74,7 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
             let all_ms: Vec<f64> = ok.iter().flat_map(|r| r.comp_ms.iter().copied()).collect();
             let steps: usize = ok.iter().map(|r| r.comp_ms.len()).sum();
             let inf: u64 = ok.iter().map(|r| u64::from(r.infeasible_steps)).sum();
+            let motions: Vec<&Motion> = ok.iter().filter_map(|r| r.motion.as_ref()).collect();
             Summary {
                 method: m.clone(),
                 scene: s.clone(),
@@ -107,6 +111,7 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
                     a.merge(&r.forecast_check);
                     a
                 }),
+                motion: MotionSummary::of(&motions),
             }
         })
         .collect()

@@ -484,6 +484,7 @@ impl Planner for Bic {
         let u = d.control;
         Ok(PlannerStep {
             control: u,
+            turn_rate: 0.0,
             updated: true,
             feasible: d.feasible,
             plan: vec![[p[0] + u[0] * input.dt, p[1] + u[1] * input.dt]],

@@ -4,6 +4,8 @@
 //! CPU or on `drcc-gpu`'s compute shader. Also the names of the core's risk models and
 //! allocations as the command line and the reports spell them.
 
+use drcc_core::cem::PlanChoice;
+use drcc_core::dynamics::{DiffDrive, Plant, Pose, SingleIntegrator};
 use drcc_core::{
     Controller, ControllerConfig, Moments, Plan, Predictions, RiskAllocation, RiskModel, Status,
     Vec2,
@@ -47,7 +49,7 @@ thread_local! {
 /// adapter is an error naming the backend, not a panic.
 fn gpu_step(
     controller: &mut EvalController,
-    robot: Vec2,
+    robot: Pose,
     goal: Vec2,
     preds: &EvalPredictions,
     rng: &mut Pcg64Mcg,
@@ -155,7 +157,7 @@ impl DrccPlanner {
 impl Planner for DrccPlanner {
     fn step(&mut self, input: &PlannerInput<'_>) -> Result<PlannerStep, PlannerError> {
         let (considered, held_forecasts) = self.load(input)?;
-        let (robot, goal) = (v2(input.robot), v2(input.goal));
+        let (goal, robot) = (v2(input.goal), pose(input));
         let plan = match self.backend {
             Backend::Cpu => *self
                 .controller
@@ -168,8 +170,14 @@ impl Planner for DrccPlanner {
                 &mut self.rng,
             )?,
         };
+        let plant = self.controller.config().plant;
+        let v = plant.velocity(robot, plan.control);
         Ok(PlannerStep {
-            control: [f64::from(plan.control.x), f64::from(plan.control.y)],
+            control: [f64::from(v.x), f64::from(v.y)],
+            turn_rate: match plant {
+                Plant::SingleIntegrator(_) => 0.0,
+                Plant::DiffDrive(_) => f64::from(plan.control.y),
+            },
             updated: true,
             feasible: plan.status == Status::Feasible,
             plan: plan
@@ -184,16 +192,164 @@ impl Planner for DrccPlanner {
     }
 }
 
-/// The controller configuration of the evaluation: the paper's, with the chosen risk settings.
+/// The robot's pose in `f32`, as the core takes it.
+fn pose(input: &PlannerInput<'_>) -> Pose {
+    Pose {
+        position: v2(input.robot),
+        heading: input.heading as f32,
+    }
+}
+
+/// Which robot DRCC-MPC drives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Robot {
+    /// The paper's holonomic single integrator, `|u| ≤ 2 m/s`.
+    #[default]
+    SingleIntegrator,
+    /// A differential-drive base ([`DiffDrive::default`]: `v ∈ [−0.35, 2] m/s`,
+    /// `|ω| ≤ 1.9 rad/s`, `α_max = 3.5 rad/s²`).
+    DiffDrive,
+}
+
+impl Robot {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SingleIntegrator => "single-integrator",
+            Self::DiffDrive => "diff-drive",
+        }
+    }
+}
+
+/// How DRCC-MPC's motion is shaped (issue 20): the robot, its acceleration limit and which
+/// plan of the CEM is applied. [`Default`] is the smooth controller; [`ControlOptions::PAPER`]
+/// is the paper's controller as this project ran it before (`--paper-cem`), bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOptions {
+    /// The robot.
+    pub robot: Robot,
+    /// Acceleration limit `a_max` (m/s²; the linear one for the differential drive), `None`
+    /// for none.
+    pub accel_max: Option<f64>,
+    /// Which plan is applied.
+    pub choice: PlanChoice,
+    /// Time correlation `β` of the CEM's sampling noise
+    /// ([`drcc_core::cem::CemConfig::noise_correlation`]).
+    pub noise_correlation: f64,
+}
+
+impl Default for ControlOptions {
+    /// The core's smooth default ([`ControllerConfig::default`]): the single integrator with
+    /// `a_max = 2 m/s²`, the CEM mean applied, noise correlation 0.9.
+    fn default() -> Self {
+        let core = ControllerConfig::default();
+        Self {
+            robot: Robot::SingleIntegrator,
+            accel_max: core
+                .plant
+                .single_integrator()
+                .and_then(|p| p.accel_max)
+                .map(f64::from),
+            choice: core.cem.choice,
+            noise_correlation: f64::from(core.cem.noise_correlation),
+        }
+    }
+}
+
+impl ControlOptions {
+    /// The paper's controller: no acceleration limit, the best sample applied.
+    pub const PAPER: Self = Self {
+        robot: Robot::SingleIntegrator,
+        accel_max: None,
+        choice: PlanChoice::BestSample,
+        noise_correlation: 0.0,
+    };
+
+    /// What the method label adds for these options: nothing for the default, `/paper-cem`
+    /// for [`Self::PAPER`], else the settings that differ from the default.
+    ///
+    /// Settings are compared as the core receives them (`f32`), so `--noise-correlation 0.9`
+    /// is the default.
+    pub fn label_suffix(&self) -> String {
+        let core = |c: &Self| (c.robot, c.plant(), c.choice, c.noise_correlation as f32);
+        if core(self) == core(&Self::default()) {
+            return String::new();
+        }
+        if core(self) == core(&Self::PAPER) {
+            return "/paper-cem".into();
+        }
+        let d = Self::default();
+        let mut s = String::new();
+        if self.robot != d.robot {
+            s.push_str(&format!("/{}", self.robot.name()));
+        }
+        if self.accel_max.map(|a| a as f32) != d.accel_max.map(|a| a as f32) {
+            match self.accel_max {
+                Some(a) => s.push_str(&format!("/a_max={a}")),
+                None => s.push_str("/a_max=none"),
+            }
+        }
+        if self.choice != d.choice {
+            s.push_str(&format!("/{}", choice_name(self.choice)));
+        }
+        if self.noise_correlation as f32 != d.noise_correlation as f32 {
+            s.push_str(&format!("/β={}", self.noise_correlation));
+        }
+        s
+    }
+
+    /// The options as the JSON `meta` records them.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "robot": self.robot.name(),
+            "accel_max": self.accel_max,
+            "plan_choice": choice_name(self.choice),
+            "noise_correlation": self.noise_correlation,
+        })
+    }
+
+    /// The core's plant for these options.
+    pub fn plant(&self) -> Plant {
+        let a = self.accel_max.map(|a| a as f32);
+        match self.robot {
+            Robot::SingleIntegrator => Plant::SingleIntegrator(SingleIntegrator {
+                accel_max: a,
+                ..SingleIntegrator::PAPER
+            }),
+            Robot::DiffDrive => Plant::DiffDrive(DiffDrive {
+                accel_max: a,
+                ..DiffDrive::default()
+            }),
+        }
+    }
+}
+
+/// Name of a plan choice as used on the command line.
+pub fn choice_name(c: PlanChoice) -> &'static str {
+    match c {
+        PlanChoice::BestSample => "best-sample",
+        PlanChoice::Mean => "mean",
+        PlanChoice::EliteMean => "elite-mean",
+    }
+}
+
+/// The controller configuration of the evaluation: the paper's cost, risk and CEM settings
+/// with the chosen risk settings, and the robot and plan choice of `control`.
+/// `controller_config(.., &ControlOptions::PAPER)` is [`ControllerConfig::PAPER`] with the risk
+/// settings.
 pub fn controller_config(
     model: RiskModel,
     allocation: RiskAllocation,
     epsilon: f64,
+    control: &ControlOptions,
 ) -> ControllerConfig {
-    let mut cfg = ControllerConfig::default();
+    let mut cfg = ControllerConfig::PAPER;
     cfg.risk.model = model;
     cfg.risk.allocation = allocation;
     cfg.risk.epsilon = epsilon as f32;
+    cfg.plant = control.plant();
+    cfg.cem.choice = control.choice;
+    cfg.cem.noise_correlation = control.noise_correlation as f32;
     cfg
 }
 
@@ -214,5 +370,49 @@ pub fn allocation_name(a: RiskAllocation) -> &'static str {
     match a {
         RiskAllocation::PerStep => "per-step",
         RiskAllocation::Joint => "joint",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `--paper-cem` is the core's paper configuration with the run's risk settings, the
+    /// default is the smooth one, and the label says which.
+    #[test]
+    fn control_options_map_onto_the_core() {
+        let paper = controller_config(
+            RiskModel::Tight,
+            RiskAllocation::Joint,
+            0.1,
+            &ControlOptions::PAPER,
+        );
+        let mut want = ControllerConfig::PAPER;
+        want.risk.model = RiskModel::Tight;
+        want.risk.allocation = RiskAllocation::Joint;
+        want.risk.epsilon = 0.1;
+        assert_eq!(paper, want);
+        let smooth = controller_config(
+            RiskModel::Paper,
+            RiskAllocation::PerStep,
+            0.05,
+            &ControlOptions::default(),
+        );
+        assert_eq!(smooth, ControllerConfig::default());
+        assert_eq!(ControlOptions::default().label_suffix(), "");
+        assert_eq!(ControlOptions::PAPER.label_suffix(), "/paper-cem");
+        let dd = ControlOptions {
+            robot: Robot::DiffDrive,
+            accel_max: Some(4.0),
+            ..ControlOptions::default()
+        };
+        assert_eq!(dd.label_suffix(), "/diff-drive/a_max=4");
+        assert!(matches!(
+            controller_config(RiskModel::Paper, RiskAllocation::PerStep, 0.05, &dd).plant,
+            Plant::DiffDrive(DiffDrive {
+                accel_max: Some(4.0),
+                ..
+            })
+        ));
     }
 }

@@ -210,6 +210,7 @@ impl Planner for Entropic {
         let (u, plan) = commit_schedule(&mut self.schedule, input.robot, input.dt);
         Ok(PlannerStep {
             control: u,
+            turn_rate: 0.0,
             updated: true,
             feasible: true,
             plan,

@@ -289,6 +289,7 @@ impl Planner for Exhaustive {
         debug_assert!(dist2(u, [0.0, 0.0]).sqrt() <= self.cfg.speed + 1e-9);
         Ok(PlannerStep {
             control: u,
+            turn_rate: 0.0,
             updated,
             feasible: true,
             plan,

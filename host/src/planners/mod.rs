@@ -142,6 +142,9 @@ pub struct PlannerInput<'a> {
     pub time: f64,
     /// Robot position (m).
     pub robot: [f64; 2],
+    /// Robot heading (rad): a differential-drive robot's orientation; 0 for the holonomic
+    /// robot, which has none.
+    pub heading: f64,
     /// Goal (m).
     pub goal: [f64; 2],
     /// Control step (s) (0.1).
@@ -159,8 +162,12 @@ pub struct PlannerInput<'a> {
 /// What a planner returns at a control step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlannerStep {
-    /// The velocity applied for the next `dt` (m/s), `|u| ≤ u_max`.
+    /// The world-frame velocity applied for the next `dt` (m/s), `|u| ≤ u_max` (for a
+    /// differential-drive robot `v (cos θ, sin θ)`).
     pub control: [f64; 2],
+    /// The turn rate `ω` (rad/s) applied with it: the heading advances by `ω·dt` (0 for the
+    /// holonomic robot).
+    pub turn_rate: f64,
     /// Whether this step ran the optimization (a control update, timed by the closed loop);
     /// `false` where a committed schedule was only read out.
     pub updated: bool,

@@ -1,10 +1,13 @@
 //! The demo figure: a run's path among the recorded pedestrians, and at chosen moments the
 //! robot's collision disk, its plan, the forecasts with their 1-σ ellipses and the nearest
-//! pedestrian's collision-free boundary; collisions marked.
+//! pedestrian's collision-free boundary; collisions marked. Beneath the map, in the same SVG,
+//! the robot's velocity profile: speed `|u_k|` and acceleration `|u_k − u_{k−1}|/Δt` against
+//! time ([`crate::motion`]).
 
 use drcc_core::{Moments, Sym2};
 use plotters::prelude::*;
 
+use crate::motion;
 use crate::sim::{CollisionEvent, Trace};
 
 use super::{PlotResult, err};
@@ -59,7 +62,22 @@ pub struct DemoFigure<'a> {
     pub collisions: &'a [CollisionEvent],
 }
 
-/// Renders the demo figure to an SVG string.
+/// Width and height (px) of the map; the velocity profile's two panels take
+/// [`PROFILE_HEIGHT`] beneath it.
+pub const MAP_SIZE: u32 = 900;
+/// Height (px) of the velocity profile beneath the map (speed above, acceleration below).
+pub const PROFILE_HEIGHT: u32 = 440;
+
+/// The colours of the moments (`moments_at`), in order, on the map and the velocity profile.
+const MOMENT_COLOURS: [RGBColor; 4] = [
+    RGBColor(230, 120, 0),
+    RGBColor(150, 0, 180),
+    RGBColor(0, 150, 130),
+    RGBColor(200, 0, 60),
+];
+
+/// Renders the demo figure to an SVG string: the map ([`MAP_SIZE`] square) and beneath it the
+/// velocity profile ([`PROFILE_HEIGHT`] high).
 ///
 /// Shows the robot path (blue), the pedestrians' recorded tracks (grey), and, at a few
 /// moments (one colour each), the robot with its collision disk, the plan, each pedestrian's
@@ -68,6 +86,12 @@ pub struct DemoFigure<'a> {
 /// with `R_min = 100 m` it is locally the line at clearance `d` from the mean; the thick line).
 /// Every collision (a check with a pedestrian within `r_c`) is a red ring on the path, and the
 /// legend says which lines are which.
+///
+/// The velocity profile has two panels against time `t` (s): the speed `|u_k|` (m/s) applied
+/// over each control step `[t_k, t_k + Δt)`, drawn as steps, and the acceleration
+/// `a_k = |u_k − u_{k−1}|/Δt` (m/s², from rest at `k = 0`; [`motion::accelerations`]) at `t_k`,
+/// dots joined by a thin line. In both, a dotted vertical line in each moment's colour marks the
+/// moments the map shows, and a red ring on the speed marks each collision check.
 pub fn demo_svg(fig: &DemoFigure<'_>) -> PlotResult<String> {
     let robot = &fig.trace.robot;
     let mut xs: Vec<f64> = robot.iter().map(|p| p[0]).collect();
@@ -100,9 +124,11 @@ pub fn demo_svg(fig: &DemoFigure<'_>) -> PlotResult<String> {
     let inside = |p: &(f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (900, 900)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (MAP_SIZE, MAP_SIZE + PROFILE_HEIGHT))
+            .into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
+        let (map, profile) = root.split_vertically(MAP_SIZE);
+        let mut chart = ChartBuilder::on(&map)
             .caption(&fig.title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(40)
@@ -203,12 +229,22 @@ pub fn demo_svg(fig: &DemoFigure<'_>) -> PlotResult<String> {
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], dark.stroke_width(3))
             });
-        let palette = [
-            RGBColor(230, 120, 0),
-            RGBColor(150, 0, 180),
-            RGBColor(0, 150, 130),
-            RGBColor(200, 0, 60),
-        ];
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(err)?
+            .label("faint: from that pedestrian's forecast mean to the plan, 1 s ahead")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], dark.mix(0.4).stroke_width(1))
+            });
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(err)?
+            .label(format!(
+                "dot: a pedestrian within {} m of the robot then (its forecast drawn)",
+                fig.forecast_radius
+            ))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 4, dark.filled()));
+        let palette = MOMENT_COLOURS;
         for (ci, &k) in fig.moments_at.iter().enumerate() {
             let Some(snap) = fig.trace.snapshots.get(k) else {
                 continue;
@@ -285,9 +321,148 @@ pub fn demo_svg(fig: &DemoFigure<'_>) -> PlotResult<String> {
             .label_font(("sans-serif", 13))
             .draw()
             .map_err(err)?;
+        velocity_profile(&profile, fig)?;
         root.present().map_err(err)?;
     }
     Ok(svg)
+}
+
+/// The velocity profile beneath the map (see [`demo_svg`]): speed above, acceleration below.
+fn velocity_profile<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    fig: &DemoFigure<'_>,
+) -> PlotResult<()> {
+    let snaps = &fig.trace.snapshots;
+    // The control step: the time between two snapshots (the path's check spacing).
+    let dt = match snaps.as_slice() {
+        [a, b, ..] => b.time - a.time,
+        _ => 0.1,
+    };
+    let controls: Vec<[f64; 2]> = snaps.iter().map(|s| s.control).collect();
+    let speed = motion::speeds(&controls);
+    let accel = motion::accelerations(&controls, dt);
+    let t_end = snaps.last().map_or(dt, |s| s.time + dt);
+    let top = |v: &[f64]| 1.45 * v.iter().copied().fold(0.1, f64::max);
+    let moments: Vec<(f64, RGBColor)> = fig
+        .moments_at
+        .iter()
+        .enumerate()
+        .filter_map(|(ci, &k)| {
+            snaps
+                .get(k)
+                .map(|s| (s.time, MOMENT_COLOURS[ci % MOMENT_COLOURS.len()]))
+        })
+        .collect();
+    let panels = area.split_evenly((2, 1));
+    let speed_colour = BLUE;
+    let accel_colour = RGBColor(200, 90, 0);
+    for (i, panel) in panels.iter().enumerate() {
+        let (values, y_desc) = if i == 0 {
+            (&speed, "speed |u| (m/s)")
+        } else {
+            (&accel, "acceleration (m/s²)")
+        };
+        let y1 = top(values);
+        let mut chart = ChartBuilder::on(panel)
+            .margin_left(15)
+            .margin_right(25)
+            .margin_top(if i == 0 { 10 } else { 5 })
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..t_end, 0.0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time t (s)")
+            .y_desc(y_desc)
+            .light_line_style(WHITE)
+            .draw()
+            .map_err(err)?;
+        if i == 0 {
+            let steps: Vec<(f64, f64)> = snaps
+                .iter()
+                .zip(&speed)
+                .flat_map(|(s, v)| [(s.time, *v), (s.time + dt, *v)])
+                .collect();
+            chart
+                .draw_series(LineSeries::new(steps, speed_colour.stroke_width(2)))
+                .map_err(err)?
+                .label("speed |u_k| of each 0.1 s control step (m/s)")
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], speed_colour.stroke_width(2))
+                });
+            if !fig.collisions.is_empty() {
+                let at: Vec<(f64, f64)> = fig
+                    .collisions
+                    .iter()
+                    .map(|e| {
+                        let k = ((e.time / dt).round() as usize).min(speed.len().saturating_sub(1));
+                        (e.time, speed.get(k).copied().unwrap_or(0.0))
+                    })
+                    .collect();
+                chart
+                    .draw_series(
+                        at.into_iter()
+                            .map(|p| Circle::new(p, 6, RED.stroke_width(2))),
+                    )
+                    .map_err(err)?
+                    .label("collision check (a pedestrian within r_c, as on the map)")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 5, RED.stroke_width(2)));
+            }
+        } else {
+            let points: Vec<(f64, f64)> = snaps
+                .iter()
+                .map(|s| s.time)
+                .zip(accel.iter().copied())
+                .collect();
+            chart
+                .draw_series(LineSeries::new(
+                    points.iter().copied(),
+                    accel_colour.mix(0.6).stroke_width(1),
+                ))
+                .map_err(err)?;
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|p| Circle::new(*p, 2, accel_colour.filled())),
+                )
+                .map_err(err)?
+                .label("acceleration |u_k − u_(k−1)| / Δt at t_k, from rest (m/s²)")
+                .legend(move |(x, y)| {
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (20, 0)], accel_colour.mix(0.6))
+                        + Circle::new((10, 0), 3, accel_colour.filled())
+                });
+        }
+        for (n, &(t, col)) in moments.iter().enumerate() {
+            let s = chart
+                .draw_series(DashedLineSeries::new(
+                    [(t, 0.0), (t, y1)],
+                    3,
+                    3,
+                    col.stroke_width(1),
+                ))
+                .map_err(err)?;
+            if n == 0 {
+                s.label("a moment the map shows (dotted, in its colour)")
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(0, -6), (0, -1)], col)
+                            + PathElement::new(vec![(0, 2), (0, 7)], col)
+                    });
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
 }
 
 fn draw_free_ellipsoid<DB: DrawingBackend>(
@@ -329,4 +504,80 @@ fn draw_free_ellipsoid<DB: DrawingBackend>(
         )))
         .map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Snapshot;
+
+    /// A run of 20 steps along x: 1 m/s for 10 steps, then 0.5 m/s, with a collision at 1.2 s.
+    fn figure_parts() -> (Trace, Vec<CollisionEvent>) {
+        let mut trace = Trace::default();
+        let mut p = [0.0, 0.0];
+        for k in 0..20 {
+            let u = if k < 10 { [1.0, 0.0] } else { [0.5, 0.0] };
+            trace.robot.push(p);
+            trace.snapshots.push(Snapshot {
+                time: k as f64 * 0.1,
+                robot: p,
+                plan: vec![p],
+                control: u,
+                feasible: true,
+                max_risk: 0.0,
+                pedestrians: Vec::new(),
+            });
+            p = [p[0] + 0.1 * u[0], p[1]];
+        }
+        trace.robot.push(p);
+        let hit = CollisionEvent {
+            time: 1.2,
+            id: 7,
+            distance: 0.3,
+            visible_for: 1.0,
+            after_infeasible: false,
+        };
+        (trace, vec![hit])
+    }
+
+    #[test]
+    fn the_velocity_profile_lies_beneath_the_map_and_explains_its_marks() {
+        let (trace, hits) = figure_parts();
+        let fig = DemoFigure {
+            title: "t".into(),
+            trace: &trace,
+            tracks: &[],
+            start: [0.0, 0.0],
+            goal: [3.0, 0.0],
+            collision_radius: 0.4,
+            moments_at: vec![5],
+            forecast_radius: 4.0,
+            collisions: &hits,
+        };
+        let svg = demo_svg(&fig).unwrap();
+        let height = MAP_SIZE + PROFILE_HEIGHT;
+        assert!(
+            svg.contains(&format!("height=\"{height}\"")),
+            "one SVG, map and profile"
+        );
+        for label in [
+            "speed |u| (m/s)",
+            "acceleration (m/s²)",
+            "time t (s)",
+            "speed |u_k| of each 0.1 s control step (m/s)",
+            "acceleration |u_k − u_(k−1)| / Δt at t_k, from rest (m/s²)",
+            "a moment the map shows (dotted, in its colour)",
+            "collision check (a pedestrian within r_c, as on the map)",
+            // The map's own marks.
+            "robot path",
+            "start",
+            "goal",
+            "collision: within r_c of pedestrian 7 (1 check)",
+            "dot: a pedestrian within 4 m of the robot then",
+            "faint: from that pedestrian",
+            "t = 0.5 s: robot (r_c disk), plan, forecasts ±1σ",
+        ] {
+            assert!(svg.contains(label), "{label}");
+        }
+    }
 }
