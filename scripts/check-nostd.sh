@@ -2,6 +2,7 @@
 # Checks that drcc-core works without std, in two capacity configurations (firmware/scenario):
 #   paper  Controller<40, 400, 40, 16> (the default; firmware linked for a 128 KiB-RAM MCU)
 #   small  Controller<20, 100, 10, 8>  (feature `small`; firmware linked for a 64 KiB-RAM MCU)
+#   diff-drive  the paper's capacity with the differential-drive plant (feature `diff-drive`)
 # For each:
 #   1. builds and runs firmware/nostd-host: one control step in a #![no_std] #![no_main] x86_64
 #      Linux binary (no std, no libc, raw syscalls);
@@ -16,7 +17,7 @@
 #
 # Idempotent; meant for CI on Debian 12 as root (uses sudo for apt-get otherwise). Installs the
 # Rust target and, only if missing, qemu-system-arm and binutils-arm-none-eabi.
-# Usage: scripts/check-nostd.sh [paper|small]...   (default: both; QEMU_TIMEOUT=seconds, default 60)
+# Usage: scripts/check-nostd.sh [paper|small|diff-drive]...   (default: all three; QEMU_TIMEOUT=seconds, default 60)
 # Outputs: firmware/target/check-nostd/<config>/{host,cortex-m}.txt and drcc-cortex-m.elf
 set -euo pipefail
 
@@ -31,7 +32,7 @@ ELF="$FW_TARGET/$TARGET/release/drcc-cortex-m"
 # The bits that must be identical on every target (see firmware/scenario).
 COMPARE='^(control_bits|scalar_bits|plan_hash) = '
 CONFIGS=("$@")
-((${#CONFIGS[@]} > 0)) || CONFIGS=(paper small)
+((${#CONFIGS[@]} > 0)) || CONFIGS=(paper small diff-drive)
 
 log() { printf '==> %s\n' "$*"; }
 die() { printf 'check-nostd: FAIL: %s\n' "$*" >&2; exit 1; }
@@ -71,7 +72,8 @@ run_config() {
     case "$cfg" in
         paper) ;;
         small) features=(--features small) ;;
-        *) die "unknown configuration $cfg (paper, small)" ;;
+        diff-drive) features=(--features diff-drive) ;;
+        *) die "unknown configuration $cfg (paper, small, diff-drive)" ;;
     esac
     mkdir -p "$dir"
 

@@ -14,7 +14,10 @@
 //! | `small` | `small` | `Controller<20, 100, 10, 8>` | 2 s |
 //!
 //! The small one is sized for MCUs with 64 KiB of RAM or less: half the horizon, a quarter of the
-//! samples and elites, half the pedestrians.
+//! samples and elites, half the pedestrians. The feature `diff-drive` (name `diff-drive`) runs the
+//! paper's capacity with the differential-drive plant ([`drcc_core::dynamics::DiffDrive`], the
+//! robot facing the goal), so that the unicycle's rollout (`libm` `cosf`/`sinf`) is checked bit
+//! for bit too.
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -27,7 +30,7 @@ pub use drcc_core::{Controller, ControllerConfig, InputError, Moments, Plan, Pre
 #[cfg(not(feature = "small"))]
 mod capacity {
     /// Name of the configuration.
-    pub const NAME: &str = "paper";
+    pub const NAME: &str = if cfg!(feature = "diff-drive") { "diff-drive" } else { "paper" };
     /// Horizon `K` (steps of 0.1 s).
     pub const K: usize = 40;
     /// Samples per iteration `N`.
@@ -208,10 +211,26 @@ pub fn run(controller: &mut ScenarioController, preds: &mut ScenarioPredictions)
     step(controller, preds)
 }
 
-/// A controller with the default configuration, returned by value (the caller's frame holds it,
-/// and every move of it is a `size_of::<ScenarioController>()` copy).
+/// The scenario's configuration: the default, with the differential-drive plant under the
+/// feature `diff-drive`.
+pub fn config() -> ControllerConfig {
+    #[cfg(feature = "diff-drive")]
+    {
+        ControllerConfig {
+            plant: drcc_core::dynamics::Plant::DiffDrive(drcc_core::dynamics::DiffDrive::default()),
+            ..ControllerConfig::default()
+        }
+    }
+    #[cfg(not(feature = "diff-drive"))]
+    {
+        ControllerConfig::default()
+    }
+}
+
+/// A controller with the scenario's configuration ([`config`]), returned by value (the caller's
+/// frame holds it, and every move of it is a `size_of::<ScenarioController>()` copy).
 pub fn new_controller() -> Result<ScenarioController, InputError> {
-    ScenarioController::new(ControllerConfig::default())
+    ScenarioController::new(config())
 }
 
 /// Builds the controller with the default configuration into `slot` (for example a `static`, so
