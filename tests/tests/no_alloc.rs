@@ -26,9 +26,20 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// For the smooth default, the paper's controller and the differential drive.
 #[test]
 fn control_step_allocates_nothing() {
-    let mut ctl = Box::new(PaperController::new(ControllerConfig::default()).unwrap());
+    let diff = ControllerConfig {
+        plant: drcc_core::dynamics::Plant::DiffDrive(drcc_core::dynamics::DiffDrive::default()),
+        ..ControllerConfig::default()
+    };
+    for cfg in [ControllerConfig::default(), ControllerConfig::PAPER, diff] {
+        steps_allocate_nothing(cfg);
+    }
+}
+
+fn steps_allocate_nothing(cfg: ControllerConfig) {
+    let mut ctl = Box::new(PaperController::new(cfg).unwrap());
     let mut preds = Box::new(PaperPredictions::new());
     for i in 0..16u32 {
         let m = Moments {
