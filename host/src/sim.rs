@@ -174,7 +174,7 @@ pub struct RunOutcome {
     pub motion: Motion,
     /// Wall time of each control update (prediction + optimization), ms.
     pub comp_ms: Vec<f64>,
-    /// Control steps whose plan was [`Status::NoFeasibleSample`].
+    /// Control steps whose plan was [`drcc_core::Status::NoFeasibleSample`].
     pub infeasible_steps: u32,
     /// Control steps at which the planner considered fewer pedestrians than were visible
     /// (DRCC-MPC beyond [`crate::planners::CAPACITY`]).

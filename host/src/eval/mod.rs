@@ -1,6 +1,6 @@
 //! The paper's evaluation protocol (DESIGN §4): which runs, scenes, ε, forecaster and method an
 //! evaluation covers ([`EvalOptions`], [`all_methods`] for the full comparison). Running them is
-//! [`run`], summarising [`summary`], combining shard files [`merge`]; the Markdown / CSV / JSON
+//! [`run`], summarising [`summary`], combining shard files [`mod@merge`]; the Markdown / CSV / JSON
 //! reports and figures are [`report`] (its motion part [`motion_report`]). Evaluation layer: imports the closed loop and below;
 //! only [`report`] draws.
 

@@ -13,7 +13,7 @@
 //!   `Σ̂ₕ` at each step and the fraction of windows whose truth satisfies
 //!   `(xₕ − μ̂ₕ)ᵀ Σ̂ₕ⁻¹ (xₕ − μ̂ₕ) ≤ 1` (1-σ ellipse) or `≤ 4` (2-σ). A Gaussian forecast that
 //!   is right covers `1 − e^{−1/2} = 0.393` and `1 − e^{−2} = 0.865` with its true covariance,
-//!   but only 0.368 and 0.827 with the covariance of 30 samples ([`gaussian_coverage`]);
+//!   but only 0.368 and 0.827 with the covariance of 30 samples ([`crate::scoring::gaussian_coverage`]);
 //! - time to forecast every pedestrian of a frame (`M` = 30, 10 steps), one thread, the
 //!   median of three repetitions per frame.
 //!
@@ -268,7 +268,7 @@ pub struct Accuracy {
     pub mean_ade12: f64,
     /// FDE of the sample mean.
     pub mean_fde12: f64,
-    /// Mean energy score of the calibration forecasts' 10-step paths (m, [`energy_score`]):
+    /// Mean energy score of the calibration forecasts' 10-step paths (m, [`crate::scoring::energy_score`]):
     /// a proper score, lower is better, that rewards neither spread nor sharpness for its own
     /// sake (best-of-N rewards spread).
     pub energy10: f64,
@@ -285,7 +285,7 @@ pub struct Accuracy {
     /// Per step: fraction inside the 2-σ ellipse.
     pub inside_2sigma: Vec<f64>,
     /// Per step: `√(mean tr Σ̂ₕ)` (m), the spread the controller sees (sharpness); the same
-    /// definition as the closed loop's [`crate::sim::StepSums`], whose sums these come from.
+    /// definition as the closed loop's [`crate::scoring::StepSums`], whose sums these come from.
     pub spread: Vec<f64>,
 }
 
@@ -393,7 +393,7 @@ fn score(
 }
 
 /// [`score`], with each window's best-of-N `[ADE, FDE]` over 12 steps and energy score over
-/// 10 ([`energy_score`]), in window order.
+/// 10 ([`crate::scoring::energy_score`]), in window order.
 fn score_windows(
     pr: &dyn Predictor,
     wins: &[Window],
@@ -467,7 +467,7 @@ pub struct PairedDiff {
     pub ade12: (f64, f64),
     /// FDE, learned − CV (m).
     pub fde12: (f64, f64),
-    /// Energy score over the controller's 10 steps, learned − CV (m, [`energy_score`]).
+    /// Energy score over the controller's 10 steps, learned − CV (m, [`crate::scoring::energy_score`]).
     pub energy10: (f64, f64),
     /// Pedestrians (clusters) the windows come from.
     pub pedestrians: usize,

@@ -69,7 +69,7 @@
 //! measured before the k-d tree's box pruning), so 0.5 is the default. `w_n = 0` is the forecaster without neighbours.
 //!
 //! # Defensive mixture (eqs. F4, F4')
-//! Fitting also fits the calibrated constant-velocity noise ([`CvNoise::fit`], the `cv`
+//! Fitting also fits the calibrated constant-velocity noise ([`crate::predict::CvNoise::fit`], the `cv`
 //! forecaster's model) on the same tracks, and a forecast of `M` samples is the mixture
 //!
 //! ```text

@@ -7,7 +7,7 @@
 //!   noise whose per-step covariance is fitted on the scene's (leave-one-out) train split.
 //! - [`Oracle`]: the recorded future (all samples equal; zero covariance). An upper bound.
 //! - [`FileForecasts`]: samples read from a CSV file, so any offline forecaster (e.g.
-//!   Trajectron++) can be plugged in. Format in [`FileForecasts::load`]; the reader is [`file`].
+//!   Trajectron++) can be plugged in. Format in [`FileForecasts::load`]; the reader is [`mod@file`].
 
 pub mod file;
 
@@ -291,7 +291,7 @@ impl CvNoise {
 
 impl CvNoise {
     /// [`CvNoise::fit`] on named track sets (one per training file, as
-    /// [`crate::forecast_eval::load_tracks`] returns them) with [`CV_SPEED_THRESHOLD`]: the fit
+    /// [`crate::scene::load_tracks`] returns them) with [`CV_SPEED_THRESHOLD`]: the fit
     /// that the `cv` forecaster, the benchmark and the learned model's CV component share.
     pub fn fit_named(sets: &[(String, Vec<Track>)], dt: f64, steps: usize) -> Self {
         let tracks: Vec<&[Track]> = sets.iter().map(|(_, t)| t.as_slice()).collect();
