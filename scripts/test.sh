@@ -47,6 +47,9 @@ cargo fmt --all -- --check
 echo "==> cargo clippy (workspace, all targets, -D warnings)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+echo "==> cargo doc (core, gpu, host; broken intra-doc links are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-gpu -p drcc-host
+
 echo "==> cargo test (workspace)"
 cargo test --workspace --locked
 
