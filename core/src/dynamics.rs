@@ -34,10 +34,7 @@ impl InputBound {
     pub fn apply(self, u: Vec2) -> Vec2 {
         match self {
             Self::Norm(m) => shrink_to_norm(u, m),
-            Self::Box(m) => Vec2::new(
-                libm::fmaxf(-m, libm::fminf(m, u.x)),
-                libm::fmaxf(-m, libm::fminf(m, u.y)),
-            ),
+            Self::Box(m) => Vec2::new(clamp(u.x, -m, m), clamp(u.y, -m, m)),
         }
     }
 }
