@@ -349,12 +349,13 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         let ctx = self.begin(robot, goal, predictions)?;
         let cfg = self.config;
         let peds = predictions.steps();
+        let keep = self.noise_keep();
         let mut best = Best::new();
         for _ in 0..cfg.cem.iterations {
             self.elites.clear();
             let mut feasible_mode = false;
             for c in 0..N {
-                self.draw_candidate(c, rng);
+                self.draw_candidate(c, keep, rng);
                 cfg.plant
                     .rollout(robot, &self.candidate, &mut self.positions);
                 let cost = cem::trajectory_cost(
@@ -427,10 +428,11 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             candidates: N,
         };
         backend.begin(&problem).map_err(StepError::Backend)?;
+        let keep = self.noise_keep();
         let mut best = Best::new();
         for _ in 0..cfg.cem.iterations {
             for c in 0..N {
-                self.draw_candidate(c, rng);
+                self.draw_candidate(c, keep, rng);
                 backend.push(c as u32, &self.candidate);
             }
             self.elites.clear();
@@ -475,6 +477,13 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         Ok(ctx)
     }
 
+    /// `√(1−β²)`, the weight of the fresh normal in the AR(1) noise
+    /// ([`CemConfig::noise_correlation`]).
+    fn noise_keep(&self) -> f32 {
+        let beta = self.config.cem.noise_correlation;
+        libm::sqrtf(1.0 - beta * beta)
+    }
+
     /// Draws candidate `c` into `self.candidate`: `limit(m)` for `c = 0`, else
     /// `limit(m + s ⊙ ξ)` with `ξ` from two standard normals per step (`limit` from the
     /// previous input, [`crate::dynamics::Dynamics::limit`]).
@@ -482,9 +491,9 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// With a noise correlation `β > 0` the normals are filtered,
     /// `ξ_k = β ξ_{k−1} + √(1−β²) η_k` ([`CemConfig::noise_correlation`]); the draws are the
     /// same.
-    fn draw_candidate<G: Rng + ?Sized>(&mut self, c: usize, rng: &mut G) {
+    /// `keep` is [`Self::noise_keep`], computed once per step.
+    fn draw_candidate<G: Rng + ?Sized>(&mut self, c: usize, keep: f32, rng: &mut G) {
         let beta = self.config.cem.noise_correlation;
-        let keep = libm::sqrtf(1.0 - beta * beta);
         let mut xi = Vec2::ZERO;
         for k in 0..K {
             let m = self.mean[k];

@@ -326,17 +326,6 @@ impl Plant {
         }
     }
 
-    /// The largest speed (m/s) any admissible input gives (`√2·u_max` for a box bound).
-    pub fn max_speed(&self) -> f32 {
-        match self {
-            Self::SingleIntegrator(p) => match p.bound {
-                InputBound::Norm(m) => m,
-                InputBound::Box(m) => m * core::f32::consts::SQRT_2,
-            },
-            Self::DiffDrive(p) => libm::fmaxf(p.v_max, -p.v_min),
-        }
-    }
-
     /// [`Dynamics::project`] of the plant.
     pub fn project(&self, u: Vec2) -> Vec2 {
         match self {
@@ -366,18 +355,6 @@ impl Plant {
         match self {
             Self::SingleIntegrator(p) => p.velocity(pose, u),
             Self::DiffDrive(p) => p.velocity(pose, u),
-        }
-    }
-
-    /// The pose after applying `u` for one step from `pose` (the single integrator keeps the
-    /// heading).
-    pub fn next_pose(&self, pose: Pose, u: Vec2) -> Pose {
-        match self {
-            Self::SingleIntegrator(p) => Pose {
-                position: p.step(pose.position, u),
-                heading: pose.heading,
-            },
-            Self::DiffDrive(p) => p.step(pose, u),
         }
     }
 

@@ -328,7 +328,6 @@ pub fn run_method(
     // starts facing the goal.
     let mut heading = (goal[1] - robot[1]).atan2(goal[0] - robot[0]);
     let mut path = Vec::with_capacity(steps + 1);
-    let mut peds_at = Vec::with_capacity(steps + 1);
     // For the motion metrics: every applied control, and the pedestrians' states at each check.
     let mut controls: Vec<[f64; 2]> = Vec::with_capacity(steps);
     let mut ped_states: Vec<Vec<[f64; 4]>> = Vec::with_capacity(steps + 1);
@@ -361,14 +360,10 @@ pub fn run_method(
             }
         }
         path.push(robot);
-        peds_at.push(present.iter().map(|(_, p)| *p).collect::<Vec<_>>());
-        ped_states.push(
-            crowd
-                .states(&present, t, setup.spec.dt)
-                .into_iter()
-                .map(|(_, s)| s)
-                .collect(),
-        );
+        // The crowd's state (positions and velocities) at this check, once: the motion
+        // metrics' pedestrians and the neighbours of every forecast query.
+        let states = crowd.states(&present, t, setup.spec.dt);
+        ped_states.push(states.iter().map(|(_, s)| *s).collect());
         if k == steps {
             break;
         }
@@ -378,14 +373,10 @@ pub fn run_method(
             measured_at = t;
         }
         forecasts.retain(|id, _| present.iter().any(|(i, _)| i == id));
-        // The crowd's state (positions and velocities), computed once per step if a new
-        // forecast needs it: the neighbours of every query.
-        let mut states: Option<Vec<(u32, [f64; 4])>> = None;
         for (id, p) in &present {
             if forecasting && !forecasts.contains_key(id) {
                 let seed = combine(combine(setup.seed, k as u64), u64::from(*id));
-                let st = states.get_or_insert_with(|| crowd.states(&present, t, setup.spec.dt));
-                let query = CrowdQuery::new(crowd, *id, *p, t, setup.spec.dt, st);
+                let query = CrowdQuery::new(crowd, *id, *p, t, setup.spec.dt, &states);
                 forecasts.insert(*id, forecast(predictor, &setup.spec, &query, *p, seed)?);
                 made.push(*id);
             }
@@ -484,6 +475,10 @@ pub fn run_method(
         robot = [robot[0] + u[0] * dt, robot[1] + u[1] * dt];
         heading += step.turn_rate * dt;
     }
+    let peds_at: Vec<Vec<[f64; 2]>> = ped_states
+        .iter()
+        .map(|ps| ps.iter().map(|s| [s[0], s[1]]).collect())
+        .collect();
     let metrics = Metrics::from_path(&path, &peds_at, goal, dt, r_c);
     let motion = Motion::from_run(&controls, &path, &ped_states, goal, dt, r_c);
     if let Some(tr) = trace.as_mut() {
