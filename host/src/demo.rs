@@ -6,17 +6,21 @@
 
 use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
 
+use crate::crowd::scenario::Layout;
 use crate::data::{self, DataDir, SceneName};
-use crate::eval::EvalError;
-use crate::forecasters::{PredictorChoice, build_predictor, synthetic_predictor};
+use crate::eval::run::{data_seeded_world, layout_world};
+use crate::eval::{CrowdOptions, EvalError, layout_seed_name};
+use crate::forecasters::{
+    PredictorChoice, build_layout_predictor, build_predictor, synthetic_predictor,
+};
 use crate::motion;
-use crate::planners::drcc::{ControlOptions, controller_config};
+use crate::planners::drcc::{ControlOptions, controller_config, with_robot};
 use crate::planners::{Backend, Method};
 use crate::predict::{ForecastSpec, Predictor, SpreadScaled};
 use crate::replay::{Crowd, Interpolation};
 use crate::scene::{load_scene, scene_clock, synthetic_crowd};
 use crate::seeds::run_seed;
-use crate::sim::{self, RunError, RunOutcome, RunSetup, Trace};
+use crate::sim::{self, EpisodeRules, RunError, RunOutcome, RunSetup, Trace};
 use crate::stats::TimeStats;
 
 /// What a demo run is.
@@ -50,6 +54,11 @@ pub struct DemoOptions {
     pub method: Method,
     /// DRCC-MPC's robot, acceleration limit and plan choice.
     pub control: ControlOptions,
+    /// The crowd: replay, or reactive humans (the scene data-seeded); its first human count
+    /// is the layout's.
+    pub crowd: CrowdOptions,
+    /// A CrowdNav scenario instead of the scene (needs a reactive crowd).
+    pub layout: Option<Layout>,
 }
 
 /// Why the demo could not run: its scene, forecaster or run could not be set up (the errors
@@ -97,6 +106,18 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
         samples: opts.samples.max(2),
         ..ForecastSpec::default()
     };
+    if let Some(layout) = opts.layout {
+        let data = data.filter(|_| data_available(data)).ok_or_else(|| {
+            EvalError::Crowd(crate::crowd::CrowdError::new(
+                "--scene",
+                format!(
+                    "{}: the forecaster of CrowdNav's scenarios is fitted on the ETH/UCY train files, which were not found (--data DIR)",
+                    layout.name()
+                ),
+            ))
+        })?;
+        return run_layout(data, opts, layout, &spec);
+    }
     let config = controller_config(opts.model, opts.allocation, opts.epsilon, &opts.control);
     let real = !opts.synthetic && data_available(data);
     let (crowd, predictor, start, label): (Crowd, Box<dyn Predictor>, [f64; 2], String) = match data
@@ -150,6 +171,32 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
     };
     let r_c = f64::from(config.risk.collision_radius);
     let excluded = sim::starts_in_collision(&crowd, start, r_c);
+    if opts.crowd.kind.reactive() {
+        let sc = crate::scene::LoadedScene {
+            name: opts.scene,
+            crowd: crowd.clone(),
+            origin: [0.0, 0.0],
+        };
+        let world = data_seeded_world(&sc, &opts.crowd, f64::from(config.plant.dt()), r_c)
+            .map_err(EvalError::from)?;
+        let outcome = sim::run_world(
+            world,
+            predictor.as_ref(),
+            &setup,
+            &opts.method,
+            &EpisodeRules::FULL_RUN,
+        )?;
+        return Ok(Demo {
+            label: format!("{label}, {} crowd", opts.crowd.scene_label(opts.scene)),
+            real,
+            crowd: outcome.crowd.clone().unwrap_or(crowd),
+            start,
+            goal,
+            config,
+            excluded,
+            outcome,
+        });
+    }
     let outcome = sim::run_method(&crowd, predictor.as_ref(), &setup, &opts.method)?;
     Ok(Demo {
         label,
@@ -159,6 +206,80 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
         goal,
         config,
         excluded,
+        outcome,
+    })
+}
+
+/// The demo of a CrowdNav scenario: episode `opts.run` of `layout` with the first human count.
+fn run_layout(
+    data: &DataDir,
+    opts: &DemoOptions,
+    layout: Layout,
+    spec: &ForecastSpec,
+) -> Result<Demo, DemoError> {
+    let humans = opts.crowd.humans.first().copied().unwrap_or(5);
+    let params = opts.crowd.layout_params(humans).map_err(EvalError::from)?;
+    if !opts.crowd.kind.reactive() {
+        return Err(EvalError::Crowd(crate::crowd::CrowdError::new(
+            "--scene",
+            format!(
+                "{}: CrowdNav's scenarios need humans that move themselves: add --crowd orca or --crowd social-force",
+                layout.name()
+            ),
+        ))
+        .into());
+    }
+    opts.crowd
+        .check(&opts.forecaster)
+        .map_err(EvalError::from)?;
+    let predictor =
+        build_layout_predictor(data, &opts.forecaster, spec).map_err(EvalError::from)?;
+    let predictor =
+        SpreadScaled::wrap(predictor, opts.spread.0, opts.spread.1).map_err(EvalError::from)?;
+    let r_c = params.robot_radius + params.human_radius;
+    let config = with_robot(
+        controller_config(opts.model, opts.allocation, opts.epsilon, &opts.control),
+        r_c,
+        params.robot_v_pref,
+    );
+    let dt = f64::from(config.plant.dt());
+    let (world, rules) =
+        layout_world(layout, &params, &opts.crowd, dt, opts.run).map_err(EvalError::from)?;
+    let (start, goal) = params.robot();
+    let name = layout_seed_name(layout, humans);
+    let setup = RunSetup {
+        start,
+        goal,
+        duration: params.time_limit,
+        config,
+        spec: *spec,
+        seed: run_seed(&name, opts.run, opts.epsilon),
+        trace: true,
+        backend: opts.backend,
+    };
+    let method = opts.method.for_robot(r_c, params.robot_v_pref);
+    let outcome = sim::run_world(world, predictor.as_ref(), &setup, &method, &rules)?;
+    Ok(Demo {
+        label: format!(
+            "{} episode {}, ε = {}, {}",
+            opts.crowd.layout_label(layout, humans),
+            opts.run,
+            opts.epsilon,
+            predictor.name()
+        ),
+        real: true,
+        crowd: outcome.crowd.clone().unwrap_or_else(|| {
+            Crowd::new(
+                Vec::new(),
+                0,
+                crate::replay::Clock::default(),
+                Interpolation::Linear,
+            )
+        }),
+        start,
+        goal,
+        config,
+        excluded: false,
         outcome,
     })
 }
@@ -238,9 +359,21 @@ pub fn summary(demo: &Demo, method: &Method) -> String {
         }
     );
     s += &format!(
-        "  collisions (step, pedestrian pairs < 0.4 m): {}\n",
-        m.collisions
+        "  collisions (step, pedestrian pairs < {} m): {}\n",
+        demo.config.risk.collision_radius, m.collisions
     );
+    if let Some(e) = &out.episode {
+        s += &format!(
+            "  episode: {} after {:.1} s; discomfort (within 0.2 m of a human's disk) {:.1} s\n",
+            match (e.time_to_goal, e.collided_at) {
+                (Some(t), _) => format!("goal reached at t = {t:.1} s"),
+                (None, Some(t)) => format!("collision at t = {t:.1} s"),
+                _ => "timed out".to_string(),
+            },
+            e.duration_s,
+            e.discomfort_s
+        );
+    }
     s += &format!(
         "  minimum distance: {}\n",
         m.min_distance

@@ -50,6 +50,11 @@ pub enum ForecasterError {
         /// The replayed scene.
         scene: SceneName,
     },
+    /// A forecaster that reads a recording, asked for a scenario that has none.
+    #[error(
+        "--forecaster {0}: CrowdNav's scenarios have no recording to read forecasts or a recorded          future from; use cv or learned"
+    )]
+    NoRecording(String),
     /// A forecast of the export failed.
     #[error("row {row}, pedestrian {id}: {source}")]
     Export {
@@ -148,6 +153,40 @@ pub fn build_predictor(
                 }
             };
             Box::new(learned::Learned::new(model, label)?)
+        }
+    })
+}
+
+/// The forecaster for CrowdNav's synthetic scenarios, which hold no scene out: the CV noise
+/// (or the learned model) fitted on the train files of every ETH/UCY sequence; a model file
+/// is read as given. The oracle and forecast files are refused (they forecast a recording).
+pub fn build_layout_predictor(
+    data: &DataDir,
+    choice: &PredictorChoice,
+    spec: &ForecastSpec,
+) -> Result<Box<dyn Predictor>, ForecasterError> {
+    Ok(match choice {
+        PredictorChoice::Cv => {
+            let train = load_tracks(data, &crate::data::SEQUENCES, true)?;
+            Box::new(ConstantVelocity::new(CvNoise::fit_named(
+                &train, spec.dt, spec.steps,
+            )))
+        }
+        PredictorChoice::Learned(None) => {
+            let sets = load_tracks(data, &crate::data::SEQUENCES, true)?;
+            let model = Model::fit(&sets, learned::Config::default(), 1, |_| {})?;
+            Box::new(learned::Learned::new(model, "learned".to_string())?)
+        }
+        PredictorChoice::Learned(Some(p)) => {
+            let path = PathBuf::from(p);
+            let model = Model::load(&path)?;
+            Box::new(learned::Learned::new(
+                model,
+                format!("learned:{}", path.display()),
+            )?)
+        }
+        PredictorChoice::Oracle | PredictorChoice::File(_) => {
+            return Err(ForecasterError::NoRecording(choice.label()));
         }
     })
 }

@@ -9,7 +9,8 @@
 //!    published numbers), [`motion`] (a run's motion and social-navigation metrics).
 //! 2. **Data and replay** — [`data`] (the Trajectron++ split files and BIWI `obsmat.txt`, with
 //!    located errors), [`replay`] (non-reactive replay of recorded pedestrians), [`scene`] (the
-//!    evaluation's scenes loaded and centred, the synthetic crowd).
+//!    evaluation's scenes loaded and centred, the synthetic crowd), [`crowd`] (reactive
+//!    crowds: ORCA and social-force humans, CrowdNav's scenarios, data-seeded crowds).
 //! 3. **Forecasters** — [`predict`] (the [`predict::Predictor`] trait: calibrated constant
 //!    velocity, oracle, file), [`learned`] (the learned multimodal forecaster and its model
 //!    file), [`forecasters`] (which forecaster a run uses, built for a scene).
@@ -25,6 +26,7 @@
 #![deny(missing_docs)]
 
 pub mod cli;
+pub mod crowd;
 pub mod data;
 pub mod demo;
 pub mod eval;

@@ -78,6 +78,20 @@ impl Crowd {
         &self.tracks
     }
 
+    /// Adds a track (a reactive crowd's record grows this way); returns its index.
+    pub fn add_track(&mut self, track: Track) -> usize {
+        self.tracks.push(track);
+        self.tracks.len() - 1
+    }
+
+    /// Appends `point` to track `index` (its next grid step); an index out of range is
+    /// ignored.
+    pub fn extend_track(&mut self, index: usize, point: [f64; 2]) {
+        if let Some(t) = self.tracks.get_mut(index) {
+            t.points.push(point);
+        }
+    }
+
     /// Grid coordinate of simulation time `t`.
     pub fn grid(&self, t: f64) -> f64 {
         self.start as f64 + t / self.clock.row_dt()

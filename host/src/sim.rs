@@ -18,7 +18,8 @@ use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
 
-use crate::motion::Motion;
+use crate::crowd::{AgentState, ReactiveCrowd};
+use crate::motion::{GOAL_RADIUS, Motion};
 use crate::planners::drcc::v2;
 use crate::planners::{Backend, Method, PedestrianForecast, Planner, PlannerError, PlannerInput};
 use crate::predict::{CrowdQuery, ForecastSpec, PredictError, Predictor, Samples};
@@ -162,6 +163,70 @@ pub struct CollisionEvent {
     pub after_infeasible: bool,
 }
 
+/// What the closed loop runs against.
+#[derive(Clone, Debug)]
+pub enum World<'a> {
+    /// Recorded pedestrians, replayed (they never react).
+    Replay(&'a Crowd),
+    /// A simulated crowd ([`crate::crowd`]) that reacts; the humans see the robot (if they
+    /// can) as a disk of `robot_radius` moving with the control it applied last.
+    Reactive {
+        /// The crowd, at step 0.
+        crowd: Box<ReactiveCrowd>,
+        /// The robot's radius as the humans see it (m).
+        robot_radius: f64,
+    },
+}
+
+/// When a run ends before its time, and what counts as discomfort: CrowdNav's episode rules
+/// (`crowd_sim.py`, `step`: a collision or reaching the goal ends the episode).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeRules {
+    /// End when the robot's centre is within this distance (m) of its goal (CrowdNav: the
+    /// robot's radius, 0.3); `None`: run to the end.
+    pub goal_tolerance: Option<f64>,
+    /// End at the first check with a collision.
+    pub end_at_collision: bool,
+    /// Gap (m) between the robot's and a human's disks (centre distance minus `r_c`) below
+    /// which a check counts as discomfort (CrowdNav's `discomfort_dist`, 0.2).
+    pub discomfort_dist: f64,
+}
+
+impl EpisodeRules {
+    /// CrowdNav's: end at the goal (within 0.3 m) or at a collision; discomfort below 0.2 m.
+    pub const CROWDNAV: Self = Self {
+        goal_tolerance: Some(0.3),
+        end_at_collision: true,
+        discomfort_dist: 0.2,
+    };
+
+    /// The replay protocol's: the whole run; discomfort below 0.2 m.
+    pub const FULL_RUN: Self = Self {
+        goal_tolerance: None,
+        end_at_collision: false,
+        discomfort_dist: 0.2,
+    };
+}
+
+/// How an episode ended (every run with a reactive crowd has one).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeOutcome {
+    /// The robot reached its goal (within the rules' tolerance, else [`GOAL_RADIUS`]) before
+    /// any collision.
+    pub reached_goal: bool,
+    /// When it did (s).
+    pub time_to_goal: Option<f64>,
+    /// Time of the first collision (s), if any.
+    pub collided_at: Option<f64>,
+    /// Neither reached nor collided when the time was up.
+    pub timed_out: bool,
+    /// Time (s) at checks closer than the discomfort gap to some human's disk (collisions
+    /// included), `Δt` per check.
+    pub discomfort_s: f64,
+    /// Length of the episode (s).
+    pub duration_s: f64,
+}
+
 /// The outcome of one closed-loop run.
 #[derive(Clone, Debug)]
 pub struct RunOutcome {
@@ -189,6 +254,10 @@ pub struct RunOutcome {
     pub forecast_check: ForecastCheck,
     /// The trace, when asked for.
     pub trace: Option<Trace>,
+    /// How the episode ended (reactive crowds only).
+    pub episode: Option<EpisodeOutcome>,
+    /// What the simulated crowd did (reactive crowds only): one track per human.
+    pub crowd: Option<Crowd>,
 }
 
 /// Why a run stopped.
@@ -295,6 +364,23 @@ pub fn run(
     run_method(crowd, predictor, setup, &Method::Drcc)
 }
 
+/// Runs one closed loop with `method`'s [`Planner`] against a replayed crowd
+/// ([`run_world`] with [`World::Replay`] and [`EpisodeRules::FULL_RUN`], no episode outcome).
+pub fn run_method(
+    crowd: &Crowd,
+    predictor: &dyn Predictor,
+    setup: &RunSetup,
+    method: &Method,
+) -> Result<RunOutcome, RunError> {
+    run_world(
+        World::Replay(crowd),
+        predictor,
+        setup,
+        method,
+        &EpisodeRules::FULL_RUN,
+    )
+}
+
 /// Runs one closed loop with `method`'s [`Planner`] (DRCC-MPC configured by `setup.config` on
 /// `setup.backend`, or a baseline) on the plant, crowd, forecasts, metrics and timing shared by
 /// all. Every visible pedestrian is handed over nearest first (ties by id) with its forecast
@@ -302,12 +388,25 @@ pub fn run(
 /// with its current position and no samples. `comp_ms` holds one entry per control *update*
 /// (every step for DRCC-MPC, BIC and the entropic search; every 0.4 s for the exhaustive
 /// search): the wall time from the forecast refresh to the planner's answer.
-pub fn run_method(
-    crowd: &Crowd,
+///
+/// With a reactive crowd the humans move after the robot at every step (seeing its position
+/// and last control when visible), their past is the crowd's record (what the forecasters
+/// see), the forecasts are scored against it at the end of the run, and `rules` may end the
+/// run early (CrowdNav's episodes).
+pub fn run_world(
+    world: World<'_>,
     predictor: &dyn Predictor,
     setup: &RunSetup,
     method: &Method,
+    rules: &EpisodeRules,
 ) -> Result<RunOutcome, RunError> {
+    let (replay, mut reactive) = match world {
+        World::Replay(c) => (Some(c), None),
+        World::Reactive {
+            crowd,
+            robot_radius,
+        } => (None, Some((crowd, robot_radius))),
+    };
     let mut planner: Box<dyn Planner> = method.planner(
         setup.start,
         setup.goal,
@@ -342,14 +441,26 @@ pub fn run_method(
     let mut check = ForecastCheck::default();
     let mut made: Vec<u32> = Vec::new();
     let none: Samples = Vec::new();
+    // Reactive crowds: forecasts scored at the end, against the record.
+    let mut pending: Vec<(u32, f64, usize, Samples)> = Vec::new();
+    let mut last_u = [0.0f64; 2];
+    let (mut time_to_goal, mut collided_at, mut discomfort) = (None, None, 0.0f64);
+    let goal_tol = rules.goal_tolerance.unwrap_or(GOAL_RADIUS);
 
     for k in 0..=steps {
         let t = k as f64 * dt;
-        let present = crowd.present(t);
+        let (crowd, present): (&Crowd, _) = match (&replay, &reactive) {
+            (Some(c), _) => (c, c.present(t)),
+            (None, Some((c, _))) => (c.record(), c.present()),
+            (None, None) => unreachable!("a world is a replay or a reactive crowd"),
+        };
+        let mut gap = f64::INFINITY;
         for (id, p) in &present {
             let seen = *first_seen.entry(*id).or_insert(t);
             let d = ((p[0] - robot[0]).powi(2) + (p[1] - robot[1]).powi(2)).sqrt();
+            gap = gap.min(d - r_c);
             if d < r_c {
+                collided_at.get_or_insert(t);
                 events.push(CollisionEvent {
                     time: t,
                     id: *id,
@@ -364,7 +475,16 @@ pub fn run_method(
         // metrics' pedestrians and the neighbours of every forecast query.
         let states = crowd.states(&present, t, setup.spec.dt);
         ped_states.push(states.iter().map(|(_, s)| *s).collect());
-        if k == steps {
+        if gap < rules.discomfort_dist {
+            discomfort += dt;
+        }
+        let to_goal = ((robot[0] - goal[0]).powi(2) + (robot[1] - goal[1]).powi(2)).sqrt();
+        if to_goal < goal_tol && collided_at.is_none() && time_to_goal.is_none() {
+            time_to_goal = Some(t);
+        }
+        let ended = (rules.end_at_collision && collided_at.is_some())
+            || (rules.goal_tolerance.is_some() && time_to_goal.is_some());
+        if k == steps || ended {
             break;
         }
         let timer = Instant::now();
@@ -465,15 +585,39 @@ pub fn run_method(
                     .collect(),
             });
         }
-        // Outside the timed update: score the forecasts made at this step.
+        // Outside the timed update: score the forecasts made at this step (a reactive crowd's
+        // at the end, when their future has happened).
         for id in made.drain(..) {
             if let Some(f) = forecasts.get(&id) {
-                let at = |h: usize| crowd.position(id, f.made_at + (h + 1) as f64 * setup.spec.dt);
-                check.add(f.history_len, &f.samples, at);
+                if reactive.is_some() {
+                    pending.push((id, f.made_at, f.history_len, f.samples.clone()));
+                } else {
+                    let at =
+                        |h: usize| crowd.position(id, f.made_at + (h + 1) as f64 * setup.spec.dt);
+                    check.add(f.history_len, &f.samples, at);
+                }
             }
         }
+        if let Some((c, radius)) = reactive.as_mut() {
+            c.advance(&AgentState {
+                position: robot,
+                velocity: last_u,
+                radius: *radius,
+            });
+        }
+        last_u = u;
         robot = [robot[0] + u[0] * dt, robot[1] + u[1] * dt];
         heading += step.turn_rate * dt;
+    }
+    let duration_s = (path.len() - 1) as f64 * dt;
+    if let Some((c, _)) = &reactive {
+        for (id, made_at, history_len, samples) in &pending {
+            let at = |h: usize| {
+                c.record()
+                    .position(*id, made_at + (h + 1) as f64 * setup.spec.dt)
+            };
+            check.add(*history_len, samples, at);
+        }
     }
     let peds_at: Vec<Vec<[f64; 2]>> = ped_states
         .iter()
@@ -495,6 +639,15 @@ pub fn run_method(
         collision_events: events,
         forecast_check: check,
         trace,
+        episode: reactive.as_ref().map(|_| EpisodeOutcome {
+            reached_goal: time_to_goal.is_some(),
+            time_to_goal,
+            collided_at,
+            timed_out: time_to_goal.is_none() && collided_at.is_none(),
+            discomfort_s: discomfort,
+            duration_s,
+        }),
+        crowd: reactive.map(|(c, _)| c.record().clone()),
     })
 }
 

@@ -55,12 +55,15 @@ fn every_report_carries_the_motion_metrics_and_old_files_show_na() {
         }
         assert!(f(&m["accel_p95"]).unwrap() <= f(&m["accel_max"]).unwrap());
     }
-    // The CSV: the motion columns last, with their units, a cell per column on every row.
+    // The CSV: the motion columns after the diagnostics, with their units, then the episode
+    // columns (empty in a replay), a cell per column on every row.
     let csv = std::fs::read_to_string(out.join("eval.csv")).unwrap();
     let header = csv.lines().next().unwrap();
     assert!(
-        header.ends_with(drcc_host::eval::motion_report::CSV_HEADER)
-            && header.contains("held_forecasts,accel_mean_mps2,"),
+        header.contains(&format!(
+            "{},episode_reached_goal,",
+            drcc_host::eval::motion_report::CSV_HEADER
+        )) && header.contains("held_forecasts,accel_mean_mps2,"),
         "{header}"
     );
     for line in csv.lines().skip(1) {

@@ -259,6 +259,19 @@ pub struct Common {
     /// v ∈ [−0.35, 2] m/s, |ω| ≤ 1.9 rad/s, angular acceleration ≤ 3.5 rad/s²; CPU only).
     #[arg(long, default_value = "single-integrator")]
     pub robot: String,
+    /// The pedestrians: replay (the recording, which never reacts; the paper's protocol),
+    /// orca or social-force (simulated humans that react; the recorded scenes become
+    /// data-seeded crowds).
+    #[arg(long, default_value = "replay")]
+    pub crowd: String,
+    /// Whether the simulated humans see (and avoid) the robot: true or false. Default: true in
+    /// a data-seeded crowd, false in CrowdNav's scenarios (CrowdNav's default).
+    #[arg(long)]
+    pub robot_visible: Option<String>,
+    /// Humans per CrowdNav episode (circle-crossing, square-crossing), a list: each count is a
+    /// scenario (up to 14 fit on the circle).
+    #[arg(long, default_value = "5")]
+    pub humans: String,
 }
 
 /// `drcc eval`.
@@ -271,8 +284,9 @@ pub struct EvalArgs {
     /// start_positions.csv counted from 1; no run twice.
     #[arg(long, default_value = "1..300", allow_hyphen_values = true)]
     pub runs: String,
-    /// Scenes (eth, hotel, univ, zara1, zara2), none twice.
-    #[arg(long, default_value = "eth,hotel")]
+    /// Scenes (eth, hotel, univ, zara1, zara2) and CrowdNav's scenarios (circle-crossing,
+    /// square-crossing; with --crowd orca or social-force), none twice.
+    #[arg(long, alias = "scenario", default_value = "eth,hotel")]
     pub scenes: String,
     /// Risk levels ε, each in (0, 1), none twice.
     #[arg(long, default_value = "0.05,0.1,0.15", allow_hyphen_values = true)]
@@ -341,7 +355,8 @@ pub struct DemoArgs {
     /// The flags shared with the other run commands.
     #[command(flatten)]
     pub common: Common,
-    /// Scene for the real-data demo.
+    /// Scene for the real-data demo, or a CrowdNav scenario (circle-crossing,
+    /// square-crossing; with --crowd orca or social-force, --run the episode).
     #[arg(long, default_value = "hotel")]
     pub scene: String,
     /// Run index (row of start_positions.csv).

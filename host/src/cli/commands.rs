@@ -15,7 +15,7 @@ use super::args::{
 use super::{CliError, ValueError};
 use crate::data::DataDir;
 use crate::demo;
-use crate::eval::{self, EvalOptions, RunRecord};
+use crate::eval::{self, CrowdOptions, EvalOptions, RunRecord};
 use crate::forecast_eval::{self, ForecastEvalOptions};
 use crate::forecasters::{self, PredictorChoice};
 use crate::learned;
@@ -108,11 +108,27 @@ fn eval_options(
     let spread = super::parse_spread_scale(&c.spread_scale)?;
     let method = super::parse_method(&c.method)?;
     let backend = super::parse_backend(&c.backend)?;
+    let (scenes, layouts) = super::parse_scenarios(scenes)?;
+    let predictor = super::parse_forecaster(&c.forecaster)?;
+    let crowd = CrowdOptions {
+        kind: super::parse_crowd(&c.crowd)?,
+        robot_visible: c
+            .robot_visible
+            .as_deref()
+            .map(super::parse_visible)
+            .transpose()?,
+        layouts,
+        humans: super::parse_humans(&c.humans)?,
+    };
+    crowd
+        .check(&predictor)
+        .map_err(|e| CliError::Usage(e.to_string()))?;
     Ok(EvalOptions {
         runs: super::parse_runs(runs)?,
-        scenes: super::parse_scenes(scenes)?,
+        scenes,
+        crowd,
         epsilons: super::parse_eps_list(eps)?,
-        predictor: super::parse_forecaster(&c.forecaster)?,
+        predictor,
         model: super::parse_model(&c.model)?,
         allocation: super::parse_allocation(&c.allocation)?,
         interpolation: super::parse_interpolation(&c.interp)?,
@@ -255,15 +271,35 @@ fn cmd_merge(files: &[PathBuf], out: &Path) -> Result<(), CliError> {
 
 fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
     let c = &a.common;
-    let scene = super::parse_scene("scene", &a.scene)?;
+    let (scenes, layouts) = super::parse_scenarios(&a.scene)?;
+    let scene = scenes
+        .first()
+        .copied()
+        .unwrap_or(crate::data::SceneName::Hotel);
     let method = super::parse_method(&c.method)?;
     let backend = super::parse_backend(&c.backend)?;
+    let crowd = CrowdOptions {
+        kind: super::parse_crowd(&c.crowd)?,
+        robot_visible: c
+            .robot_visible
+            .as_deref()
+            .map(super::parse_visible)
+            .transpose()?,
+        layouts: layouts.clone(),
+        humans: super::parse_humans(&c.humans)?,
+    };
+    let forecaster = super::parse_forecaster(&c.forecaster)?;
+    crowd
+        .check(&forecaster)
+        .map_err(|e| CliError::Usage(e.to_string()))?;
     let opts = demo::DemoOptions {
+        crowd,
+        layout: layouts.first().copied(),
         scene,
         run: a.run,
         epsilon: epsilon(a.eps)?,
         synthetic: a.synthetic,
-        forecaster: super::parse_forecaster(&c.forecaster)?,
+        forecaster,
         model: super::parse_model(&c.model)?,
         allocation: super::parse_allocation(&c.allocation)?,
         interpolation: super::parse_interpolation(&c.interp)?,
@@ -316,7 +352,10 @@ fn demo_figure(d: &demo::Demo, title: &str, moments_at: Vec<usize>) -> Result<St
         .as_ref()
         .ok_or(CliError::Usage("the run has no trace".into()))?;
     let dt = f64::from(d.config.plant.dt());
-    let tracks = d.crowd.sampled_tracks(0.0, sim::RUN_DURATION, dt);
+    let length = (trace.robot.len().max(1) - 1) as f64 * dt;
+    let tracks = d
+        .crowd
+        .sampled_tracks(0.0, length.max(sim::RUN_DURATION), dt);
     Ok(plot::demo_svg(&plot::DemoFigure {
         title: title.to_string(),
         trace,

@@ -12,6 +12,8 @@ use std::path::PathBuf;
 use drcc_core::cem::PlanChoice;
 use drcc_core::{RiskAllocation, RiskModel};
 
+use crate::crowd::CrowdKind;
+use crate::crowd::scenario::{Layout, MAX_HUMANS};
 use crate::data::{DataError, SceneName};
 use crate::demo::DemoError;
 use crate::eval::merge::MergeError;
@@ -404,6 +406,61 @@ pub fn parse_scenes(s: &str) -> Result<Vec<SceneName>, ValueError> {
         .map(|x| parse_scene("scenes", x.trim()))
         .collect::<Result<Vec<_>, _>>()?;
     no_repeats("scenes", s, v)
+}
+
+/// `--scenes` / `--scenario`: a comma list of scene names and CrowdNav scenarios
+/// (`circle-crossing`, `square-crossing`), none twice.
+pub fn parse_scenarios(s: &str) -> Result<(Vec<SceneName>, Vec<Layout>), ValueError> {
+    let mut scenes = Vec::new();
+    let mut layouts = Vec::new();
+    for x in s.split(',').map(str::trim) {
+        match x {
+            "circle-crossing" => layouts.push(Layout::CircleCrossing),
+            "square-crossing" => layouts.push(Layout::SquareCrossing),
+            _ => scenes.push(SceneName::parse(x).ok_or_else(|| {
+                ValueError::new(
+                    "scenes",
+                    x,
+                    "a scene (eth, hotel, univ, zara1, zara2) or a CrowdNav scenario (circle-crossing, square-crossing)",
+                )
+            })?),
+        }
+    }
+    Ok((
+        no_repeats("scenes", s, scenes)?,
+        no_repeats("scenes", s, layouts)?,
+    ))
+}
+
+/// `--crowd`: `replay`, `orca` or `social-force`.
+pub fn parse_crowd(s: &str) -> Result<CrowdKind, ValueError> {
+    CrowdKind::parse(s).ok_or_else(|| ValueError::new("crowd", s, "replay, orca or social-force"))
+}
+
+/// `--robot-visible`: `true` or `false`.
+pub fn parse_visible(s: &str) -> Result<bool, ValueError> {
+    match s {
+        "true" => Ok(true),
+        "false" => Ok(false),
+        _ => Err(ValueError::new("robot-visible", s, "true or false")),
+    }
+}
+
+/// `--humans`: a comma list of human counts from 1 to [`MAX_HUMANS`], none twice.
+pub fn parse_humans(s: &str) -> Result<Vec<usize>, ValueError> {
+    let v = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|n| (1..=MAX_HUMANS).contains(n))
+                .ok_or_else(|| {
+                    ValueError::new("humans", x, format!("a human count from 1 to {MAX_HUMANS}"))
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    no_repeats("humans", s, v)
 }
 
 /// `--eth-clock`: `paper` (0.4 s per row), `physical` (0.667 s per row) or a positive,

@@ -4,6 +4,7 @@
 //! reports and figures are [`report`] (its motion part [`motion_report`]). Evaluation layer: imports the closed loop and below;
 //! only [`report`] draws.
 
+pub mod episode_report;
 pub mod merge;
 pub mod motion_report;
 pub mod report;
@@ -12,6 +13,8 @@ pub mod summary;
 
 use drcc_core::{RiskAllocation, RiskModel};
 
+use crate::crowd::scenario::{CrowdNavParams, Layout};
+use crate::crowd::{CrowdError, CrowdKind};
 use crate::data::{DataDir, SceneName};
 use crate::forecasters::PredictorChoice;
 use crate::planners::drcc::{ControlOptions, allocation_name, model_name};
@@ -24,6 +27,133 @@ pub use summary::{Failure, Paired, Summary, failures, paired, summarize};
 
 /// Most runs one `--runs` may name (the protocol file has 1000 start positions).
 pub const MAX_RUNS: usize = 100_000;
+
+/// The crowd an evaluation runs against ([`crate::crowd`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrowdOptions {
+    /// Replay (the paper's protocol), ORCA or social force. A reactive kind turns every
+    /// recorded scene into a data-seeded crowd.
+    pub kind: CrowdKind,
+    /// Whether the humans see the robot; `None`: yes in a data-seeded crowd, no in CrowdNav's
+    /// scenarios (CrowdNav's default, `[robot] visible = false`).
+    pub robot_visible: Option<bool>,
+    /// CrowdNav's scenarios to run besides the recorded scenes.
+    pub layouts: Vec<Layout>,
+    /// Humans per CrowdNav episode; each count is a scenario of its own.
+    pub humans: Vec<usize>,
+}
+
+impl Default for CrowdOptions {
+    fn default() -> Self {
+        Self {
+            kind: CrowdKind::Replay,
+            robot_visible: None,
+            layouts: Vec::new(),
+            humans: vec![5],
+        }
+    }
+}
+
+impl CrowdOptions {
+    /// Whether the robot is visible in a data-seeded crowd (default yes).
+    pub fn visible_in_recording(&self) -> bool {
+        self.robot_visible.unwrap_or(true)
+    }
+
+    /// Whether the robot is visible in a CrowdNav scenario (default no).
+    pub fn visible_in_layout(&self) -> bool {
+        self.robot_visible.unwrap_or(false)
+    }
+
+    /// The scenario name of a recorded scene in the records: `eth` for a replay,
+    /// `eth/orca/visible` for a data-seeded crowd.
+    pub fn scene_label(&self, scene: SceneName) -> String {
+        if self.kind.reactive() {
+            format!(
+                "{}/{}/{}",
+                scene.as_str(),
+                self.kind.name(),
+                visibility(self.visible_in_recording())
+            )
+        } else {
+            scene.as_str().to_string()
+        }
+    }
+
+    /// The scenario name of a CrowdNav layout: `circle-crossing-5/orca/invisible`.
+    pub fn layout_label(&self, layout: Layout, humans: usize) -> String {
+        format!(
+            "{}/{}/{}",
+            layout_seed_name(layout, humans),
+            self.kind.name(),
+            visibility(self.visible_in_layout())
+        )
+    }
+
+    /// The episode parameters of `layout` with `humans` humans (CrowdNav's, checked).
+    pub fn layout_params(&self, humans: usize) -> Result<CrowdNavParams, CrowdError> {
+        let p = CrowdNavParams {
+            humans,
+            ..CrowdNavParams::default()
+        };
+        p.check()?;
+        Ok(p)
+    }
+
+    /// Checks the combination before any run: CrowdNav's scenarios need a reactive crowd,
+    /// the recorded future (oracle) and recorded forecast files need a replay, every human
+    /// count must fit.
+    pub fn check(&self, predictor: &PredictorChoice) -> Result<(), CrowdError> {
+        if !self.kind.reactive() && !self.layouts.is_empty() {
+            return Err(CrowdError::new(
+                "--scenario",
+                format!(
+                    "{}: CrowdNav's scenarios need humans that move themselves: add --crowd orca or --crowd social-force",
+                    self.layouts[0].name()
+                ),
+            ));
+        }
+        if self.kind.reactive() {
+            match predictor {
+                PredictorChoice::Oracle => {
+                    return Err(CrowdError::new(
+                        "--forecaster",
+                        format!(
+                            "oracle: the recorded future does not exist for a reactive crowd (--crowd {}); use cv or learned",
+                            self.kind.name()
+                        ),
+                    ));
+                }
+                PredictorChoice::File(p) => {
+                    return Err(CrowdError::new(
+                        "--forecaster",
+                        format!(
+                            "file:{p}: a forecast file holds forecasts of the recording, not of a reactive crowd (--crowd {}); use cv or learned",
+                            self.kind.name()
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+        }
+        if !self.layouts.is_empty() {
+            for &h in &self.humans {
+                self.layout_params(h)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn visibility(v: bool) -> &'static str {
+    if v { "visible" } else { "invisible" }
+}
+
+/// The name a CrowdNav episode's seeds derive from (`circle-crossing-5`): the same for every
+/// method, ε, crowd model and visibility, so they all meet the same humans.
+pub fn layout_seed_name(layout: Layout, humans: usize) -> String {
+    format!("{}-{humans}", layout.name())
+}
 
 /// Options of an evaluation.
 #[derive(Clone, Debug)]
@@ -64,6 +194,8 @@ pub struct EvalOptions {
     pub method: Method,
     /// DRCC-MPC's robot, acceleration limit and plan choice (the baselines ignore it).
     pub control: ControlOptions,
+    /// The crowd: replay, or reactive humans, and CrowdNav's scenarios.
+    pub crowd: CrowdOptions,
 }
 
 impl Default for EvalOptions {
@@ -86,6 +218,7 @@ impl Default for EvalOptions {
             backend: Backend::Cpu,
             method: Method::Drcc,
             control: ControlOptions::default(),
+            crowd: CrowdOptions::default(),
         }
     }
 }
@@ -143,6 +276,12 @@ impl EvalOptions {
             "wall_s": wall_s,
             "capacity": CAPACITY,
             "controller": self.control.to_json(),
+            "crowd": {
+                "kind": self.crowd.kind.name(),
+                "robot_visible": self.crowd.robot_visible,
+                "layouts": self.crowd.layouts.iter().map(|l| l.name()).collect::<Vec<_>>(),
+                "humans": self.crowd.humans,
+            },
         })
     }
 

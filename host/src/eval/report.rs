@@ -422,12 +422,13 @@ pub fn csv(records: &[RunRecord]) -> String {
     );
     out.push(',');
     out.push_str(motion_report::CSV_HEADER);
+    out.push_str(",episode_reached_goal,episode_time_to_goal_s,episode_collided_at_s,episode_timed_out,episode_discomfort_s,episode_duration_s");
     out.push('\n');
     for r in records {
         let m = r.metrics.as_ref();
         let f = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();
         out.push_str(&format!(
-            "\"{}\",{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "\"{}\",{},{},{},{},{},{},{},\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.method.replace('"', "'"),
             r.scene,
             r.epsilon,
@@ -450,7 +451,19 @@ pub fn csv(records: &[RunRecord]) -> String {
             r.capped_steps,
             r.max_visible,
             r.held_forecasts,
-            motion_report::csv_cells(r.motion.as_ref())
+            motion_report::csv_cells(r.motion.as_ref()),
+            match &r.episode {
+                Some(e) => format!(
+                    "{},{},{},{},{},{}",
+                    e.reached_goal,
+                    f(e.time_to_goal),
+                    f(e.collided_at),
+                    e.timed_out,
+                    e.discomfort_s,
+                    e.duration_s
+                ),
+                None => ",,,,,".to_string(),
+            }
         ));
     }
     out
@@ -471,7 +484,8 @@ pub fn write_reports(
         comparison_markdown(&summaries, header) + &paired_markdown(&paired(records))
     } else {
         markdown(&summaries, header)
-    };
+    } + &super::episode_report::episode_markdown(records)
+        + &super::episode_report::collision_split_markdown(records);
     let file = EvalFile {
         meta,
         runs: records.to_vec(),

@@ -6,19 +6,21 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::crowd::scenario::{self, CrowdNavParams, Layout};
+use crate::crowd::{CrowdError, CrowdParams, GoalTolerance, ReactiveCrowd};
 use crate::data::{self, DataDir, DataError};
-use crate::forecasters::{ForecasterError, build_predictor};
+use crate::forecasters::{ForecasterError, build_layout_predictor, build_predictor};
 use crate::motion::Motion;
 use crate::output::progress_bar;
-use crate::planners::drcc::controller_config;
+use crate::planners::drcc::{controller_config, with_robot};
 use crate::predict::{ForecastSpec, PredictError, Predictor, SpreadScaled};
 use crate::scene::{LoadedScene, load_scene, scene_clock};
 use crate::scoring::ForecastCheck;
-use crate::seeds::run_seed;
-use crate::sim::{self, CollisionEvent, Metrics, RunSetup};
+use crate::seeds::{combine, hash_str, run_seed};
+use crate::sim::{self, CollisionEvent, EpisodeOutcome, EpisodeRules, Metrics, RunSetup, World};
 use crate::stats::TimeStats;
 
-use super::EvalOptions;
+use super::{CrowdOptions, EvalOptions};
 
 /// Why an evaluation could not start (a failed *run* is recorded in its [`RunRecord`]).
 #[derive(Debug, thiserror::Error)]
@@ -32,6 +34,9 @@ pub enum EvalError {
     /// The spread factors are out of range.
     #[error(transparent)]
     Spread(#[from] PredictError),
+    /// The crowd or a scenario cannot be simulated.
+    #[error(transparent)]
+    Crowd(#[from] CrowdError),
     /// A run index beyond the start positions file.
     #[error("run {run} out of range 1..={max}")]
     RunOutOfRange {
@@ -87,6 +92,9 @@ pub struct RunRecord {
     /// in files written before they existed, which then show n/a).
     #[serde(default)]
     pub motion: Option<Motion>,
+    /// How the episode ended (reactive crowds only; absent in replay runs and older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub episode: Option<EpisodeOutcome>,
 }
 
 /// The file written by `eval` (and read by `merge`).
@@ -98,11 +106,86 @@ pub struct EvalFile {
     pub runs: Vec<RunRecord>,
 }
 
+/// A scenario of the evaluation: a recorded scene (replayed or data-seeded) or one of
+/// CrowdNav's layouts with a number of humans.
+#[derive(Clone, Copy)]
+enum Setting {
+    Scene(usize),
+    Layout(usize),
+}
+
 struct Job {
     row: usize,
-    scene: usize,
+    setting: Setting,
     run: usize,
     epsilon: f64,
+}
+
+/// Radius (m) of a data-seeded human: half the collision radius `r_c = 0.4`, so the robot's
+/// disk is the same size and two humans keep their centres 0.4 m apart, as `r_c` does.
+pub const DATA_SEEDED_RADIUS: f64 = 0.2;
+
+/// The crowd's behaviour for one run: CrowdNav's parameters with the evaluation's model and
+/// the robot's visibility; a data-seeded crowd's walkers land on their goals and leave.
+fn crowd_params(crowd: &CrowdOptions, visible: bool, dt: f64, crowdnav: bool) -> CrowdParams {
+    let mut p = CrowdParams::CROWDNAV;
+    p.kind = crowd.kind;
+    p.robot_visible = visible;
+    if !crowdnav {
+        // A data-seeded walker lands on its goal and leaves (module docs of crate::crowd).
+        p.arrival_time = dt;
+        p.goal_tolerance = GoalTolerance::Distance(1e-6);
+    }
+    p
+}
+
+/// The data-seeded crowd of a run in `sc` ([`scenario::data_seeded`] over the run's 10 s,
+/// humans of [`DATA_SEEDED_RADIUS`]), moved every `dt`; the robot, of radius
+/// `r_c − DATA_SEEDED_RADIUS`, visible as `crowd` says.
+pub fn data_seeded_world(
+    sc: &LoadedScene,
+    crowd: &CrowdOptions,
+    dt: f64,
+    r_c: f64,
+) -> Result<World<'static>, CrowdError> {
+    let humans = scenario::data_seeded(&sc.crowd, sim::RUN_DURATION, dt, DATA_SEEDED_RADIUS);
+    let params = crowd_params(crowd, crowd.visible_in_recording(), dt, false);
+    Ok(World::Reactive {
+        crowd: Box::new(ReactiveCrowd::new(humans, params, dt)?),
+        robot_radius: r_c - DATA_SEEDED_RADIUS,
+    })
+}
+
+/// CrowdNav episode `run` of `layout`: its humans placed from `combine(hash(name), run)`
+/// (`name` = [`super::layout_seed_name`], the same for every method and ε), moved every `dt`,
+/// and the episode rules (the goal within the robot's radius, the first collision, the
+/// discomfort distance).
+pub fn layout_world(
+    layout: Layout,
+    params: &CrowdNavParams,
+    crowd: &CrowdOptions,
+    dt: f64,
+    run: usize,
+) -> Result<(World<'static>, EpisodeRules), CrowdError> {
+    let name = super::layout_seed_name(layout, params.humans);
+    let humans = scenario::crowdnav_humans(layout, params, combine(hash_str(&name), run as u64))?;
+    let c = ReactiveCrowd::new(
+        humans,
+        crowd_params(crowd, crowd.visible_in_layout(), dt, true),
+        dt,
+    )?;
+    let rules = EpisodeRules {
+        goal_tolerance: Some(params.robot_radius),
+        end_at_collision: true,
+        discomfort_dist: params.discomfort_dist,
+    };
+    Ok((
+        World::Reactive {
+            crowd: Box::new(c),
+            robot_radius: params.robot_radius,
+        },
+        rules,
+    ))
 }
 
 /// Runs the evaluation. Deterministic per run seed whatever the number of threads (timings
@@ -140,6 +223,22 @@ pub fn evaluate_set(
             });
         }
     }
+    opts.crowd.check(&opts.predictor)?;
+    let mut layouts: Vec<(Layout, CrowdNavParams)> = Vec::new();
+    for &l in &opts.crowd.layouts {
+        for &h in &opts.crowd.humans {
+            layouts.push((l, opts.crowd.layout_params(h)?));
+        }
+    }
+    let layout_predictor = if layouts.is_empty() {
+        None
+    } else {
+        Some(SpreadScaled::wrap(
+            build_layout_predictor(data, &opts.predictor, &spec)?,
+            opts.spread_scale,
+            opts.spread_scale_fresh,
+        )?)
+    };
     let mut scenes = Vec::new();
     for &s in &opts.scenes {
         let clock = scene_clock(s, opts.eth_time_scale);
@@ -152,13 +251,17 @@ pub fn evaluate_set(
         scenes.push((sc, pr));
     }
     let mut jobs = Vec::new();
+    let settings: Vec<Setting> = (0..scenes.len())
+        .map(Setting::Scene)
+        .chain((0..layouts.len()).map(Setting::Layout))
+        .collect();
     for (ri, row) in rows.iter().enumerate() {
-        for si in 0..scenes.len() {
+        for &setting in &settings {
             for epsilon in row.run_epsilons() {
                 for &run in &runs {
                     jobs.push(Job {
                         row: ri,
-                        scene: si,
+                        setting,
                         run,
                         epsilon,
                     });
@@ -171,18 +274,36 @@ pub fn evaluate_set(
     let records: Vec<RunRecord> = jobs
         .par_iter()
         .map(|job| {
-            let (sc, pr) = &scenes[job.scene];
-            let start = starts[job.run - 1];
-            let rec = run_one(
-                sc,
-                pr.as_ref(),
-                &rows[job.row],
-                &spec,
-                job.run,
-                start,
-                job.epsilon,
-                &methods[job.row],
-            );
+            let rec = match job.setting {
+                Setting::Scene(si) => {
+                    let (sc, pr) = &scenes[si];
+                    let start = starts[job.run - 1];
+                    run_one(
+                        sc,
+                        pr.as_ref(),
+                        &rows[job.row],
+                        &spec,
+                        job.run,
+                        start,
+                        job.epsilon,
+                        &methods[job.row],
+                    )
+                }
+                Setting::Layout(li) => {
+                    let (layout, params) = &layouts[li];
+                    let pr = layout_predictor.as_ref().map(|p| p.as_ref());
+                    run_layout(
+                        *layout,
+                        params,
+                        pr.expect("a layout has a predictor"),
+                        &rows[job.row],
+                        &spec,
+                        job.run,
+                        job.epsilon,
+                        &methods[job.row],
+                    )
+                }
+            };
             pb.inc(1);
             rec
         })
@@ -206,7 +327,7 @@ fn run_one(
     let config = controller_config(opts.model, opts.allocation, epsilon, &opts.control);
     let r_c = f64::from(config.risk.collision_radius);
     let mut rec = RunRecord {
-        scene: sc.name.as_str().to_string(),
+        scene: opts.crowd.scene_label(sc.name),
         run,
         epsilon: if opts.epsilon_free() { 0.0 } else { epsilon },
         method: method.to_string(),
@@ -224,6 +345,7 @@ fn run_one(
         collision_events: Vec::new(),
         forecast_check: ForecastCheck::default(),
         motion: None,
+        episode: None,
     };
     if rec.excluded {
         return rec;
@@ -238,7 +360,102 @@ fn run_one(
         trace: false,
         backend: opts.backend,
     };
-    match sim::run_method(&sc.crowd, predictor, &setup, &opts.method) {
+    let world = if opts.crowd.kind.reactive() {
+        match data_seeded_world(sc, &opts.crowd, f64::from(config.plant.dt()), r_c) {
+            Ok(w) => w,
+            Err(e) => {
+                rec.error = Some(e.to_string());
+                return rec;
+            }
+        }
+    } else {
+        World::Replay(&sc.crowd)
+    };
+    finish(
+        rec,
+        sim::run_world(
+            world,
+            predictor,
+            &setup,
+            &opts.method,
+            &EpisodeRules::FULL_RUN,
+        ),
+    )
+}
+
+/// One CrowdNav episode: the humans of `layout` placed from the episode's seed (the same for
+/// every method and ε), the robot from `(0, −R)` to `(0, R)` with CrowdNav's radius and speed,
+/// up to 25 s, ended at the goal or at a collision.
+#[allow(clippy::too_many_arguments)]
+fn run_layout(
+    layout: Layout,
+    params: &CrowdNavParams,
+    predictor: &dyn Predictor,
+    opts: &EvalOptions,
+    spec: &ForecastSpec,
+    run: usize,
+    epsilon: f64,
+    method: &str,
+) -> RunRecord {
+    let name = super::layout_seed_name(layout, params.humans);
+    let seed = run_seed(&name, run, epsilon);
+    let r_c = params.robot_radius + params.human_radius;
+    let config = with_robot(
+        controller_config(opts.model, opts.allocation, epsilon, &opts.control),
+        r_c,
+        params.robot_v_pref,
+    );
+    let (start, goal) = params.robot();
+    let rec = RunRecord {
+        scene: opts.crowd.layout_label(layout, params.humans),
+        run,
+        epsilon: if opts.epsilon_free() { 0.0 } else { epsilon },
+        method: method.to_string(),
+        seed,
+        start,
+        excluded: false,
+        error: None,
+        metrics: None,
+        comp: TimeStats::default(),
+        comp_ms: Vec::new(),
+        infeasible_steps: 0,
+        capped_steps: 0,
+        max_visible: 0,
+        held_forecasts: 0,
+        collision_events: Vec::new(),
+        forecast_check: ForecastCheck::default(),
+        motion: None,
+        episode: None,
+    };
+    let dt = f64::from(config.plant.dt());
+    let (world, rules) = match layout_world(layout, params, &opts.crowd, dt, run) {
+        Ok(w) => w,
+        Err(e) => {
+            let mut rec = rec;
+            rec.error = Some(e.to_string());
+            return rec;
+        }
+    };
+    let setup = RunSetup {
+        start,
+        goal,
+        duration: params.time_limit,
+        config,
+        spec: *spec,
+        seed,
+        trace: false,
+        backend: opts.backend,
+    };
+    let method = opts.method.for_robot(r_c, params.robot_v_pref);
+    finish(
+        rec,
+        sim::run_world(world, predictor, &setup, &method, &rules),
+    )
+}
+
+/// `rec` completed with a run's outcome (or its error).
+fn finish(mut rec: RunRecord, outcome: Result<sim::RunOutcome, sim::RunError>) -> RunRecord {
+    match outcome {
         Ok(out) => {
             rec.metrics = Some(out.metrics);
             rec.motion = Some(out.motion);
@@ -250,6 +467,7 @@ fn run_one(
             rec.held_forecasts = out.held_forecasts;
             rec.collision_events = out.collision_events;
             rec.forecast_check = out.forecast_check;
+            rec.episode = out.episode;
         }
         Err(e) => rec.error = Some(e.to_string()),
     }

@@ -353,6 +353,25 @@ pub fn controller_config(
     cfg
 }
 
+/// `cfg` for a robot of another size and speed: collision radius `r_c` (robot plus
+/// pedestrian radius) and largest speed `max_speed` (the single integrator's bound, the
+/// differential drive's `v_max`), everything else kept.
+pub fn with_robot(mut cfg: ControllerConfig, r_c: f64, max_speed: f64) -> ControllerConfig {
+    use drcc_core::dynamics::InputBound;
+    cfg.risk.collision_radius = r_c as f32;
+    let v = max_speed as f32;
+    match &mut cfg.plant {
+        Plant::SingleIntegrator(si) => {
+            si.bound = match si.bound {
+                InputBound::Norm(_) => InputBound::Norm(v),
+                InputBound::Box(_) => InputBound::Box(v),
+            }
+        }
+        Plant::DiffDrive(dd) => dd.v_max = v,
+    }
+    cfg
+}
+
 /// Name of a risk model as used on the command line.
 pub fn model_name(m: RiskModel) -> &'static str {
     match m {

@@ -257,6 +257,33 @@ impl Method {
         matches!(self, Self::Drcc)
     }
 
+    /// The method for a robot of another size and speed (CrowdNav's scenarios): BIC's speed
+    /// bound and buffer distance (`2 r_c`), the exhaustive search's primitive speed and the
+    /// entropic search's block speeds (scaled so the fastest is `max_speed`) follow the robot;
+    /// DRCC-MPC takes them from its configuration ([`drcc::with_robot`]).
+    pub fn for_robot(&self, r_c: f64, max_speed: f64) -> Self {
+        match self {
+            Self::Drcc => Self::Drcc,
+            Self::Exhaustive(c) => Self::Exhaustive(ExhaustiveConfig {
+                speed: max_speed,
+                ..c.clone()
+            }),
+            Self::Bic(c) => Self::Bic(BicConfig {
+                u_max: max_speed,
+                min_dist: 2.0 * r_c,
+                ..c.clone()
+            }),
+            Self::Entropic(c) => {
+                let top = c.magnitudes.iter().copied().fold(0.0, f64::max);
+                let scale = if top > 0.0 { max_speed / top } else { 1.0 };
+                Self::Entropic(EntropicConfig {
+                    magnitudes: c.magnitudes.iter().map(|m| m * scale).collect(),
+                    ..c.clone()
+                })
+            }
+        }
+    }
+
     /// The planner for one run from `start` to `goal`: DRCC-MPC is the core's controller with
     /// `config` on `backend`, its sampling stream seeded by `seed`; the baselines ignore those.
     pub fn planner(

@@ -62,6 +62,15 @@ pub struct DemoFigure<'a> {
     pub collisions: &'a [CollisionEvent],
 }
 
+/// The control step of a trace (s): the time between its first two snapshots (0.1 s when it
+/// has fewer).
+fn control_dt(trace: &Trace) -> f64 {
+    match trace.snapshots.as_slice() {
+        [a, b, ..] => b.time - a.time,
+        _ => 0.1,
+    }
+}
+
 /// Width and height (px) of the map; the velocity profile's two panels take
 /// [`PROFILE_HEIGHT`] beneath it.
 pub const MAP_SIZE: u32 = 900;
@@ -153,7 +162,8 @@ pub fn demo_svg(fig: &DemoFigure<'_>) -> PlotResult<String> {
                 .draw_series(LineSeries::new(line, grey.stroke_width(1)))
                 .map_err(err)?;
             if first {
-                s.label("pedestrian tracks (0–10 s)")
+                let end = (fig.trace.robot.len().max(1) - 1) as f64 * control_dt(fig.trace);
+                s.label(format!("pedestrian tracks (0–{end:.0} s)"))
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
                 first = false;
             }
