@@ -5,6 +5,7 @@
 
 mod common;
 
+use drcc_host::crowd::orca::OrcaSolver;
 use drcc_host::crowd::scenario::{self, CrowdNavParams, Layout};
 use drcc_host::crowd::{AgentState, CrowdKind, CrowdParams, GoalTolerance, Human, ReactiveCrowd};
 use drcc_host::data::SceneName;
@@ -22,13 +23,12 @@ const FAR: AgentState = AgentState {
 };
 
 /// 1000 circle-crossing episodes of 5 to 14 humans (as many as fit by CrowdNav's placement
-/// rule at R = 4 m; the 20 do not), ORCA among humans
-/// only (the robot far away and invisible), 25 s at 0.1 s: no two humans' disks (0.3 m) ever
-/// overlap, and (a check that they do walk) most reach their goals.
-#[test]
-fn orca_humans_never_collide_in_1000_circle_crossings() {
+/// rule at R = 4 m; the 20 do not), ORCA among humans only (the robot far away and
+/// invisible), 25 s at 0.1 s, per episode: the smallest gap between two humans' disks (0.3 m)
+/// and how many reached their goals.
+fn circle_crossings(solver: OrcaSolver) -> Vec<(f64, usize, usize)> {
     use rayon::prelude::*;
-    let results: Vec<(f64, usize, usize)> = (0..1000u64)
+    (0..1000u64)
         .into_par_iter()
         .map(|seed| {
             let p = CrowdNavParams {
@@ -36,7 +36,9 @@ fn orca_humans_never_collide_in_1000_circle_crossings() {
                 ..CrowdNavParams::default()
             };
             let humans = scenario::crowdnav_humans(Layout::CircleCrossing, &p, seed).unwrap();
-            let mut c = ReactiveCrowd::new(humans.clone(), CrowdParams::CROWDNAV, 0.1).unwrap();
+            let mut params = CrowdParams::CROWDNAV;
+            params.orca.solver = solver;
+            let mut c = ReactiveCrowd::new(humans.clone(), params, 0.1).unwrap();
             let mut min_gap = f64::INFINITY;
             for _ in 0..250 {
                 c.advance(&FAR);
@@ -55,7 +57,18 @@ fn orca_humans_never_collide_in_1000_circle_crossings() {
                 .count();
             (min_gap, arrived, humans.len())
         })
-        .collect();
+        .collect()
+}
+
+/// With RVO2's ORCA no two humans' disks ever overlap in the 1000 episodes, and (a check that
+/// they do walk) 90 % of the humans reach their goals. With `dodgy_2d`, whose half-plane
+/// outside a velocity obstacle is RVO2's doubled (crowd::orca's docs), they do overlap
+/// (measured: in 159 episodes, by up to 2.8 cm): the reason the project ports RVO2 rather than
+/// use the crate. Should a `dodgy_2d` release fix it, the second assertion fails and the crate
+/// can take over.
+#[test]
+fn orca_humans_never_collide_in_1000_circle_crossings() {
+    let results = circle_crossings(OrcaSolver::Rvo2);
     let worst = results.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
     assert!(worst >= 0.0, "two humans overlapped by {} m", -worst);
     let arrived: usize = results.iter().map(|r| r.1).sum();
@@ -63,6 +76,14 @@ fn orca_humans_never_collide_in_1000_circle_crossings() {
     assert!(
         arrived * 10 >= total * 9,
         "only {arrived} of {total} arrived"
+    );
+    let crate_overlaps = circle_crossings(OrcaSolver::Dodgy)
+        .iter()
+        .filter(|r| r.0 < 0.0)
+        .count();
+    assert!(
+        crate_overlaps > 50,
+        "dodgy_2d overlapped in {crate_overlaps} episodes only"
     );
 }
 
@@ -326,5 +347,56 @@ fn crowd_flags_are_checked() {
         assert!(!o.status.success(), "{all:?} succeeded");
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains(want), "{all:?}: {e}");
+    }
+}
+
+/// `drcc eval` with a reactive crowd: the Episodes table, the episode CSV columns (a cell per
+/// column on every row), and one figure per scenario.
+#[test]
+fn eval_with_a_reactive_crowd_writes_episodes_and_a_figure_per_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    common::drcc_ok(
+        &[
+            "eval",
+            "--crowd",
+            "orca",
+            "--scenes",
+            "hotel,circle-crossing",
+            "--runs",
+            "1..2",
+            "--eps",
+            "0.1",
+            "--quiet",
+        ],
+        Some(&out),
+    );
+    let md = std::fs::read_to_string(out.join("eval.md")).unwrap();
+    let table = &md[md.find("### Episodes").expect("an Episodes table")..];
+    for scenario in ["hotel/orca/visible", "circle-crossing-5/orca/invisible"] {
+        let row = table
+            .lines()
+            .find(|l| l.contains(scenario))
+            .unwrap_or_else(|| panic!("no {scenario} row: {table}"));
+        assert!(row.contains("| 2 |"), "two episodes: {row}");
+    }
+    let csv = std::fs::read_to_string(out.join("eval.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.ends_with("episode_discomfort_s,episode_duration_s"),
+        "{header}"
+    );
+    for line in csv.lines().skip(1) {
+        assert_eq!(line.split(',').count(), header.split(',').count(), "{line}");
+    }
+    for (name, title) in [
+        ("eval-hotel-orca-visible.svg", "hotel run 1"),
+        (
+            "eval-circle-crossing-5-orca-invisible.svg",
+            "circle-crossing-5/orca/invisible episode 1",
+        ),
+    ] {
+        let svg = std::fs::read_to_string(out.join(name)).unwrap();
+        assert!(svg.contains("<svg") && svg.contains(title), "{name}");
     }
 }

@@ -241,9 +241,72 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
     m["methods"] = serde_json::json!(rows.iter().map(EvalOptions::method).collect::<Vec<_>>());
     let header =
         eval::report::eval_header(&opts, &rows, a.all_methods, records.len(), threads, wall);
-    let (md, paths) = eval::report::write_reports(&a.common.out, &stem, &records, m, &header)?;
+    let (md, mut paths) = eval::report::write_reports(&a.common.out, &stem, &records, m, &header)?;
+    paths.extend(scenario_figures(&data, &rows[0], &a.common.out, &stem)?);
     announce(&md, &paths);
     check_runs(&records)
+}
+
+/// With a reactive crowd, one figure per scenario like `demo`'s: the first run (episode) of
+/// the scenario at the first ε, with the first row's method, written to
+/// `STEM-SCENARIO.svg` (`eval-circle-crossing-5-orca-invisible.svg`). None for a replay.
+fn scenario_figures(
+    data: &DataDir,
+    opts: &EvalOptions,
+    out: &Path,
+    stem: &str,
+) -> Result<Vec<PathBuf>, CliError> {
+    let Some(&run) = opts.runs.first().filter(|_| opts.crowd.kind.reactive()) else {
+        return Ok(Vec::new());
+    };
+    let mut settings: Vec<(
+        crate::data::SceneName,
+        Option<crate::crowd::scenario::Layout>,
+        usize,
+    )> = opts.scenes.iter().map(|&s| (s, None, 0)).collect();
+    for &l in &opts.crowd.layouts {
+        for &h in &opts.crowd.humans {
+            settings.push((crate::data::SceneName::Hotel, Some(l), h));
+        }
+    }
+    let mut paths = Vec::new();
+    for (scene, layout, humans) in settings {
+        let demo_opts = demo::DemoOptions {
+            scene,
+            run,
+            epsilon: opts.epsilons[0],
+            synthetic: false,
+            forecaster: opts.predictor.clone(),
+            model: opts.model,
+            allocation: opts.allocation,
+            interpolation: opts.interpolation,
+            eth_time_scale: opts.eth_time_scale,
+            samples: opts.samples,
+            spread: (opts.spread_scale, opts.spread_scale_fresh),
+            backend: opts.backend,
+            method: opts.method.clone(),
+            control: opts.control,
+            crowd: eval::CrowdOptions {
+                humans: vec![humans.max(1)],
+                ..opts.crowd.clone()
+            },
+            layout,
+        };
+        let d = demo::run(Some(data), &demo_opts)?;
+        let label = match layout {
+            Some(l) => opts.crowd.layout_label(l, humans),
+            None => opts.crowd.scene_label(scene),
+        };
+        let svg = demo_figure(
+            &d,
+            &format!("{}: {}", opts.method.label(), d.label),
+            vec![0, 24, 48, 72],
+        )?;
+        let path = out.join(format!("{stem}-{}.svg", label.replace('/', "-")));
+        write_file(&path, svg.as_bytes())?;
+        paths.push(path);
+    }
+    Ok(paths)
 }
 
 /// `PREFIX`, or `PREFIX-shard-I-of-N` for a shard.

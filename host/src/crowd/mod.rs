@@ -2,8 +2,9 @@
 //! humans walk to their goals and avoid each other and (if they can see it) the robot.
 //!
 //! Two models of how a human chooses its velocity, behind one [`CrowdKind`]:
-//! - [`orca`]: optimal reciprocal collision avoidance (van den Berg et al. 2011), through the
-//!   `dodgy_2d` crate (a port of RVO2's `Agent.cc`), with CrowdNav's parameters;
+//! - [`orca`]: optimal reciprocal collision avoidance (van den Berg et al. 2011), RVO2's
+//!   agent code ported in `f64` (the `dodgy_2d` crate as its cross-check; the module docs say
+//!   why the port), with CrowdNav's parameters;
 //! - [`social_force`]: Helbing & Molnár's social force model (1995), a module of this crate.
 //!
 //! A [`ReactiveCrowd`] advances every human synchronously by one step `Δt` (the closed loop's

@@ -1,33 +1,38 @@
 //! ORCA: optimal reciprocal collision avoidance (J. van den Berg, S. J. Guy, M. Lin,
-//! D. Manocha, "Reciprocal n-body collision avoidance", ISRR 2009 / STAR 70, 2011), as RVO2
-//! (`snape/RVO2`, `src/Agent.cc`) computes it, through the `dodgy_2d` crate ("essentially a
-//! port of RVO2's `Agent.cc`"), pinned at 0.5.0.
+//! D. Manocha, "Reciprocal n-body collision avoidance", Robotics Research, STAR 70, 2011), as
+//! RVO2 (`snape/RVO2`, `src/Agent.cc`: `computeNeighbors`, `computeNewVelocity`,
+//! `linearProgram1/2/3`) computes it.
 //!
-//! One human's step, as RVO2's `computeNeighbors` + `computeNewVelocity`: the other agents
-//! whose centres are closer than [`OrcaParams::neighbour_dist`], at most
-//! [`OrcaParams::max_neighbours`] of them, nearest first, each give one half-plane of
-//! velocities that avoid it for [`OrcaParams::time_horizon`] seconds (taking half the
-//! avoidance, the reciprocal rule); the new velocity is the one closest to the preferred
-//! velocity in all half-planes within the speed limit (RVO2's 2-D linear program, with its
-//! 3-D fallback that minimises the largest violation when they have no common point). With no
-//! neighbour the linear program has no constraint and returns the preferred velocity clipped
-//! to the speed limit; that case is computed here in `f64` without the crate, so a human who
-//! meets no one walks an exact straight line.
+//! One human's step: the other agents whose centres are closer than
+//! [`OrcaParams::neighbour_dist`], at most [`OrcaParams::max_neighbours`] of them, nearest
+//! first, each give one half-plane of velocities that avoid it for
+//! [`OrcaParams::time_horizon`] seconds, placed at `v + ½u` (each agent takes half the
+//! avoidance: the reciprocal rule); the new velocity is the one nearest the preferred velocity
+//! in all half-planes within the speed limit (the 2-D linear program), or, when they have no
+//! common point, the one that minimises the largest violation (the 3-D fallback). With no
+//! neighbour the program has no constraint and returns the preferred velocity clipped to the
+//! speed limit, so a human who meets no one walks an exact straight line.
 //!
-//! Why `dodgy_2d` 0.5.0 and not 0.5.5: 0.5.1 and later depend on `rand` 0.9 (a second
-//! `rand_core` major version in this tree, which keeps one) and draw from the thread's OS-seeded
-//! generator when two agents stand on the same point, which would make a run depend on more
-//! than its seed. Here that case is handled before the crate sees it (the pair is separated
-//! along a fixed direction). The crate's arithmetic is `f32`; positions and velocities are
-//! rounded to `f32` for the avoidance computation only.
+//! Two implementations ([`OrcaSolver`]):
+//! - **`Rvo2`, the default**: RVO2's agent code ported line by line in `f64` (module `rvo2`
+//!   below, about 200 lines). An exception to "use the crate": `dodgy_2d`, the maintained
+//!   Rust port, differs from RVO2 where it matters for a crowd. For a neighbour whose velocity
+//!   obstacle does not contain the current relative velocity, RVO2 places the half-plane at
+//!   `v + ½u` (`orcaLine.point = velocity_ + 0.5f * u`, always), `dodgy_2d` at `v + u` (its
+//!   "responsibility" is ½ only inside the obstacle), which lets both agents of a pair take the
+//!   whole margin at once. Measured on 1000 circle-crossing episodes of 5 to 14 humans
+//!   (`host/tests/reactive.rs`): with `dodgy_2d` two humans' disks overlapped (by up to 2.8 cm)
+//!   in 159 episodes, with the port in none.
+//! - **`Dodgy`**: `dodgy_2d` 0.5.0 (`f32`), kept as the independent cross-check of the port:
+//!   on a collision course (inside the obstacle, where the two rules agree) they give the same
+//!   velocity to 1e-4 m/s, outside they differ as described (a test of this module). Pinned at
+//!   0.5.0: 0.5.1 and later depend on `rand` 0.9 (a second `rand_core` major version in this
+//!   tree, which keeps one) and draw from the thread's OS-seeded generator when two agents
+//!   stand on the same point, which would make a run depend on more than its seed.
 //!
-//! Where `dodgy_2d` differs from RVO2 (read in both sources): for a neighbour whose velocity
-//! obstacle does not contain the current relative velocity, RVO2 places the half-plane at
-//! `v + ½u` (`orcaLine.point = velocity_ + 0.5f * u`, always), `dodgy_2d` at `v + u` (its
-//! "responsibility" is ½ only inside the obstacle). Both half-planes admit the current velocity
-//! in that case, so the two agree whenever no agent has to leave its current velocity; the
-//! crate's is the less cautious of the two (the half-plane lies on the obstacle's boundary).
-//! The tests below check the behaviour RVO2 documents.
+//! Exactly on the line through a walker and a standing agent ORCA's program stalls, as RVO2's
+//! does (its examples perturb the preferred velocity at random; CrowdNav's perturbation is
+//! commented out). Nothing here perturbs: the runs are a function of their seeds.
 
 use std::borrow::Cow;
 
