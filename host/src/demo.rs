@@ -364,13 +364,13 @@ pub fn summary(demo: &Demo, method: &Method) -> String {
     );
     if let Some(e) = &out.episode {
         s += &format!(
-            "  episode: {} after {:.1} s; discomfort (within 0.2 m of a human's disk) {:.1} s\n",
+            "  episode of {:.1} s: {}; discomfort (within 0.2 m of a human's disk) {:.1} s\n",
+            e.duration_s,
             match (e.time_to_goal, e.collided_at) {
                 (Some(t), _) => format!("goal reached at t = {t:.1} s"),
                 (None, Some(t)) => format!("collision at t = {t:.1} s"),
                 _ => "timed out".to_string(),
             },
-            e.duration_s,
             e.discomfort_s
         );
     }
