@@ -9,7 +9,7 @@ use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
 use crate::crowd::scenario::Layout;
 use crate::data::{self, DataDir, SceneName};
 use crate::eval::run::{data_seeded_world, layout_world};
-use crate::eval::{CrowdOptions, EvalError, layout_seed_name};
+use crate::eval::{CrowdOptions, EvalError};
 use crate::forecasters::{
     PredictorChoice, build_layout_predictor, build_predictor, synthetic_predictor,
 };
@@ -246,7 +246,7 @@ fn run_layout(
     let (world, rules) =
         layout_world(layout, &params, &opts.crowd, dt, opts.run).map_err(EvalError::from)?;
     let (start, goal) = params.robot();
-    let name = layout_seed_name(layout, humans);
+    let name = opts.crowd.layout_seed_name(layout, humans);
     let setup = RunSetup {
         start,
         goal,

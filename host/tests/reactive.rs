@@ -22,22 +22,26 @@ const FAR: AgentState = AgentState {
     radius: 0.3,
 };
 
-/// 1000 circle-crossing episodes of 5 to 14 humans (as many as fit by CrowdNav's placement
-/// rule at R = 4 m; the 20 do not), ORCA among humans only (the robot far away and
-/// invisible), 25 s at 0.1 s, per episode: the smallest gap between two humans' disks (0.3 m)
-/// and how many reached their goals.
-fn circle_crossings(solver: OrcaSolver) -> Vec<(f64, usize, usize)> {
+/// 1000 circle-crossing episodes of 5 to 20 humans (the range; CrowdNav's placement
+/// rule fits 14 on its 4 m circle, so 15 to 20 walk a 6 m one), ORCA among humans only (the
+/// robot far away and invisible), 25 s at 0.1 s, per episode: the smallest gap between two
+/// humans' disks (0.3 m) and how many reached their goals.
+fn circle_crossings(solver: OrcaSolver, max_neighbours: usize) -> Vec<(f64, usize, usize)> {
     use rayon::prelude::*;
     (0..1000u64)
         .into_par_iter()
         .map(|seed| {
+            let humans = 5 + (seed % 16) as usize;
             let p = CrowdNavParams {
-                humans: 5 + (seed % 10) as usize,
+                humans,
+                // 14 fit on CrowdNav's 4 m circle, 22 on a 6 m one.
+                circle_radius: if humans <= 14 { 4.0 } else { 6.0 },
                 ..CrowdNavParams::default()
             };
             let humans = scenario::crowdnav_humans(Layout::CircleCrossing, &p, seed).unwrap();
             let mut params = CrowdParams::CROWDNAV;
             params.orca.solver = solver;
+            params.orca.max_neighbours = max_neighbours;
             let mut c = ReactiveCrowd::new(humans.clone(), params, 0.1).unwrap();
             let mut min_gap = f64::INFINITY;
             for _ in 0..250 {
@@ -60,15 +64,15 @@ fn circle_crossings(solver: OrcaSolver) -> Vec<(f64, usize, usize)> {
         .collect()
 }
 
-/// With RVO2's ORCA no two humans' disks ever overlap in the 1000 episodes, and (a check that
-/// they do walk) 90 % of the humans reach their goals. With `dodgy_2d`, whose half-plane
+/// With RVO2's ORCA, every agent a neighbour, no two humans' disks ever overlap in the 1000
+/// episodes, and (a check that they do walk) 90 % of the humans reach their goals. With `dodgy_2d`, whose half-plane
 /// outside a velocity obstacle is RVO2's doubled (crowd::orca's docs), they do overlap
-/// (measured: in 159 episodes, by up to 2.8 cm): the reason the project ports RVO2 rather than
+/// (measured: in 138 episodes, by up to 3.9 cm): the reason the project ports RVO2 rather than
 /// use the crate. Should a `dodgy_2d` release fix it, the second assertion fails and the crate
 /// can take over.
 #[test]
 fn orca_humans_never_collide_in_1000_circle_crossings() {
-    let results = circle_crossings(OrcaSolver::Rvo2);
+    let results = circle_crossings(OrcaSolver::Rvo2, usize::MAX);
     let worst = results.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
     assert!(worst >= 0.0, "two humans overlapped by {} m", -worst);
     let arrived: usize = results.iter().map(|r| r.1).sum();
@@ -77,7 +81,7 @@ fn orca_humans_never_collide_in_1000_circle_crossings() {
         arrived * 10 >= total * 9,
         "only {arrived} of {total} arrived"
     );
-    let crate_overlaps = circle_crossings(OrcaSolver::Dodgy)
+    let crate_overlaps = circle_crossings(OrcaSolver::Dodgy, usize::MAX)
         .iter()
         .filter(|r| r.0 < 0.0)
         .count();
@@ -85,6 +89,15 @@ fn orca_humans_never_collide_in_1000_circle_crossings() {
         crate_overlaps > 50,
         "dodgy_2d overlapped in {crate_overlaps} episodes only"
     );
+    // CrowdNav's 10 neighbours are too few beyond 11 agents (OrcaParams::DEFAULT's docs):
+    // overlaps, and only in episodes of more than 11 humans.
+    let overlapping: Vec<usize> = circle_crossings(OrcaSolver::Rvo2, 10)
+        .iter()
+        .filter(|r| r.0 < 0.0)
+        .map(|r| r.2)
+        .collect();
+    assert!(overlapping.len() > 10, "{overlapping:?}");
+    assert!(overlapping.iter().all(|&n| n > 11), "{overlapping:?}");
 }
 
 /// With zero neighbours (a crowd that cannot react), a data-seeded Hotel crowd walks exact
@@ -219,6 +232,7 @@ fn reactive_opts(runs: Vec<usize>) -> EvalOptions {
             robot_visible: None,
             layouts: vec![Layout::CircleCrossing],
             humans: vec![5],
+            ..CrowdOptions::default()
         },
         ..EvalOptions::default()
     }
@@ -327,9 +341,20 @@ fn crowd_flags_are_checked() {
                 "--scenes",
                 "circle-crossing",
                 "--humans",
-                "40",
+                "20",
             ][..],
-            "at most 14 fit",
+            "at most 14 fit on a circle of radius 4 m",
+        ),
+        (
+            &[
+                "--crowd",
+                "orca",
+                "--scenes",
+                "circle-crossing",
+                "--circle-radius",
+                "-1",
+            ][..],
+            "--circle-radius = -1: must be finite and > 0",
         ),
         (
             &["--scenes", "circle-crossing"][..],
@@ -399,4 +424,38 @@ fn eval_with_a_reactive_crowd_writes_episodes_and_a_figure_per_scenario() {
         let svg = std::fs::read_to_string(out.join(name)).unwrap();
         assert!(svg.contains("<svg") && svg.contains(title), "{name}");
     }
+}
+
+/// Twenty humans fit on a 6 m circle (`--circle-radius 6`): the robot starts at (0, −6), and
+/// the scenario's name says the radius.
+#[test]
+fn twenty_humans_walk_a_larger_circle() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    common::drcc_ok(
+        &[
+            "eval",
+            "--crowd",
+            "orca",
+            "--scenes",
+            "circle-crossing",
+            "--humans",
+            "20",
+            "--circle-radius",
+            "6",
+            "--runs",
+            "1",
+            "--eps",
+            "0.1",
+            "--quiet",
+        ],
+        Some(&out),
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval.json")).unwrap()).unwrap();
+    let run = &json["runs"][0];
+    assert_eq!(run["scene"], "circle-crossing-20-r6/orca/invisible");
+    assert_eq!(run["start"], serde_json::json!([0.0, -6.0]));
+    assert!(run["error"].is_null(), "{run}");
+    assert_eq!(run["max_visible"].as_u64(), Some(20), "{run}");
 }

@@ -269,9 +269,13 @@ pub struct Common {
     #[arg(long)]
     pub robot_visible: Option<String>,
     /// Humans per CrowdNav episode (circle-crossing, square-crossing), a list: each count is a
-    /// scenario (up to 14 fit on the circle).
+    /// scenario (up to 14 fit on the 4 m circle, 22 on a 6 m one).
     #[arg(long, default_value = "5")]
     pub humans: String,
+    /// Radius (m) of CrowdNav's circle, the robot going from (0, −R) to (0, R) (4 m fits 14
+    /// humans, 6 m 22).
+    #[arg(long, default_value_t = 4.0, allow_hyphen_values = true)]
+    pub circle_radius: f64,
 }
 
 /// `drcc eval`.

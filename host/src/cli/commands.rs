@@ -119,6 +119,7 @@ fn eval_options(
             .transpose()?,
         layouts,
         humans: super::parse_humans(&c.humans)?,
+        circle_radius: c.circle_radius,
     };
     crowd
         .check(&predictor)
@@ -350,6 +351,7 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
             .transpose()?,
         layouts: layouts.clone(),
         humans: super::parse_humans(&c.humans)?,
+        circle_radius: c.circle_radius,
     };
     let forecaster = super::parse_forecaster(&c.forecaster)?;
     crowd

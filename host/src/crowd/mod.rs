@@ -129,12 +129,13 @@ pub enum GoalTolerance {
 }
 
 impl CrowdParams {
-    /// CrowdNav's crowd: ORCA with `orca.py`'s parameters, the robot invisible, arrival
-    /// time 1 s, arrived within the radius, humans stay at their goals.
+    /// CrowdNav's crowd: ORCA with `orca.py`'s parameters (every agent a neighbour,
+    /// [`OrcaParams::DEFAULT`]), the robot invisible, arrival time 1 s, arrived within the
+    /// radius, humans stay at their goals.
     pub const CROWDNAV: Self = Self {
         kind: CrowdKind::Orca,
         robot_visible: false,
-        orca: OrcaParams::CROWDNAV,
+        orca: OrcaParams::DEFAULT,
         social_force: SocialForceParams::HELBING_MOLNAR,
         arrival_time: 1.0,
         goal_tolerance: GoalTolerance::Radius,

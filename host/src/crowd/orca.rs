@@ -20,9 +20,9 @@
 //!   obstacle does not contain the current relative velocity, RVO2 places the half-plane at
 //!   `v + ½u` (`orcaLine.point = velocity_ + 0.5f * u`, always), `dodgy_2d` at `v + u` (its
 //!   "responsibility" is ½ only inside the obstacle), which lets both agents of a pair take the
-//!   whole margin at once. Measured on 1000 circle-crossing episodes of 5 to 14 humans
-//!   (`host/tests/reactive.rs`): with `dodgy_2d` two humans' disks overlapped (by up to 2.8 cm)
-//!   in 159 episodes, with the port in none.
+//!   whole margin at once. Measured on 1000 circle-crossing episodes of 5 to 20 humans
+//!   (`host/tests/reactive.rs`, every agent a neighbour): with `dodgy_2d` two humans' disks
+//!   overlapped (by up to 3.9 cm) in 138 episodes, with the port in none (closest gap 1.1 cm).
 //! - **`Dodgy`**: `dodgy_2d` 0.5.0 (`f32`), kept as the independent cross-check of the port:
 //!   on a collision course (inside the obstacle, where the two rules agree) they give the same
 //!   velocity to 1e-4 m/s, outside they differ as described (a test of this module). Pinned at
@@ -46,8 +46,8 @@ use super::{AgentState, CrowdError, non_negative, positive};
 pub struct OrcaParams {
     /// Largest centre distance (m) of an agent taken into account (CrowdNav: 10).
     pub neighbour_dist: f64,
-    /// Most agents taken into account, nearest first (CrowdNav: 10; 0 = a crowd that cannot
-    /// react).
+    /// Most agents taken into account, nearest first (CrowdNav: 10; the default: all;
+    /// 0 = a crowd that cannot react).
     pub max_neighbours: usize,
     /// Time (s) for which the chosen velocity is safe against the neighbours (CrowdNav: 5).
     pub time_horizon: f64,
@@ -71,7 +71,19 @@ pub enum OrcaSolver {
 }
 
 impl OrcaParams {
-    /// CrowdNav's (`crowd_sim/envs/policy/orca.py`, `ORCA.__init__` and `predict`).
+    /// The crowd's: CrowdNav's with every agent a neighbour, which is what CrowdNav's own
+    /// comment asks of its values ("set them to be large enough so that all agents will be
+    /// considered as neighbors") and what its 10 are for up to 11 agents. With more, 10 is not
+    /// enough: over 1000 circle-crossing episodes of 5 to 20 humans two humans' disks overlapped
+    /// in 50 episodes (all of 16 to 20 humans, by up to 2.9 cm) with 10 neighbours, in none with
+    /// all (`host/tests/reactive.rs`). Every scenario of the measured tables has at most 11
+    /// agents, so there the two are the same.
+    pub const DEFAULT: Self = Self {
+        max_neighbours: usize::MAX,
+        ..Self::CROWDNAV
+    };
+
+    /// CrowdNav's values (`crowd_sim/envs/policy/orca.py`, `ORCA.__init__` and `predict`).
     pub const CROWDNAV: Self = Self {
         neighbour_dist: 10.0,
         max_neighbours: 10,
@@ -90,7 +102,7 @@ impl OrcaParams {
 
 impl Default for OrcaParams {
     fn default() -> Self {
-        Self::CROWDNAV
+        Self::DEFAULT
     }
 }
 

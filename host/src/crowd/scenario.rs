@@ -82,7 +82,7 @@ impl CrowdNavParams {
                 "--humans",
                 format!(
                     "= {}: at most {fit} fit on a circle of radius {} m ({} m disks {} m apart, \
-                     the robot's start and goal kept clear)",
+                     the robot's start and goal kept clear); a larger --circle-radius takes more",
                     self.humans,
                     self.circle_radius,
                     2.0 * self.human_radius,

@@ -41,6 +41,8 @@ pub struct CrowdOptions {
     pub layouts: Vec<Layout>,
     /// Humans per CrowdNav episode; each count is a scenario of its own.
     pub humans: Vec<usize>,
+    /// Radius (m) of CrowdNav's circle (and so of the robot's start and goal); CrowdNav's 4.
+    pub circle_radius: f64,
 }
 
 impl Default for CrowdOptions {
@@ -50,6 +52,7 @@ impl Default for CrowdOptions {
             robot_visible: None,
             layouts: Vec::new(),
             humans: vec![5],
+            circle_radius: CrowdNavParams::default().circle_radius,
         }
     }
 }
@@ -80,20 +83,34 @@ impl CrowdOptions {
         }
     }
 
-    /// The scenario name of a CrowdNav layout: `circle-crossing-5/orca/invisible`.
+    /// The scenario name of a CrowdNav layout: `circle-crossing-5/orca/invisible`
+    /// (`circle-crossing-20-r6/…` on a circle of another radius).
     pub fn layout_label(&self, layout: Layout, humans: usize) -> String {
         format!(
             "{}/{}/{}",
-            layout_seed_name(layout, humans),
+            self.layout_seed_name(layout, humans),
             self.kind.name(),
             visibility(self.visible_in_layout())
         )
     }
 
-    /// The episode parameters of `layout` with `humans` humans (CrowdNav's, checked).
+    /// The name the episodes' seeds derive from ([`layout_seed_name`]), with the circle's
+    /// radius when it is not CrowdNav's (`circle-crossing-20-r6`).
+    pub fn layout_seed_name(&self, layout: Layout, humans: usize) -> String {
+        let base = layout_seed_name(layout, humans);
+        if self.circle_radius == CrowdNavParams::default().circle_radius {
+            base
+        } else {
+            format!("{base}-r{}", self.circle_radius)
+        }
+    }
+
+    /// The episode parameters of `layout` with `humans` humans (CrowdNav's, on a circle of
+    /// `circle_radius`, checked).
     pub fn layout_params(&self, humans: usize) -> Result<CrowdNavParams, CrowdError> {
         let p = CrowdNavParams {
             humans,
+            circle_radius: self.circle_radius,
             ..CrowdNavParams::default()
         };
         p.check()?;

@@ -157,7 +157,7 @@ pub fn data_seeded_world(
 }
 
 /// CrowdNav episode `run` of `layout`: its humans placed from `combine(hash(name), run)`
-/// (`name` = [`super::layout_seed_name`], the same for every method and ε), moved every `dt`,
+/// (`name` = [`CrowdOptions::layout_seed_name`], the same for every method and ε), moved every `dt`,
 /// and the episode rules (the goal within the robot's radius, the first collision, the
 /// discomfort distance).
 pub fn layout_world(
@@ -167,7 +167,7 @@ pub fn layout_world(
     dt: f64,
     run: usize,
 ) -> Result<(World<'static>, EpisodeRules), CrowdError> {
-    let name = super::layout_seed_name(layout, params.humans);
+    let name = crowd.layout_seed_name(layout, params.humans);
     let humans = scenario::crowdnav_humans(layout, params, combine(hash_str(&name), run as u64))?;
     let c = ReactiveCrowd::new(
         humans,
@@ -397,7 +397,7 @@ fn run_layout(
     epsilon: f64,
     method: &str,
 ) -> RunRecord {
-    let name = super::layout_seed_name(layout, params.humans);
+    let name = opts.crowd.layout_seed_name(layout, params.humans);
     let seed = run_seed(&name, run, epsilon);
     let r_c = params.robot_radius + params.human_radius;
     let config = with_robot(
