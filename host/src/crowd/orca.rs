@@ -76,8 +76,8 @@ impl OrcaParams {
     /// considered as neighbors") and what its 10 are for up to 11 agents. With more, 10 is not
     /// enough: over 1000 circle-crossing episodes of 5 to 20 humans two humans' disks overlapped
     /// in 50 episodes (all of 16 to 20 humans, by up to 2.9 cm) with 10 neighbours, in none with
-    /// all (`host/tests/reactive.rs`). Every scenario of the measured tables has at most 11
-    /// agents, so there the two are the same.
+    /// all (`host/tests/reactive.rs`). The measured tables of `docs/reactive-crowds.md` ran
+    /// with 10; there the two give the same records.
     pub const DEFAULT: Self = Self {
         max_neighbours: usize::MAX,
         ..Self::CROWDNAV
