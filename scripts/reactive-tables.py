@@ -45,6 +45,7 @@ def mrank(m):
 cc.sort(key=lambda k: (k[1], mrank(k[0]), k[2]))
 for k in cc:
     g = sel(k); n = len(g)
+    if n == 0: continue
     e = [r['episode'] for r in g]
     succ = sum(x['reached_goal'] for x in e); col = sum(x['collided_at'] is not None for x in e); to = sum(x['timed_out'] for x in e)
     ttg = [x['time_to_goal'] for x in e if x['time_to_goal'] is not None]
