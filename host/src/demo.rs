@@ -8,13 +8,13 @@ use drcc_core::{ControllerConfig, RiskAllocation, RiskModel};
 
 use crate::crowd::scenario::Layout;
 use crate::data::{self, DataDir, SceneName};
-use crate::eval::run::{data_seeded_world, layout_world};
+use crate::eval::run::{data_seeded_world, layout_run};
 use crate::eval::{CrowdOptions, EvalError};
 use crate::forecasters::{
     PredictorChoice, build_layout_predictor, build_predictor, synthetic_predictor,
 };
 use crate::motion;
-use crate::planners::drcc::{ControlOptions, controller_config, with_robot};
+use crate::planners::drcc::{ControlOptions, controller_config};
 use crate::planners::{Backend, Method};
 use crate::predict::{ForecastSpec, Predictor, SpreadScaled};
 use crate::replay::{Crowd, Interpolation};
@@ -172,14 +172,9 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
     let r_c = f64::from(config.risk.collision_radius);
     let excluded = sim::starts_in_collision(&crowd, start, r_c);
     if opts.crowd.kind.reactive() {
-        let sc = crate::scene::LoadedScene {
-            name: opts.scene,
-            crowd: crowd.clone(),
-            origin: [0.0, 0.0],
-        };
-        let world = data_seeded_world(&sc, &opts.crowd, f64::from(config.plant.dt()), r_c)
+        let world = data_seeded_world(&crowd, &opts.crowd, f64::from(config.plant.dt()), r_c)
             .map_err(EvalError::from)?;
-        let outcome = sim::run_world(
+        let mut outcome = sim::run_world(
             world,
             predictor.as_ref(),
             &setup,
@@ -189,7 +184,7 @@ pub fn run(data: Option<&DataDir>, opts: &DemoOptions) -> Result<Demo, DemoError
         return Ok(Demo {
             label: format!("{label}, {} crowd", opts.crowd.scene_label(opts.scene)),
             real,
-            crowd: outcome.crowd.clone().unwrap_or(crowd),
+            crowd: outcome.crowd.take().unwrap_or(crowd),
             start,
             goal,
             config,
@@ -218,47 +213,43 @@ fn run_layout(
     spec: &ForecastSpec,
 ) -> Result<Demo, DemoError> {
     let humans = opts.crowd.humans.first().copied().unwrap_or(5);
-    let params = opts.crowd.layout_params(humans).map_err(EvalError::from)?;
-    if !opts.crowd.kind.reactive() {
-        return Err(EvalError::Crowd(crate::crowd::CrowdError::new(
-            "--scene",
-            format!(
-                "{}: CrowdNav's scenarios need humans that move themselves: add --crowd orca or --crowd social-force",
-                layout.name()
-            ),
-        ))
-        .into());
-    }
-    opts.crowd
-        .check(&opts.forecaster)
-        .map_err(EvalError::from)?;
+    // The evaluation's checks, for this one scenario (it needs a reactive crowd).
+    let crowd = CrowdOptions {
+        layouts: vec![layout],
+        humans: vec![humans],
+        ..opts.crowd.clone()
+    };
+    crowd.check(&opts.forecaster).map_err(EvalError::from)?;
+    let params = crowd.layout_params(humans).map_err(EvalError::from)?;
     let predictor =
         build_layout_predictor(data, &opts.forecaster, spec).map_err(EvalError::from)?;
     let predictor =
         SpreadScaled::wrap(predictor, opts.spread.0, opts.spread.1).map_err(EvalError::from)?;
-    let r_c = params.robot_radius + params.human_radius;
-    let config = with_robot(
+    let episode = layout_run(
+        layout,
+        &params,
+        &crowd,
+        &opts.method,
         controller_config(opts.model, opts.allocation, opts.epsilon, &opts.control),
-        r_c,
-        params.robot_v_pref,
+        spec,
+        opts.backend,
+        true,
+        opts.run,
+        opts.epsilon,
+    )
+    .map_err(EvalError::from)?;
+    let mut outcome = sim::run_world(
+        episode.world,
+        predictor.as_ref(),
+        &episode.setup,
+        &episode.method,
+        &episode.rules,
+    )?;
+    let (start, goal, config) = (
+        episode.setup.start,
+        episode.setup.goal,
+        episode.setup.config,
     );
-    let dt = f64::from(config.plant.dt());
-    let (world, rules) =
-        layout_world(layout, &params, &opts.crowd, dt, opts.run).map_err(EvalError::from)?;
-    let (start, goal) = params.robot();
-    let name = opts.crowd.layout_seed_name(layout, humans);
-    let setup = RunSetup {
-        start,
-        goal,
-        duration: params.time_limit,
-        config,
-        spec: *spec,
-        seed: run_seed(&name, opts.run, opts.epsilon),
-        trace: true,
-        backend: opts.backend,
-    };
-    let method = opts.method.for_robot(r_c, params.robot_v_pref);
-    let outcome = sim::run_world(world, predictor.as_ref(), &setup, &method, &rules)?;
     Ok(Demo {
         label: format!(
             "{} episode {}, ε = {}, {}",
@@ -268,7 +259,7 @@ fn run_layout(
             predictor.name()
         ),
         real: true,
-        crowd: outcome.crowd.clone().unwrap_or_else(|| {
+        crowd: outcome.crowd.take().unwrap_or_else(|| {
             Crowd::new(
                 Vec::new(),
                 0,

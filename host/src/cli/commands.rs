@@ -110,20 +110,7 @@ fn eval_options(
     let backend = super::parse_backend(&c.backend)?;
     let (scenes, layouts) = super::parse_scenarios(scenes)?;
     let predictor = super::parse_forecaster(&c.forecaster)?;
-    let crowd = CrowdOptions {
-        kind: super::parse_crowd(&c.crowd)?,
-        robot_visible: c
-            .robot_visible
-            .as_deref()
-            .map(super::parse_visible)
-            .transpose()?,
-        layouts,
-        humans: super::parse_humans(&c.humans)?,
-        circle_radius: c.circle_radius,
-    };
-    crowd
-        .check(&predictor)
-        .map_err(|e| CliError::Usage(e.to_string()))?;
+    let crowd = crowd_options(c, layouts, &predictor)?;
     Ok(EvalOptions {
         runs: super::parse_runs(runs)?,
         scenes,
@@ -144,6 +131,30 @@ fn eval_options(
         backend,
         method,
     })
+}
+
+/// The crowd flags (`--crowd`, `--robot-visible`, `--humans`, `--circle-radius`) with the
+/// scenarios' `layouts`, checked against the forecaster before any run.
+fn crowd_options(
+    c: &Common,
+    layouts: Vec<crate::crowd::scenario::Layout>,
+    predictor: &crate::forecasters::PredictorChoice,
+) -> Result<CrowdOptions, CliError> {
+    let crowd = CrowdOptions {
+        kind: super::parse_crowd(&c.crowd)?,
+        robot_visible: c
+            .robot_visible
+            .as_deref()
+            .map(super::parse_visible)
+            .transpose()?,
+        layouts,
+        humans: super::parse_humans(&c.humans)?,
+        circle_radius: c.circle_radius,
+    };
+    crowd
+        .check(predictor)
+        .map_err(|e| CliError::Usage(e.to_string()))?;
+    Ok(crowd)
 }
 
 /// DRCC-MPC's motion flags; the differential drive is DRCC-MPC's only, on the CPU.
@@ -342,21 +353,8 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
         .unwrap_or(crate::data::SceneName::Hotel);
     let method = super::parse_method(&c.method)?;
     let backend = super::parse_backend(&c.backend)?;
-    let crowd = CrowdOptions {
-        kind: super::parse_crowd(&c.crowd)?,
-        robot_visible: c
-            .robot_visible
-            .as_deref()
-            .map(super::parse_visible)
-            .transpose()?,
-        layouts: layouts.clone(),
-        humans: super::parse_humans(&c.humans)?,
-        circle_radius: c.circle_radius,
-    };
     let forecaster = super::parse_forecaster(&c.forecaster)?;
-    crowd
-        .check(&forecaster)
-        .map_err(|e| CliError::Usage(e.to_string()))?;
+    let crowd = crowd_options(c, layouts.clone(), &forecaster)?;
     let opts = demo::DemoOptions {
         crowd,
         layout: layouts.first().copied(),

@@ -162,6 +162,16 @@ impl CrowdError {
     }
 }
 
+/// `u` scaled down to length `max` if longer (a speed limit).
+pub(crate) fn clip_speed(u: [f64; 2], max: f64) -> [f64; 2] {
+    let n = (u[0] * u[0] + u[1] * u[1]).sqrt();
+    if n > max && n > 0.0 {
+        [u[0] * max / n, u[1] * max / n]
+    } else {
+        u
+    }
+}
+
 /// `Err` naming `field` unless `v` is finite and positive.
 pub(crate) fn positive(field: &str, v: f64) -> Result<(), CrowdError> {
     if v.is_finite() && v > 0.0 {

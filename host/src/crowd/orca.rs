@@ -38,7 +38,7 @@ use std::borrow::Cow;
 
 use dodgy_2d::{Agent, AvoidanceOptions, Vec2};
 
-use super::{AgentState, CrowdError, non_negative, positive};
+use super::{AgentState, CrowdError, clip_speed, non_negative, positive};
 
 /// ORCA's parameters (RVO2's `neighborDist`, `maxNeighbors`, `timeHorizon`, and the margin
 /// CrowdNav adds to every radius).
@@ -106,16 +106,6 @@ impl Default for OrcaParams {
     }
 }
 
-/// `u` scaled down to length `max` if longer.
-fn clip(u: [f64; 2], max: f64) -> [f64; 2] {
-    let n = (u[0] * u[0] + u[1] * u[1]).sqrt();
-    if n > max && n > 0.0 {
-        [u[0] * max / n, u[1] * max / n]
-    } else {
-        u
-    }
-}
-
 /// The neighbours RVO2's `computeNeighbors` keeps: centre distance below `neighbour_dist`,
 /// the `max_neighbours` nearest (ties by index).
 fn neighbours(me: &AgentState, others: &[AgentState], params: &OrcaParams) -> Vec<usize> {
@@ -149,7 +139,7 @@ pub fn velocity(
 ) -> [f64; 2] {
     let near = neighbours(me, others, params);
     if near.is_empty() {
-        return clip(preferred, max_speed);
+        return clip_speed(preferred, max_speed);
     }
     match params.solver {
         OrcaSolver::Rvo2 => rvo2::new_velocity(me, others, &near, preferred, max_speed, dt, params),
@@ -500,7 +490,7 @@ mod tests {
         for _ in 0..200 {
             let pref = |s: &AgentState, g: [f64; 2]| {
                 let e = [g[0] - s.position[0], g[1] - s.position[1]];
-                clip(e, 1.0)
+                clip_speed(e, 1.0)
             };
             let va = velocity(&a, &[b], pref(&a, ga), 1.0, 0.1, &p);
             let vb = velocity(&b, &[a], pref(&b, gb), 1.0, 0.1, &p);
@@ -535,7 +525,7 @@ mod tests {
         let mut min_d = f64::INFINITY;
         for _ in 0..200 {
             let e = [goal[0] - me.position[0], goal[1] - me.position[1]];
-            let v = velocity(&me, &[wall], clip(e, 1.0), 1.0, 0.1, &p);
+            let v = velocity(&me, &[wall], clip_speed(e, 1.0), 1.0, 0.1, &p);
             me = at(
                 [me.position[0] + v[0] * 0.1, me.position[1] + v[1] * 0.1],
                 v,

@@ -26,7 +26,7 @@
 //! `svenkreiss/socialforce`'s `delta_t = 0.4 s`. Walls (`U⁰`, `R`) are not modelled: the
 //! scenarios have none. The robot, when visible, repels like a pedestrian.
 
-use super::{AgentState, CrowdError, positive};
+use super::{AgentState, CrowdError, clip_speed, positive};
 
 /// The model's parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -169,13 +169,7 @@ pub fn velocity(
 ) -> [f64; 2] {
     let a = acceleration(me, others, preferred, p);
     let v = [me.velocity[0] + a[0] * dt, me.velocity[1] + a[1] * dt];
-    let max = p.max_speed_factor * v_pref;
-    let n = norm(v);
-    if n > max && n > 0.0 {
-        [v[0] * max / n, v[1] * max / n]
-    } else {
-        v
-    }
+    clip_speed(v, p.max_speed_factor * v_pref)
 }
 
 #[cfg(test)]

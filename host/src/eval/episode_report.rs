@@ -9,29 +9,11 @@ use std::fmt::Write as _;
 use crate::stats::mean_std;
 
 use super::RunRecord;
+use super::summary::groups;
 
 /// Visible for less than this (s) at contact: the pedestrian appeared within the robot's
 /// reach (one forecast step, 0.4 s).
 pub const APPEARED_WITHIN: f64 = 0.4;
-
-/// Records grouped by (method, scene, ε), in first-seen order.
-fn groups(records: &[RunRecord]) -> Vec<Vec<&RunRecord>> {
-    let mut keys: Vec<(&str, &str, f64)> = Vec::new();
-    for r in records {
-        let k = (r.method.as_str(), r.scene.as_str(), r.epsilon);
-        if !keys.contains(&k) {
-            keys.push(k);
-        }
-    }
-    keys.iter()
-        .map(|(m, s, e)| {
-            records
-                .iter()
-                .filter(|r| r.method == *m && r.scene == *s && r.epsilon == *e)
-                .collect()
-        })
-        .collect()
-}
 
 fn eps_cell(e: f64) -> String {
     if e == 0.0 {

@@ -20,6 +20,7 @@ use crate::forecasters::PredictorChoice;
 use crate::planners::drcc::{ControlOptions, allocation_name, model_name};
 use crate::planners::{Backend, BicConfig, CAPACITY, EntropicConfig, ExhaustiveConfig, Method};
 use crate::replay::Interpolation;
+use crate::seeds::run_seed;
 
 pub use merge::merge;
 pub use run::{EvalError, EvalFile, RunRecord, evaluate, evaluate_set};
@@ -103,6 +104,12 @@ impl CrowdOptions {
         } else {
             format!("{base}-r{}", self.circle_radius)
         }
+    }
+
+    /// The run seed of CrowdNav episode `run` at `epsilon`: [`run_seed`] of
+    /// [`CrowdOptions::layout_seed_name`] (the same for every crowd model and visibility).
+    pub fn layout_seed(&self, layout: Layout, humans: usize, run: usize, epsilon: f64) -> u64 {
+        run_seed(&self.layout_seed_name(layout, humans), run, epsilon)
     }
 
     /// The episode parameters of `layout` with `humans` humans (CrowdNav's, on a circle of

@@ -12,8 +12,12 @@ use crate::data::{self, DataDir, DataError};
 use crate::forecasters::{ForecasterError, build_layout_predictor, build_predictor};
 use crate::motion::Motion;
 use crate::output::progress_bar;
+use drcc_core::ControllerConfig;
+
 use crate::planners::drcc::{controller_config, with_robot};
+use crate::planners::{Backend, Method};
 use crate::predict::{ForecastSpec, PredictError, Predictor, SpreadScaled};
+use crate::replay::Crowd;
 use crate::scene::{LoadedScene, load_scene, scene_clock};
 use crate::scoring::ForecastCheck;
 use crate::seeds::{combine, hash_str, run_seed};
@@ -139,16 +143,16 @@ fn crowd_params(crowd: &CrowdOptions, visible: bool, dt: f64, crowdnav: bool) ->
     p
 }
 
-/// The data-seeded crowd of a run in `sc` ([`scenario::data_seeded`] over the run's 10 s,
-/// humans of [`DATA_SEEDED_RADIUS`]), moved every `dt`; the robot, of radius
+/// The data-seeded crowd of a run in the recording `recorded` ([`scenario::data_seeded`] over
+/// the run's 10 s, humans of [`DATA_SEEDED_RADIUS`]), moved every `dt`; the robot, of radius
 /// `r_c − DATA_SEEDED_RADIUS`, visible as `crowd` says.
 pub fn data_seeded_world(
-    sc: &LoadedScene,
+    recorded: &Crowd,
     crowd: &CrowdOptions,
     dt: f64,
     r_c: f64,
 ) -> Result<World<'static>, CrowdError> {
-    let humans = scenario::data_seeded(&sc.crowd, sim::RUN_DURATION, dt, DATA_SEEDED_RADIUS);
+    let humans = scenario::data_seeded(recorded, sim::RUN_DURATION, dt, DATA_SEEDED_RADIUS);
     let params = crowd_params(crowd, crowd.visible_in_recording(), dt, false);
     Ok(World::Reactive {
         crowd: Box::new(ReactiveCrowd::new(humans, params, dt)?),
@@ -156,17 +160,41 @@ pub fn data_seeded_world(
     })
 }
 
-/// CrowdNav episode `run` of `layout`: its humans placed from `combine(hash(name), run)`
-/// (`name` = [`CrowdOptions::layout_seed_name`], the same for every method and ε), moved every `dt`,
-/// and the episode rules (the goal within the robot's radius, the first collision, the
-/// discomfort distance).
-pub fn layout_world(
+/// One CrowdNav episode, ready for [`sim::run_world`]: the world, its rules, the run's setup
+/// and the method, all sized for CrowdNav's robot.
+pub struct LayoutRun {
+    /// The humans, at step 0.
+    pub world: World<'static>,
+    /// CrowdNav's rules: the goal within the robot's radius, the first collision, the
+    /// discomfort distance.
+    pub rules: EpisodeRules,
+    /// The run: from `(0, −R)` to `(0, R)` for the time limit, with the episode's seed.
+    pub setup: RunSetup,
+    /// The method for CrowdNav's robot ([`Method::for_robot`]).
+    pub method: Method,
+}
+
+/// CrowdNav episode `run` of `layout` at `epsilon` (`eval` and `demo` both run it this way, so
+/// `demo --run R` draws `eval`'s episode `R`). Its humans are placed from
+/// `combine(hash(name), run)` (`name` = [`CrowdOptions::layout_seed_name`]: the same humans for
+/// every method and ε), moved every control step. `config` takes the robot's size and speed
+/// ([`with_robot`]); the seed is [`CrowdOptions::layout_seed`].
+#[allow(clippy::too_many_arguments)]
+pub fn layout_run(
     layout: Layout,
     params: &CrowdNavParams,
     crowd: &CrowdOptions,
-    dt: f64,
+    method: &Method,
+    config: ControllerConfig,
+    spec: &ForecastSpec,
+    backend: Backend,
+    trace: bool,
     run: usize,
-) -> Result<(World<'static>, EpisodeRules), CrowdError> {
+    epsilon: f64,
+) -> Result<LayoutRun, CrowdError> {
+    let r_c = params.robot_radius + params.human_radius;
+    let config = with_robot(config, r_c, params.robot_v_pref);
+    let dt = f64::from(config.plant.dt());
     let name = crowd.layout_seed_name(layout, params.humans);
     let humans = scenario::crowdnav_humans(layout, params, combine(hash_str(&name), run as u64))?;
     let c = ReactiveCrowd::new(
@@ -174,18 +202,29 @@ pub fn layout_world(
         crowd_params(crowd, crowd.visible_in_layout(), dt, true),
         dt,
     )?;
-    let rules = EpisodeRules {
-        goal_tolerance: Some(params.robot_radius),
-        end_at_collision: true,
-        discomfort_dist: params.discomfort_dist,
-    };
-    Ok((
-        World::Reactive {
+    let (start, goal) = params.robot();
+    Ok(LayoutRun {
+        world: World::Reactive {
             crowd: Box::new(c),
             robot_radius: params.robot_radius,
         },
-        rules,
-    ))
+        rules: EpisodeRules {
+            goal_tolerance: Some(params.robot_radius),
+            end_at_collision: true,
+            discomfort_dist: params.discomfort_dist,
+        },
+        setup: RunSetup {
+            start,
+            goal,
+            duration: params.time_limit,
+            config,
+            spec: *spec,
+            seed: crowd.layout_seed(layout, params.humans, run, epsilon),
+            trace,
+            backend,
+        },
+        method: method.for_robot(r_c, params.robot_v_pref),
+    })
 }
 
 /// Runs the evaluation. Deterministic per run seed whatever the number of threads (timings
@@ -326,27 +365,15 @@ fn run_one(
     let seed = run_seed(sc.name.as_str(), run, epsilon);
     let config = controller_config(opts.model, opts.allocation, epsilon, &opts.control);
     let r_c = f64::from(config.risk.collision_radius);
-    let mut rec = RunRecord {
-        scene: opts.crowd.scene_label(sc.name),
+    let mut rec = RunRecord::blank(
+        opts.crowd.scene_label(sc.name),
         run,
-        epsilon: if opts.epsilon_free() { 0.0 } else { epsilon },
-        method: method.to_string(),
+        if opts.epsilon_free() { 0.0 } else { epsilon },
+        method,
         seed,
         start,
-        excluded: sim::starts_in_collision(&sc.crowd, start, r_c),
-        error: None,
-        metrics: None,
-        comp: TimeStats::default(),
-        comp_ms: Vec::new(),
-        infeasible_steps: 0,
-        capped_steps: 0,
-        max_visible: 0,
-        held_forecasts: 0,
-        collision_events: Vec::new(),
-        forecast_check: ForecastCheck::default(),
-        motion: None,
-        episode: None,
-    };
+        sim::starts_in_collision(&sc.crowd, start, r_c),
+    );
     if rec.excluded {
         return rec;
     }
@@ -361,7 +388,7 @@ fn run_one(
         backend: opts.backend,
     };
     let world = if opts.crowd.kind.reactive() {
-        match data_seeded_world(sc, &opts.crowd, f64::from(config.plant.dt()), r_c) {
+        match data_seeded_world(&sc.crowd, &opts.crowd, f64::from(config.plant.dt()), r_c) {
             Ok(w) => w,
             Err(e) => {
                 rec.error = Some(e.to_string());
@@ -397,60 +424,38 @@ fn run_layout(
     epsilon: f64,
     method: &str,
 ) -> RunRecord {
-    let name = opts.crowd.layout_seed_name(layout, params.humans);
-    let seed = run_seed(&name, run, epsilon);
-    let r_c = params.robot_radius + params.human_radius;
-    let config = with_robot(
-        controller_config(opts.model, opts.allocation, epsilon, &opts.control),
-        r_c,
-        params.robot_v_pref,
-    );
-    let (start, goal) = params.robot();
-    let rec = RunRecord {
-        scene: opts.crowd.layout_label(layout, params.humans),
+    let mut rec = RunRecord::blank(
+        opts.crowd.layout_label(layout, params.humans),
         run,
-        epsilon: if opts.epsilon_free() { 0.0 } else { epsilon },
-        method: method.to_string(),
-        seed,
-        start,
-        excluded: false,
-        error: None,
-        metrics: None,
-        comp: TimeStats::default(),
-        comp_ms: Vec::new(),
-        infeasible_steps: 0,
-        capped_steps: 0,
-        max_visible: 0,
-        held_forecasts: 0,
-        collision_events: Vec::new(),
-        forecast_check: ForecastCheck::default(),
-        motion: None,
-        episode: None,
-    };
-    let dt = f64::from(config.plant.dt());
-    let (world, rules) = match layout_world(layout, params, &opts.crowd, dt, run) {
-        Ok(w) => w,
-        Err(e) => {
-            let mut rec = rec;
-            rec.error = Some(e.to_string());
-            return rec;
-        }
-    };
-    let setup = RunSetup {
-        start,
-        goal,
-        duration: params.time_limit,
+        if opts.epsilon_free() { 0.0 } else { epsilon },
+        method,
+        opts.crowd.layout_seed(layout, params.humans, run, epsilon),
+        params.robot().0,
+        false,
+    );
+    let config = controller_config(opts.model, opts.allocation, epsilon, &opts.control);
+    let episode = layout_run(
+        layout,
+        params,
+        &opts.crowd,
+        &opts.method,
         config,
-        spec: *spec,
-        seed,
-        trace: false,
-        backend: opts.backend,
-    };
-    let method = opts.method.for_robot(r_c, params.robot_v_pref);
-    finish(
-        rec,
-        sim::run_world(world, predictor, &setup, &method, &rules),
-    )
+        spec,
+        opts.backend,
+        false,
+        run,
+        epsilon,
+    );
+    match episode {
+        Ok(lr) => finish(
+            rec,
+            sim::run_world(lr.world, predictor, &lr.setup, &lr.method, &lr.rules),
+        ),
+        Err(e) => {
+            rec.error = Some(e.to_string());
+            rec
+        }
+    }
 }
 
 /// `rec` completed with a run's outcome (or its error).
@@ -526,6 +531,39 @@ pub struct RecordError {
 }
 
 impl RunRecord {
+    /// The record of a run not simulated yet: its identity, no metrics, no error.
+    pub fn blank(
+        scene: String,
+        run: usize,
+        epsilon: f64,
+        method: &str,
+        seed: u64,
+        start: [f64; 2],
+        excluded: bool,
+    ) -> Self {
+        Self {
+            scene,
+            run,
+            epsilon,
+            method: method.to_string(),
+            seed,
+            start,
+            excluded,
+            error: None,
+            metrics: None,
+            comp: TimeStats::default(),
+            comp_ms: Vec::new(),
+            infeasible_steps: 0,
+            capped_steps: 0,
+            max_visible: 0,
+            held_forecasts: 0,
+            collision_events: Vec::new(),
+            forecast_check: ForecastCheck::default(),
+            motion: None,
+            episode: None,
+        }
+    }
+
     /// Checks what a record read back must hold: ε 0 (a method that ignores it) or in (0, 1), a
     /// 1-based run, a finite start, and metrics, timings and collision distances that are finite
     /// and not negative, with `success` meaning no collision, and motion metrics that can be

@@ -51,21 +51,32 @@ pub struct Summary {
     pub motion: MotionSummary,
 }
 
-/// Groups records by (method, scene, ε), in first-seen order of methods, then scene, then ε.
-pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
-    let mut keys: Vec<(String, String, f64)> = Vec::new();
+/// The records grouped by (method, scene, ε), groups in first-seen order, records in theirs.
+pub fn groups(records: &[RunRecord]) -> Vec<Vec<&RunRecord>> {
+    let mut keys: Vec<(&str, &str, f64)> = Vec::new();
     for r in records {
-        let k = (r.method.clone(), r.scene.clone(), r.epsilon);
+        let k = (r.method.as_str(), r.scene.as_str(), r.epsilon);
         if !keys.contains(&k) {
             keys.push(k);
         }
     }
     keys.iter()
         .map(|(m, s, e)| {
-            let g: Vec<&RunRecord> = records
+            records
                 .iter()
-                .filter(|r| &r.method == m && &r.scene == s && r.epsilon == *e)
-                .collect();
+                .filter(|r| r.method == *m && r.scene == *s && r.epsilon == *e)
+                .collect()
+        })
+        .collect()
+}
+
+/// Summarises each group of [`groups`] (by (method, scene, ε), in first-seen order of methods,
+/// then scene, then ε).
+pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
+    groups(records)
+        .into_iter()
+        .map(|g| {
+            let (m, s, e) = (&g[0].method, &g[0].scene, g[0].epsilon);
             let ok: Vec<&RunRecord> = g.iter().copied().filter(|r| r.metrics.is_some()).collect();
             let mets: Vec<&Metrics> = ok.iter().filter_map(|r| r.metrics.as_ref()).collect();
             let col: Vec<f64> = mets.iter().map(|m| f64::from(m.collisions)).collect();
@@ -78,7 +89,7 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
             Summary {
                 method: m.clone(),
                 scene: s.clone(),
-                epsilon: *e,
+                epsilon: e,
                 runs: ok.len(),
                 excluded: g.iter().filter(|r| r.excluded).map(|r| r.run).collect(),
                 failed: g
