@@ -9,19 +9,12 @@ use std::fmt::Write as _;
 use crate::stats::mean_std;
 
 use super::RunRecord;
+use super::report::{eps_label, pm};
 use super::summary::groups;
 
 /// Visible for less than this (s) at contact: the pedestrian appeared within the robot's
 /// reach (one forecast step, 0.4 s).
 pub const APPEARED_WITHIN: f64 = 0.4;
-
-fn eps_cell(e: f64) -> String {
-    if e == 0.0 {
-        "–".into()
-    } else {
-        e.to_string()
-    }
-}
 
 fn pct(n: usize, d: usize) -> String {
     if d == 0 {
@@ -67,20 +60,13 @@ pub fn episode_markdown(records: &[RunRecord]) -> String {
             .collect();
         let time: f64 = eps.iter().map(|e| e.duration_s).sum();
         let disc: f64 = eps.iter().map(|e| e.discomfort_s).sum();
-        let ms = |v: &[f64], d: usize| {
-            if v.is_empty() {
-                "n/a".to_string()
-            } else {
-                let (m, s) = mean_std(v);
-                format!("{m:.prec$} ± {s:.prec$}", prec = d)
-            }
-        };
+        let ms = |v: &[f64], d: usize| pm(mean_std(v), d);
         let _ = writeln!(
             md,
             "| {} | {} | {} | {n} | {} | {} | {} | {} | {} | {} |",
             g[0].method,
             g[0].scene,
-            eps_cell(g[0].epsilon),
+            eps_label(g[0].epsilon),
             pct(success, n),
             pct(collided, n),
             pct(timeout, n),
@@ -145,7 +131,7 @@ pub fn collision_split_markdown(records: &[RunRecord]) -> String {
             "| {} | {} | {} | {runs} | {} | {only_new} | {new} | {old} |",
             g[0].method,
             g[0].scene,
-            eps_cell(g[0].epsilon),
+            eps_label(g[0].epsilon),
             colliding.len(),
         );
     }

@@ -47,7 +47,8 @@ fn hit_list(hits: &[(u32, usize)]) -> String {
         .join(", ")
 }
 
-fn pm(v: (f64, f64), digits: usize) -> String {
+/// `mean ± std` to `digits` decimals, `n/a` for the NaN mean of no values.
+pub(super) fn pm(v: (f64, f64), digits: usize) -> String {
     if v.0.is_nan() {
         "n/a".into()
     } else {
