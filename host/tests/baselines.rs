@@ -716,7 +716,7 @@ fn target_trajectory_and_forecast_interpolation() {
 
 #[test]
 fn methods_parse_and_run_in_the_closed_loop() {
-    assert!(drcc_host::cli::parse_method("rssac").is_err());
+    assert!(drcc_host::cli::parse_method("rssac-free").is_err());
     let spec = drcc_host::predict::ForecastSpec::default();
     let crowd = drcc_host::scene::synthetic_crowd();
     let pred = drcc_host::forecasters::synthetic_predictor(&spec);
@@ -744,6 +744,10 @@ fn methods_parse_and_run_in_the_closed_loop() {
         ("bic-reference", 30),
         ("entropic", 30),
         ("entropic-free", 30),
+        ("rssac", 30),
+        ("rssac-sigma0", 30),
+        ("rssac-reference", 30),
+        ("rssac-reference-sigma0", 30),
     ] {
         let m = drcc_host::cli::parse_method(name).unwrap();
         assert_eq!(m.name(), name);

@@ -233,7 +233,8 @@ pub struct Common {
     #[arg(long, default_value = "cpu")]
     pub backend: String,
     /// Controller: drcc | exhaustive | exhaustive-free | bic | bic-lqstep | bic-reference | entropic |
-    /// entropic-free (the baselines ignore --model, --allocation and --eps).
+    /// entropic-free | rssac | rssac-sigma0 | rssac-reference | rssac-reference-sigma0 (the
+    /// baselines ignore --model, --allocation and --eps).
     #[arg(long, default_value = "drcc")]
     pub method: String,
     /// DRCC-MPC as the paper runs it, bit for bit as this tool did before the smooth default:

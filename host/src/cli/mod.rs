@@ -24,7 +24,10 @@ use crate::forecasters::{ForecasterError, PredictorChoice};
 use crate::learned::{ConfigError, LearnedError, ModelError};
 use crate::output::WriteError;
 use crate::planners::drcc::{ControlOptions, Robot};
-use crate::planners::{Backend, BicConfig, BicPlant, EntropicConfig, ExhaustiveConfig, Method};
+use crate::planners::{
+    Backend, BicConfig, BicPlant, CostateModel, EntropicConfig, ExhaustiveConfig, Method,
+    RssacConfig,
+};
 use crate::plot::PlotError;
 use crate::replay::{Clock, Interpolation};
 
@@ -257,7 +260,9 @@ pub fn parse_spread_scale(s: &str) -> Result<(f64, f64), ValueError> {
 
 /// `--method`: `drcc`, `exhaustive`, `exhaustive-free` (no latency, 4 free segments), `bic`,
 /// `bic-lqstep` (the cell holds for a 0.4 s LQ step), `bic-reference` (the reference's
-/// acceleration/velocity mix), `entropic`, `entropic-free` (no latency); the names
+/// acceleration/velocity mix), `entropic`, `entropic-free` (no latency), `rssac` (σ = 1),
+/// `rssac-sigma0`, `rssac-reference` and `rssac-reference-sigma0` (the reference's
+/// double-integrator costates); the names
 /// [`Method::name`] writes.
 pub fn parse_method(s: &str) -> Result<Method, ValueError> {
     Ok(match s {
@@ -281,11 +286,25 @@ pub fn parse_method(s: &str) -> Result<Method, ValueError> {
             latency: false,
             ..EntropicConfig::default()
         }),
+        "rssac" => Method::Rssac(RssacConfig::default()),
+        "rssac-sigma0" => Method::Rssac(RssacConfig {
+            sigma: 0.0,
+            ..RssacConfig::default()
+        }),
+        "rssac-reference" => Method::Rssac(RssacConfig {
+            model: CostateModel::Reference,
+            ..RssacConfig::default()
+        }),
+        "rssac-reference-sigma0" => Method::Rssac(RssacConfig {
+            sigma: 0.0,
+            model: CostateModel::Reference,
+            ..RssacConfig::default()
+        }),
         _ => {
             return Err(ValueError::new(
                 "method",
                 s,
-                "a method (drcc, exhaustive, exhaustive-free, bic, bic-lqstep, bic-reference, entropic, entropic-free)",
+                "a method (drcc, exhaustive, exhaustive-free, bic, bic-lqstep, bic-reference, entropic, entropic-free, rssac, rssac-sigma0, rssac-reference, rssac-reference-sigma0)",
             ));
         }
     })

@@ -75,6 +75,20 @@ impl CostParams {
         }
     }
 
+    /// Gradient of [`CostParams::collision_cost`] with respect to the robot position `p`:
+    /// `∇_p α e^{−|p − a|²/(2λ)} = (α/λ) e^{−|p − a|²/(2λ)} (a − p)` (`cost.jl`
+    /// `instant_collision_cost_gradient`), zero beyond the same cut-off.
+    pub fn collision_gradient(&self, p: [f64; 2], a: [f64; 2]) -> [f64; 2] {
+        let d2 = dist2(p, a);
+        let x = d2 / (2.0 * self.bandwidth);
+        if x > COLLISION_CUTOFF {
+            [0.0, 0.0]
+        } else {
+            let g = self.collision * (-x).exp() / self.bandwidth;
+            [g * (a[0] - p[0]), g * (a[1] - p[1])]
+        }
+    }
+
     /// Stage cost without the collision term: `½ c_u |u|² + ½ c_p |p − r|²`.
     pub fn tracking_cost(&self, p: [f64; 2], r: [f64; 2], u: [f64; 2]) -> f64 {
         0.5 * self.control * (u[0] * u[0] + u[1] * u[1]) + 0.5 * self.position * dist2(p, r)

@@ -8,9 +8,12 @@
 //!   expected exponential collision cost (the paper's "Exhaustive", reference §8.2).
 //! - [`bic`]: buffered input cells: an LQ tracker projected onto the robot's buffered Voronoi
 //!   cell (reference §8.1). It uses the pedestrians' current positions only.
-//! - [`entropic`]: a sampling MPC over 17 nominal control blocks scored by the entropic risk of
-//!   the sampled costs, in the spirit of RSSAC (reference §8.3) but without its sequential
-//!   action control (SAC) perturbation step.
+//! - [`rssac`]: RSSAC, risk-sensitive sequential action control (reference §8.3): 17 nominal
+//!   schedules scored by the entropic risk, the costates of the best, the optimal action
+//!   `u* = −C_u⁻¹ c(τ)`, its application time and duration, kept only if the risk improves.
+//! - [`entropic`]: the nominal search of RSSAC alone (17 nominal control blocks scored by the
+//!   entropic risk of the sampled costs), without the sequential action control step; its own
+//!   row, not RSSAC.
 //!
 //! The baselines share the reference's cost model ([`CostParams`], `params_cost.jl`) and its
 //! target trajectory ([`TargetTrajectory`], `utils.jl` `get_nominal_trajectory`), in [`cost`]:
@@ -30,6 +33,7 @@ pub mod cost;
 pub mod drcc;
 pub mod entropic;
 pub mod exhaustive;
+pub mod rssac;
 
 use drcc_core::{ControllerConfig, Moments};
 
@@ -43,6 +47,7 @@ pub use cost::{
 pub use drcc::{Backend, CAPACITY, DrccPlanner, EvalController, EvalPredictions};
 pub use entropic::{Entropic, EntropicConfig};
 pub use exhaustive::{Exhaustive, ExhaustiveConfig};
+pub use rssac::{CostateModel, Rssac, RssacConfig};
 
 /// Why a planner could not plan a step (the closed loop adds the time).
 #[derive(Debug, thiserror::Error)]
@@ -56,6 +61,9 @@ pub enum PlannerError {
     /// The GPU backend failed during a step.
     #[error(transparent)]
     GpuStep(#[from] drcc_core::StepError<drcc_gpu::GpuError>),
+    /// A planner's configuration is unusable (the message names the value).
+    #[error("{0}")]
+    Config(String),
     /// A search found no usable candidate.
     #[error("{0}")]
     NoCandidate(&'static str),
@@ -207,6 +215,8 @@ pub enum Method {
     Bic(BicConfig),
     /// RSSAC-style entropic-risk search (reference §8.3, without the SAC step).
     Entropic(EntropicConfig),
+    /// RSSAC (reference §8.3).
+    Rssac(RssacConfig),
 }
 
 impl Method {
@@ -221,6 +231,12 @@ impl Method {
             Self::Bic(_) => "bic",
             Self::Entropic(c) if !c.latency => "entropic-free",
             Self::Entropic(_) => "entropic",
+            Self::Rssac(c) => match (c.model, c.sigma == 0.0) {
+                (CostateModel::SingleIntegrator, false) => "rssac",
+                (CostateModel::SingleIntegrator, true) => "rssac-sigma0",
+                (CostateModel::Reference, false) => "rssac-reference",
+                (CostateModel::Reference, true) => "rssac-reference-sigma0",
+            },
         }
     }
 
@@ -244,6 +260,14 @@ impl Method {
                 c.sigma,
                 if c.latency { "" } else { ", no latency" }
             ),
+            Self::Rssac(c) => format!(
+                "RSSAC (σ = {}{})",
+                c.sigma,
+                match c.model {
+                    CostateModel::SingleIntegrator => "",
+                    CostateModel::Reference => ", reference double-integrator costates",
+                }
+            ),
         }
     }
 
@@ -259,7 +283,8 @@ impl Method {
 
     /// The method for a robot of another size and speed (CrowdNav's scenarios): BIC's speed
     /// bound and buffer distance (`2 r_c`), the exhaustive search's primitive speed and the
-    /// entropic search's block speeds (scaled so the fastest is `max_speed`) follow the robot;
+    /// entropic search's and RSSAC's block speeds (scaled so the fastest is `max_speed`, and RSSAC's
+    /// action limit) follow the robot;
     /// DRCC-MPC takes them from its configuration ([`drcc::with_robot`]).
     pub fn for_robot(&self, r_c: f64, max_speed: f64) -> Self {
         match self {
@@ -281,6 +306,15 @@ impl Method {
                     ..c.clone()
                 })
             }
+            Self::Rssac(c) => {
+                let top = c.magnitudes.iter().copied().fold(0.0, f64::max);
+                let scale = if top > 0.0 { max_speed / top } else { 1.0 };
+                Self::Rssac(RssacConfig {
+                    magnitudes: c.magnitudes.iter().map(|m| m * scale).collect(),
+                    u_max: max_speed,
+                    ..c.clone()
+                })
+            }
         }
     }
 
@@ -299,6 +333,7 @@ impl Method {
             Self::Exhaustive(c) => Box::new(Exhaustive::new(c.clone(), start, goal)),
             Self::Bic(c) => Box::new(Bic::new(c.clone(), start, goal)),
             Self::Entropic(c) => Box::new(Entropic::new(c.clone(), start, goal)),
+            Self::Rssac(c) => Box::new(Rssac::new(c.clone(), start, goal)?),
         })
     }
 }
