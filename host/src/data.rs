@@ -82,6 +82,11 @@ pub enum DataErrorKind {
         /// The first forecast's samples.
         expected: usize,
     },
+    /// A CSV header other than the format's.
+    Header {
+        /// The header the format has.
+        expected: String,
+    },
     /// An integer field is larger than this format allows.
     TooLarge {
         /// The offending token.
@@ -160,6 +165,9 @@ impl fmt::Display for DataError {
                 f,
                 "the forecast of timestep {timestep}, pedestrian {id} (first row here) has {samples} samples, the file's first forecast {expected} (is the file cut off?)"
             ),
+            DataErrorKind::Header { expected } => {
+                write!(f, "expected the header {expected:?}")
+            }
             DataErrorKind::TooLarge { token, max } => {
                 write!(
                     f,
@@ -218,7 +226,8 @@ impl Track {
     }
 }
 
-fn read(path: &Path) -> Result<String, DataError> {
+/// The file's text, or a [`DataErrorKind::Io`] error naming it.
+pub(crate) fn read(path: &Path) -> Result<String, DataError> {
     std::fs::read_to_string(path).map_err(|e| DataError {
         path: path.to_path_buf(),
         line: 0,
@@ -234,7 +243,13 @@ struct RawRow {
     line: usize,
 }
 
-fn parse_f64(tok: &str, path: &Path, line: usize, column: usize) -> Result<f64, DataError> {
+/// `tok` as a finite number, or a [`DataErrorKind::BadNumber`] error at `path:line:column`.
+pub(crate) fn parse_f64(
+    tok: &str,
+    path: &Path,
+    line: usize,
+    column: usize,
+) -> Result<f64, DataError> {
     match tok.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(DataError {
@@ -603,6 +618,11 @@ impl DataDir {
     /// `eth-ucy/ewap/<seq>/obsmat.txt` (`seq_eth` or `seq_hotel`).
     pub fn obsmat(&self, seq: &str) -> PathBuf {
         self.root.join("eth-ucy/ewap").join(seq).join("obsmat.txt")
+    }
+
+    /// `paper/table1.csv`: the paper's Table I ([`crate::paper`]).
+    pub fn paper_table(&self) -> PathBuf {
+        self.root.join("paper/table1.csv")
     }
 
     /// `drcc-protocol/start_positions.csv`.

@@ -39,6 +39,11 @@ pub struct Metrics {
     pub success: bool,
     /// `Σ_k |p_k − g|² Δt` over the checks `k = 0 … 100`.
     pub positional_cost: f64,
+    /// The reference's positional cost with `Cep = I` ([`crate::paper::reference_positional_cost`]:
+    /// `½ Σ_{k<K} |p_k − g|² Δt + β_pos ½ |p_K − g|²`), the unit of the paper's DRCC-MPC rows;
+    /// `None` in files written before it was recorded.
+    #[serde(default)]
+    pub reference_positional_cost: Option<f64>,
     /// Distance to the goal at the end (m).
     pub final_goal_distance: f64,
 }
@@ -75,6 +80,9 @@ impl Metrics {
             min_distance: min_d.is_finite().then_some(min_d),
             success: collisions == 0,
             positional_cost: cost,
+            reference_positional_cost: Some(crate::paper::reference_positional_cost(
+                robot, goal, dt,
+            )),
             final_goal_distance: ((last[0] - goal[0]).powi(2) + (last[1] - goal[1]).powi(2)).sqrt(),
         }
     }

@@ -47,6 +47,20 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
 
 /// The data folder: `--data` (which must hold the data), else `DRCC_DATA`, else a
 /// `../shared/data` folder ([`DataDir::locate`]).
+/// The paper's Table I from `data` ([`crate::paper`]): `None` (with a note on stderr) when the
+/// file is not there, an error naming the line and field when it is malformed.
+fn paper_table(data: &DataDir) -> Result<Option<crate::paper::PaperTable>, CliError> {
+    let path = data.paper_table();
+    if !path.is_file() {
+        eprintln!(
+            "note: {} not found: the report has no Table I comparison with the paper",
+            path.display()
+        );
+        return Ok(None);
+    }
+    Ok(Some(crate::paper::load(&path)?))
+}
+
 fn locate(data: Option<&Path>) -> Result<DataDir, CliError> {
     let d = DataDir::locate(data).ok_or(CliError::NoData)?;
     if !d.root.join("eth-ucy").is_dir() {
@@ -253,7 +267,9 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
     m["methods"] = serde_json::json!(rows.iter().map(EvalOptions::method).collect::<Vec<_>>());
     let header =
         eval::report::eval_header(&opts, &rows, a.all_methods, records.len(), threads, wall);
-    let (md, mut paths) = eval::report::write_reports(&a.common.out, &stem, &records, m, &header)?;
+    let paper = paper_table(&data)?;
+    let (md, mut paths) =
+        eval::report::write_reports(&a.common.out, &stem, &records, m, &header, paper.as_ref())?;
     paths.extend(scenario_figures(&data, &rows[0], &a.common.out, &stem)?);
     announce(&md, &paths);
     check_runs(&records)
@@ -333,12 +349,17 @@ fn cmd_merge(files: &[PathBuf], out: &Path) -> Result<(), CliError> {
     prepare_dir(out)?;
     let records = eval::merge(files)?;
     let header = format!("## DRCC-MPC evaluation (merged from {} files)", files.len());
+    let paper = match DataDir::locate(None) {
+        Some(d) => paper_table(&d)?,
+        None => None,
+    };
     let (md, paths) = eval::report::write_reports(
         out,
         "merged",
         &records,
         serde_json::json!({"merged_from": files}),
         &header,
+        paper.as_ref(),
     )?;
     announce(&md, &paths);
     check_runs(&records)
@@ -456,12 +477,14 @@ fn cmd_sweep(a: &SweepArgs) -> Result<(), CliError> {
     let path = a.common.out.join(format!("{stem}.svg"));
     write_file(&path, svg.as_bytes())?;
     let header = format!("## ε sweep ({:.1} s wall)", wall);
+    let paper = paper_table(&data)?;
     let (md, mut paths) = eval::report::write_reports(
         &a.common.out,
         &stem,
         &records,
         opts.meta(&data, wall),
         &header,
+        paper.as_ref(),
     )?;
     paths.insert(0, path);
     announce(&md, &paths);

@@ -7,6 +7,7 @@
 pub mod episode_report;
 pub mod merge;
 pub mod motion_report;
+pub mod paper_report;
 pub mod report;
 pub mod run;
 pub mod summary;
@@ -18,7 +19,10 @@ use crate::crowd::{CrowdError, CrowdKind};
 use crate::data::{DataDir, SceneName};
 use crate::forecasters::PredictorChoice;
 use crate::planners::drcc::{ControlOptions, allocation_name, model_name};
-use crate::planners::{Backend, BicConfig, CAPACITY, EntropicConfig, ExhaustiveConfig, Method};
+use crate::planners::{
+    Backend, BicConfig, CAPACITY, CostateModel, EntropicConfig, ExhaustiveConfig, Method,
+    RssacConfig,
+};
 use crate::replay::Interpolation;
 use crate::seeds::run_seed;
 
@@ -327,28 +331,59 @@ impl EvalOptions {
 }
 
 /// The rows of the full comparison (`drcc eval --all-methods`, the paper's Table I), as
-/// variants of `base` (which fixes the runs, scenes, ε list, forecaster and clock):
-/// DRCC-MPC with the paper's and the tight (Cantelli) risk model at every ε; the Gaussian
-/// chance constraint at every ε; the mean-only constraint; the exhaustive search; BIC; the
-/// RSSAC-style entropic-risk search (the last four ε-free).
+/// variants of `base` (which fixes the runs, scenes, ε list, forecaster, clock and DRCC-MPC's
+/// controller), in the paper's order first:
+/// - the paper's rows ([`crate::paper::paper_key`]): BIC; the exhaustive search over all
+///   9⁴ = 6561 primitive sequences (no latency); RSSAC at σ = 0 and σ = 1; DRCC-MPC with the
+///   paper's risk model and the paper's CEM (`ControlOptions::PAPER`) at every ε;
+/// - the rows the paper does not have: DRCC-MPC with `base`'s controller where it is not the
+///   paper's (the smooth default); the tight (Cantelli), exact (Marshall–Olkin) and Gaussian
+///   constraints at every ε and the mean-only constraint, with `base`'s controller; the
+///   reference's exhaustive search with its 0.4 s latency (729 distinct sequences); RSSAC with
+///   the reference's double-integrator costates (σ = 1); the entropic-risk search (RSSAC's
+///   nominal search alone).
+///
+/// The baselines and the mean-only constraint are ε-free (one run per start).
 pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
-    let drcc = |model| EvalOptions {
+    let drcc = |model, control| EvalOptions {
         method: Method::Drcc,
         model,
         allocation: RiskAllocation::PerStep,
+        control,
         ..base.clone()
     };
     let baseline = |method| EvalOptions {
         method,
-        ..drcc(RiskModel::Paper)
+        ..drcc(RiskModel::Paper, base.control)
     };
-    vec![
-        drcc(RiskModel::Paper),
-        drcc(RiskModel::Tight),
-        drcc(RiskModel::Gaussian),
-        drcc(RiskModel::MeanOnly),
-        baseline(Method::Exhaustive(ExhaustiveConfig::default())),
+    let rssac = |sigma, model| {
+        baseline(Method::Rssac(RssacConfig {
+            sigma,
+            model,
+            ..RssacConfig::default()
+        }))
+    };
+    let mut rows = vec![
         baseline(Method::Bic(BicConfig::default())),
+        baseline(Method::Exhaustive(ExhaustiveConfig {
+            latency: false,
+            ..ExhaustiveConfig::default()
+        })),
+        rssac(0.0, CostateModel::SingleIntegrator),
+        rssac(1.0, CostateModel::SingleIntegrator),
+        drcc(RiskModel::Paper, ControlOptions::PAPER),
+    ];
+    if base.control != ControlOptions::PAPER {
+        rows.push(drcc(RiskModel::Paper, base.control));
+    }
+    rows.extend([
+        drcc(RiskModel::Tight, base.control),
+        drcc(RiskModel::Exact, base.control),
+        drcc(RiskModel::Gaussian, base.control),
+        drcc(RiskModel::MeanOnly, base.control),
+        baseline(Method::Exhaustive(ExhaustiveConfig::default())),
+        rssac(1.0, CostateModel::Reference),
         baseline(Method::Entropic(EntropicConfig::default())),
-    ]
+    ]);
+    rows
 }

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::output::{WriteError, write_file};
-use crate::paper::{self, PaperRow};
+use crate::paper::PaperTable;
 use crate::plot::{self, PlotError};
 use crate::predict::ForecastSpec;
 use crate::scoring::spread_factor_label;
@@ -61,22 +61,8 @@ fn opt(v: Option<f64>, digits: usize) -> String {
         .unwrap_or_else(|| "n/a".into())
 }
 
-/// A paper row's five published figures (collision, min distance, success %, positional cost,
-/// computation ms) at the reports' precisions, joined by `sep`.
-fn paper_cells(p: &PaperRow, sep: &str) -> String {
-    [
-        opt(p.collision, 4),
-        opt(p.min_distance, 4),
-        opt(p.success_pct, 1),
-        opt(p.positional_cost, 2),
-        opt(p.comp_ms, 2),
-    ]
-    .join(sep)
-}
-
 /// The Markdown report: the paper's layout (rows: method/ε; per scene: Collision, Min dist,
-/// Success %, Positional cost, Comp time ms — mean ± std), the paper's published rows next to
-/// ours, then a diagnostics table, the motion table ([`motion_report::motion_markdown`]) and the
+/// Success %, Positional cost, Comp time ms — mean ± std), then a diagnostics table, the motion table ([`motion_report::motion_markdown`]) and the
 /// forecast check.
 pub fn markdown(summaries: &[Summary], header: &str) -> String {
     let mut scenes: Vec<String> = Vec::new();
@@ -108,7 +94,6 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
         out.push_str("---:|---:|---:|---:|---:|");
     }
     out.push('\n');
-    let mut eps_seen: Vec<f64> = Vec::new();
     for (m, e) in &rows {
         out.push_str(&format!("| {m} | {} |", eps_label(*e)));
         for sc in &scenes {
@@ -128,25 +113,8 @@ pub fn markdown(summaries: &[Summary], header: &str) -> String {
             }
         }
         out.push('\n');
-        if !eps_seen.contains(e) {
-            eps_seen.push(*e);
-        }
     }
-    for e in &eps_seen {
-        if scenes.iter().any(|sc| paper::lookup(sc, *e).is_some()) {
-            out.push_str(&format!(
-                "| DRCC-MPC, paper (Trajectron++, RTX 3060) | {e} |"
-            ));
-            for sc in &scenes {
-                match paper::lookup(sc, *e) {
-                    Some(p) => out.push_str(&format!(" {} |", paper_cells(p, " | "))),
-                    None => out.push_str(" n/a | n/a | n/a | n/a | n/a |"),
-                }
-            }
-            out.push('\n');
-        }
-    }
-    out.push_str("\nPaper rows: means only, as quoted in DESIGN §4; cells marked n/a are not available to this project.\n");
+    out.push_str("\nPositional cost: `Σ_k |p_k − g|² Δt` (DESIGN §4); the Table I section gives it in the paper's unit.\n");
     out.push_str("\n### Diagnostics\n\n| Method | Scene | ε | runs | excluded | failed | colliding runs | pedestrians hit (runs) | infeasible steps | comp p99 / max (ms) | runs over capacity |\n|---|---|---|---:|---|---|---|---|---:|---:|---:|\n");
     for s in summaries {
         out.push_str(&format!(
@@ -311,20 +279,11 @@ pub fn forecast_markdown(summaries: &[Summary]) -> String {
     out
 }
 
-/// The paper's published row for one of our rows, if this project has it: only DRCC-MPC with
-/// the paper's risk model and per-step allocation is the paper's method ([`crate::paper`]).
-pub fn paper_row(method: &str, scene: &str, epsilon: f64) -> Option<&'static PaperRow> {
-    if method.starts_with("DRCC-MPC ") && method.contains("/paper/per-step") {
-        paper::lookup(scene, epsilon)
-    } else {
-        None
-    }
-}
-
 /// The comparison report (`drcc eval --all-methods`, or any report with several methods): one
 /// table per scene with a row per (method, ε) — mean ± std of collisions, minimum distance,
-/// success, positional cost and computation time per control update, its p99 — and the paper's
-/// published numbers beside ours where [`paper_row`] has them, then the diagnostics table.
+/// success, positional cost and computation time per control update, its p99 — then the
+/// diagnostics table (the paper's numbers are in the Table I section,
+/// [`super::paper_report::table1_markdown`]).
 pub fn comparison_markdown(summaries: &[Summary], header: &str) -> String {
     let mut scenes: Vec<String> = Vec::new();
     for s in summaries {
@@ -337,15 +296,12 @@ pub fn comparison_markdown(summaries: &[Summary], header: &str) -> String {
     out.push('\n');
     for sc in &scenes {
         out.push_str(&format!(
-            "\n### {}\n\n| Method | ε | Collision | Min dist (m) | Success % | Pos. cost | Comp (ms) | Comp p99 (ms) | Paper: collision / min dist / success % / pos. cost / ms |\n|---|---|---:|---:|---:|---:|---:|---:|---|\n",
+            "\n### {}\n\n| Method | ε | Collision | Min dist (m) | Success % | Pos. cost | Comp (ms) | Comp p99 (ms) |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
             title(sc)
         ));
         for s in summaries.iter().filter(|s| &s.scene == sc) {
-            let paper = paper_row(&s.method, sc, s.epsilon)
-                .map(|p| paper_cells(p, " / "))
-                .unwrap_or_else(|| "n/a".into());
             out.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {} |\n",
+                "| {} | {} | {} | {} | {} | {} | {} | {:.3} |\n",
                 s.method,
                 eps_label(s.epsilon),
                 pm(s.collision, 4),
@@ -354,11 +310,10 @@ pub fn comparison_markdown(summaries: &[Summary], header: &str) -> String {
                 pm(s.positional_cost, 2),
                 pm((s.comp.mean, s.comp.std), 3),
                 s.comp.p99,
-                paper
             ));
         }
     }
-    out.push_str("\nPaper column: Ryu & Mehr, Table I, as quoted in DESIGN §4 (Trajectron++ forecaster, RTX 3060; means only; its positional cost has the reference's ½ factor); n/a = not available to this project. ε `–`: the method does not use ε (one run per start). Comp: wall time of one control update (forecast + optimization); the exhaustive search updates every 0.4 s, the others every 0.1 s.\n");
+    out.push_str("\nε `–`: the method does not use ε (one run per start). Pos. cost: `Σ_k |p_k − g|² Δt` (DESIGN §4; the Table I section gives the paper's unit). Comp: wall time of one control update (forecast + optimization); the exhaustive search updates every 0.4 s, the others every 0.1 s.\n");
     let md = markdown(summaries, "");
     if let Some(i) = md.find("\n### Diagnostics") {
         out.push_str(&md[i..]);
@@ -403,7 +358,7 @@ pub(super) fn eps_label(e: f64) -> String {
     }
 }
 
-fn title(s: &str) -> String {
+pub(super) fn title(s: &str) -> String {
     match s {
         "eth" => "ETH".into(),
         "hotel" => "Hotel".into(),
@@ -470,13 +425,15 @@ pub fn csv(records: &[RunRecord]) -> String {
     out
 }
 
-/// Writes `<dir>/<stem>.{md,csv,json}`; returns the paths written.
+/// Writes `<dir>/<stem>.{md,csv,json}`; returns the paths written. With the paper's table,
+/// the report has the Table I section ([`super::paper_report::table1_markdown`]).
 pub fn write_reports(
     dir: &Path,
     stem: &str,
     records: &[RunRecord],
     meta: serde_json::Value,
     header: &str,
+    paper: Option<&PaperTable>,
 ) -> Result<(String, Vec<PathBuf>), ReportError> {
     let summaries = summarize(records);
     let mut methods: Vec<&str> = summaries.iter().map(|s| s.method.as_str()).collect();
@@ -485,7 +442,10 @@ pub fn write_reports(
         comparison_markdown(&summaries, header) + &paired_markdown(&paired(records))
     } else {
         markdown(&summaries, header)
-    } + &super::episode_report::episode_markdown(records)
+    } + &paper
+        .map(|p| super::paper_report::table1_markdown(&summaries, p))
+        .unwrap_or_default()
+        + &super::episode_report::episode_markdown(records)
         + &super::episode_report::collision_split_markdown(records);
     let file = EvalFile {
         meta,

@@ -34,6 +34,9 @@ pub struct Summary {
     pub success_pct: f64,
     /// Positional cost (mean, std).
     pub positional_cost: (f64, f64),
+    /// The reference's positional cost with `Cep = I` (mean, std) over the runs that have it
+    /// ([`crate::sim::Metrics::reference_positional_cost`]).
+    pub reference_positional_cost: (f64, f64),
     /// Control-update timing over every update of every run.
     pub comp: TimeStats,
     /// Fraction of control steps without a feasible sample.
@@ -82,6 +85,10 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
             let col: Vec<f64> = mets.iter().map(|m| f64::from(m.collisions)).collect();
             let md: Vec<f64> = mets.iter().filter_map(|m| m.min_distance).collect();
             let pc: Vec<f64> = mets.iter().map(|m| m.positional_cost).collect();
+            let rpc: Vec<f64> = mets
+                .iter()
+                .filter_map(|m| m.reference_positional_cost)
+                .collect();
             let all_ms: Vec<f64> = ok.iter().flat_map(|r| r.comp_ms.iter().copied()).collect();
             let steps: usize = ok.iter().map(|r| r.comp_ms.len()).sum();
             let inf: u64 = ok.iter().map(|r| u64::from(r.infeasible_steps)).sum();
@@ -105,6 +112,7 @@ pub fn summarize(records: &[RunRecord]) -> Vec<Summary> {
                     100.0 * mets.iter().filter(|m| m.success).count() as f64 / mets.len() as f64
                 },
                 positional_cost: mean_std(&pc),
+                reference_positional_cost: mean_std(&rpc),
                 comp: TimeStats::of(&all_ms),
                 infeasible_fraction: if steps == 0 {
                     0.0
