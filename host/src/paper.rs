@@ -69,10 +69,7 @@ pub struct PaperRow {
 impl PaperRow {
     /// `Method (param)`, e.g. `RSSAC (σ = 0)`, `DRCC-MPC (ε = 0.05)`, `BIC`.
     pub fn label(&self) -> String {
-        let param = self
-            .param
-            .replace("sigma=", "σ = ")
-            .replace("eps=", "ε = ");
+        let param = self.param.replace("sigma=", "σ = ").replace("eps=", "ε = ");
         if param.is_empty() {
             self.method.clone()
         } else {
@@ -235,8 +232,6 @@ pub fn reference_positional_cost(path: &[[f64; 2]], goal: [f64; 2], dt: f64) -> 
     let d2 = |p: &[f64; 2]| (p[0] - goal[0]).powi(2) + (p[1] - goal[1]).powi(2);
     match path.split_last() {
         None => 0.0,
-        Some((last, run)) => {
-            0.5 * run.iter().map(d2).sum::<f64>() * dt + BETA_POS * 0.5 * d2(last)
-        }
+        Some((last, run)) => 0.5 * run.iter().map(d2).sum::<f64>() * dt + BETA_POS * 0.5 * d2(last),
     }
 }

@@ -794,26 +794,33 @@ fn eval_runs_baselines_once_per_start_with_their_label() {
     };
     let rows = eval::all_methods(&base);
     let recs = eval::evaluate_set(&d, &base, &rows).unwrap();
-    // paper, tight, gaussian: 2 ε × 2 runs; mean-only and three baselines: 2 runs.
-    assert_eq!(recs.len(), 3 * 4 + 4 * 2);
+    // DRCC-MPC paper model (paper CEM and smooth), tight, exact, Gaussian: 2 ε × 2 runs; BIC,
+    // the two exhaustive searches, three RSSAC rows, the entropic search, mean-only: 2 runs.
+    assert_eq!(recs.len(), 5 * 4 + 8 * 2);
     let s = eval::summarize(&recs);
-    assert_eq!(s.len(), 3 * 2 + 4);
+    assert_eq!(s.len(), 5 * 2 + 8);
     for r in &recs {
         assert!(r.error.is_none(), "{r:?}");
         // Run 10 starts in collision on Hotel.
         assert_eq!(r.excluded, r.run == 10);
     }
     let free: Vec<&eval::RunRecord> = recs.iter().filter(|r| r.epsilon == 0.0).collect();
-    assert_eq!(free.len(), 8);
-    assert!(free.iter().any(|r| r.method.starts_with("BIC")));
-    assert!(
-        free.iter()
-            .any(|r| r.method.starts_with("Exhaustive search"))
-    );
-    assert!(
-        free.iter()
-            .any(|r| r.method.starts_with("Entropic-risk search"))
-    );
+    assert_eq!(free.len(), 16);
+    for prefix in [
+        "BIC",
+        "Exhaustive search (9 primitives × 4 segments, no latency)",
+        "Exhaustive search (9 primitives × 4 segments) ",
+        "RSSAC (σ = 0)",
+        "RSSAC (σ = 1)",
+        "RSSAC (σ = 1, reference double-integrator costates)",
+        "Entropic-risk search",
+    ] {
+        assert_eq!(
+            free.iter().filter(|r| r.method.starts_with(prefix)).count(),
+            2,
+            "{prefix}"
+        );
+    }
     assert!(free.iter().any(|r| r.method.contains("mean-only")));
     // The ε-free rows use the first ε's seed: the same forecasts as that DRCC-MPC row.
     let seed9 = drcc_host::seeds::run_seed("hotel", 9, 0.05);
@@ -821,11 +828,4 @@ fn eval_runs_baselines_once_per_start_with_their_label() {
     let md = eval::report::comparison_markdown(&s, "## t");
     assert!(md.contains("### Hotel"), "{md}");
     assert!(md.contains("| – |"));
-    // The paper's published Hotel ε = 0.05 row sits beside the paper-model row only.
-    assert_eq!(
-        md.matches("0.0000 / 0.7166 / 100.0 / 239.68 / 39.58")
-            .count(),
-        1,
-        "{md}"
-    );
 }

@@ -151,8 +151,15 @@ fn results_do_not_depend_on_threads_or_shards() {
         let recs = eval::evaluate(&d, &o).unwrap();
         assert!(recs.iter().all(|r| r.run % 2 == i));
         let stem = format!("eval-shard-{i}-of-2");
-        eval::report::write_reports(dir.path(), &stem, &recs, serde_json::json!({}), "## t", None)
-            .unwrap();
+        eval::report::write_reports(
+            dir.path(),
+            &stem,
+            &recs,
+            serde_json::json!({}),
+            "## t",
+            None,
+        )
+        .unwrap();
         files.push(dir.path().join(format!("{stem}.json")));
     }
     let merged = eval::merge(&files).unwrap();
@@ -490,7 +497,8 @@ fn paired_differences_are_recomputed_from_the_runs_and_merge_refuses_disagreeing
     // merge: a copy of a run that agrees is kept once; one that disagrees is refused.
     let dir = tempfile::tempdir().unwrap();
     let write = |stem: &str, recs: &[eval::RunRecord]| {
-        eval::report::write_reports(dir.path(), stem, recs, serde_json::json!({}), "## t", None).unwrap();
+        eval::report::write_reports(dir.path(), stem, recs, serde_json::json!({}), "## t", None)
+            .unwrap();
         dir.path().join(format!("{stem}.json"))
     };
     let a = write("a", &recs[..5]);
