@@ -8,7 +8,8 @@ mod common;
 
 use serde_json::Value;
 
-/// The fields a run record had in the old release, wall times aside.
+/// The fields a run record had in the old release, wall times aside (`metrics` without the
+/// later `reference_positional_cost`).
 const COMPARED: [&str; 14] = [
     "scene",
     "run",
@@ -57,6 +58,11 @@ fn paper_cem_reproduces_the_previous_release() {
     assert_eq!(got.len(), 12);
     for (g, w) in got.iter().zip(want) {
         for key in COMPARED {
+            let mut g = g.clone();
+            // Recorded since (the paper's unit of the positional cost); not in the old file.
+            if let Some(m) = g["metrics"].as_object_mut() {
+                assert!(m.remove("reference_positional_cost").is_some());
+            }
             assert_eq!(
                 g[key], w[key],
                 "{} run {} ε {}: {key} differs",
