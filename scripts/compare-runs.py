@@ -3,10 +3,13 @@
 
 Compares two eval/forecast JSON trees, timings aside: every key that holds a wall time
 (comp_ms, wall_s, threads, and the mean/std/median/p99/max of comp and frame-time stats; their
-n is kept) is dropped; everything else must be equal exactly (floats by their JSON text)."""
+n is kept) is dropped; everything else must be equal exactly (floats by their JSON text). NEW_KEYS=a,b (environment)
+names keys a change added on purpose: found only in the new files they are not differences (a key
+found only in the old files always is)."""
 import json, sys, os
 TIMED = {"comp", "frame_ms_learned", "frame_ms_cv", "crowded_frame_ms_learned"}
 DROP = {"comp_ms", "wall_s", "threads"}
+NEW_KEYS = {k for k in os.environ.get("NEW_KEYS", "").split(",") if k}
 def strip(v, key=None):
     if key == "seed" and isinstance(v, str):
         return v  # seeds are written as strings since issue 19; old files hold numbers
@@ -28,6 +31,7 @@ def diff(a, b, path="$", out=None):
     if type(a) != type(b): out.append(f"{path}: type {type(a).__name__} vs {type(b).__name__}")
     elif isinstance(a, dict):
         for k in sorted(set(a) | set(b)):
+            if k not in a and k in NEW_KEYS: continue
             if k not in a or k not in b: out.append(f"{path}.{k}: only in {'new' if k not in a else 'old'}")
             else: diff(a[k], b[k], f"{path}.{k}", out)
     elif isinstance(a, list):

@@ -60,6 +60,7 @@ const LAYERS: &[(&str, usize, &str)] = &[
     ("plot", 6, "reports and figures"),
     ("plot::demo", 6, "reports and figures"),
     ("plot::lines", 6, "reports and figures"),
+    ("plot::table1", 6, "reports and figures"),
     ("cli", 7, "CLI"),
     ("cli::args", 7, "CLI"),
     ("cli::commands", 7, "CLI"),

@@ -176,6 +176,19 @@ fn the_report_prints_every_paper_cell_beside_ours() {
         }
     }
     assert!(checked_marks >= 50, "{checked_marks}");
+    // The figure: every paper row, our dot in every panel of the rows we ran (7 of 8 a scene).
+    let rows = eval::paper_report::table1_rows(&sums, &table);
+    assert_eq!(rows.len(), 16);
+    assert_eq!(
+        rows.iter().filter(|r| r.ours.is_none()).count(),
+        2,
+        "CrowdNav"
+    );
+    let svg = drcc_host::plot::table1_svg("t", &rows).unwrap();
+    for r in &rows {
+        assert!(svg.contains(&r.label), "{}", r.label);
+    }
+    assert_eq!(svg.matches("<circle").count(), 14 * 4);
 }
 
 /// The success tolerance: `100·(2·√(p(1−p)/n) + 1/n)`.

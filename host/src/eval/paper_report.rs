@@ -9,6 +9,7 @@
 //! Positional costs are in the reference's unit of each row ([`crate::paper::CostUnit`]).
 
 use crate::paper::{CostUnit, PaperRow, PaperTable, Stat, paper_key};
+use crate::plot::Table1Row;
 
 use super::Summary;
 use super::report::{eps_label, pm, title};
@@ -102,18 +103,59 @@ fn missing(p: &PaperRow) -> String {
     format!("| | ours: {why} | | | | | | |\n")
 }
 
-/// The Table I section: for each scene of `summaries` that the paper has, the paper's rows in
-/// its order, each with the summaries of ours that [`paper_key`] maps to it, then our other
-/// rows; empty when no scene matches.
-pub fn table1_markdown(summaries: &[Summary], paper: &PaperTable) -> String {
+/// The rows of the Table I figure ([`crate::plot::table1_svg`]): every paper row of the scenes
+/// of `summaries`, with the first row of ours [`paper_key`] maps to it. Success's band is the
+/// report's tolerance at our run count.
+pub fn table1_rows(summaries: &[Summary], paper: &PaperTable) -> Vec<Table1Row> {
+    let mut out = Vec::new();
+    for sc in scenes_of(summaries, paper) {
+        for p in paper.scene_rows(sc) {
+            let ours = summaries.iter().find(|s| {
+                s.scene == sc
+                    && paper_key(&s.method, s.epsilon)
+                        .is_some_and(|(m, q)| m == p.method && q == p.param)
+            });
+            let runs = ours.map_or(0, |s| s.runs);
+            out.push(Table1Row {
+                scene: title(sc),
+                label: p.label(),
+                paper: [
+                    (p.success_pct, success_tolerance(p.success_pct, runs)),
+                    (p.collision.mean, p.collision.std),
+                    (p.min_distance.mean, p.min_distance.std),
+                    (p.positional_cost.mean, p.positional_cost.std),
+                ],
+                ours: ours.map(|s| {
+                    [
+                        (s.success_pct, 0.0),
+                        s.collision,
+                        s.min_distance,
+                        reference_cost(s),
+                    ]
+                }),
+            });
+        }
+    }
+    out
+}
+
+/// The scenes of `summaries` that the paper has, in first-seen order.
+fn scenes_of<'a>(summaries: &'a [Summary], paper: &PaperTable) -> Vec<&'a str> {
     let mut scenes: Vec<&str> = Vec::new();
     for s in summaries {
         if !scenes.contains(&s.scene.as_str()) && paper.scene_rows(&s.scene).next().is_some() {
             scenes.push(&s.scene);
         }
     }
+    scenes
+}
+
+/// The Table I section: for each scene of `summaries` that the paper has, the paper's rows in
+/// its order, each with the summaries of ours that [`paper_key`] maps to it, then our other
+/// rows; empty when no scene matches.
+pub fn table1_markdown(summaries: &[Summary], paper: &PaperTable) -> String {
     let mut out = String::new();
-    for sc in scenes {
+    for sc in scenes_of(summaries, paper) {
         out.push_str(&format!(
             "\n### Table I, {}: ours beside the paper\n\n| Row | | Collision | Min dist (m) | Success % | Pos. cost (reference unit) | Comp (ms) | Comp p99 (ms) |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
             title(sc)

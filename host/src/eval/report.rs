@@ -482,6 +482,22 @@ pub fn write_reports(
         write_file(&path, svg.as_bytes())?;
         paths.push(path);
     }
+    if let Some(p) = paper {
+        let rows = super::paper_report::table1_rows(&summaries, p);
+        if !rows.is_empty() {
+            let svg = plot::table1_svg(
+                "Table I: the paper (grey: mean ± std) and ours (blue: mean ± std)",
+                &rows,
+            )
+            .map_err(|source| ReportError::Plot {
+                figure: "Table I",
+                source,
+            })?;
+            let path = dir.join(format!("{stem}-table1.svg"));
+            write_file(&path, svg.as_bytes())?;
+            paths.push(path);
+        }
+    }
     let lines = frontier_lines(&summaries);
     if !lines.is_empty() {
         let svg = plot::frontier_svg(

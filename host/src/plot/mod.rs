@@ -1,10 +1,11 @@
 //! SVG figures (plotters, SVG backend only): the demo run ([`demo`]), and the line figures
 //! ([`lines`]): the ε sweep, the safety–cost trade-off, the forecast calibration and the
-//! forecasts' spread by the proper score. This module holds what they share: the error type,
+//! forecasts' spread by the proper score, and our Table I beside the paper's ([`table1`]). This module holds what they share: the error type,
 //! the palette, the legend box and its line swatches. Reports layer.
 
 pub mod demo;
 pub mod lines;
+pub mod table1;
 
 use plotters::prelude::*;
 
@@ -13,6 +14,7 @@ pub use lines::{
     CoverageLine, FrontierLine, FrontierPoint, SweepLine, calibration_svg, frontier_svg,
     spread_score_svg, sweep_svg,
 };
+pub use table1::{Table1Row, table1_svg};
 
 /// A figure plotters could not draw (the message is plotters' error, debug-formatted).
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
