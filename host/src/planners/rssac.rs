@@ -154,7 +154,7 @@ impl RssacConfig {
                 self.dtc, self.block, self.horizon, self.u_max
             ));
         }
-        if !(self.tcalc.is_finite() && self.tcalc >= 0.0) || !self.sigma.is_finite() {
+        if !(self.tcalc.is_finite() && self.tcalc >= 0.0 && self.sigma.is_finite()) {
             return Err(format!(
                 "RSSAC: tcalc {} must be ≥ 0 and σ {} finite",
                 self.tcalc, self.sigma
