@@ -794,20 +794,22 @@ fn eval_runs_baselines_once_per_start_with_their_label() {
     };
     let rows = eval::all_methods(&base);
     let recs = eval::evaluate_set(&d, &base, &rows).unwrap();
-    // DRCC-MPC paper model (paper CEM and smooth), tight, exact, Gaussian: 2 ε × 2 runs; BIC,
-    // the two exhaustive searches, three RSSAC rows, the entropic search, mean-only: 2 runs.
-    assert_eq!(recs.len(), 5 * 4 + 8 * 2);
+    // DRCC-MPC paper model (paper CEM and smooth), tight, exact, Gaussian: 2 ε × 2 runs; two
+    // BIC rows, the two exhaustive searches, three RSSAC rows, the entropic search, mean-only:
+    // 2 runs.
+    assert_eq!(recs.len(), 5 * 4 + 9 * 2);
     let s = eval::summarize(&recs);
-    assert_eq!(s.len(), 5 * 2 + 8);
+    assert_eq!(s.len(), 5 * 2 + 9);
     for r in &recs {
         assert!(r.error.is_none(), "{r:?}");
         // Run 10 starts in collision on Hotel.
         assert_eq!(r.excluded, r.run == 10);
     }
     let free: Vec<&eval::RunRecord> = recs.iter().filter(|r| r.epsilon == 0.0).collect();
-    assert_eq!(free.len(), 16);
+    assert_eq!(free.len(), 18);
+    assert_eq!(free.iter().filter(|r| r.method == "BIC").count(), 2);
     for prefix in [
-        "BIC",
+        "BIC (reference accel.-as-velocity)",
         "Exhaustive search (9 primitives × 4 segments, no latency)",
         "Exhaustive search (9 primitives × 4 segments) ",
         "RSSAC (σ = 0)",

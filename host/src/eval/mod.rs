@@ -20,7 +20,7 @@ use crate::data::{DataDir, SceneName};
 use crate::forecasters::PredictorChoice;
 use crate::planners::drcc::{ControlOptions, allocation_name, model_name};
 use crate::planners::{
-    Backend, BicConfig, CAPACITY, CostateModel, EntropicConfig, ExhaustiveConfig, Method,
+    Backend, BicConfig, BicPlant, CAPACITY, CostateModel, EntropicConfig, ExhaustiveConfig, Method,
     RssacConfig,
 };
 use crate::replay::Interpolation;
@@ -339,7 +339,8 @@ impl EvalOptions {
 /// - the rows the paper does not have: DRCC-MPC with `base`'s controller where it is not the
 ///   paper's (the smooth default); the tight (Cantelli), exact (Marshall–Olkin) and Gaussian
 ///   constraints at every ε and the mean-only constraint, with `base`'s controller; the
-///   reference's exhaustive search with its 0.4 s latency (729 distinct sequences); RSSAC with
+///   reference's exhaustive search with its 0.4 s latency (729 distinct sequences); the
+///   reference's BIC (its acceleration applied as a velocity); RSSAC with
 ///   the reference's double-integrator costates (σ = 1); the entropic-risk search (RSSAC's
 ///   nominal search alone).
 ///
@@ -382,6 +383,10 @@ pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
         drcc(RiskModel::Gaussian, base.control),
         drcc(RiskModel::MeanOnly, base.control),
         baseline(Method::Exhaustive(ExhaustiveConfig::default())),
+        baseline(Method::Bic(BicConfig {
+            plant: BicPlant::ReferenceAcceleration,
+            ..BicConfig::default()
+        })),
         rssac(1.0, CostateModel::Reference),
         baseline(Method::Entropic(EntropicConfig::default())),
     ]);
