@@ -5,7 +5,10 @@
 //! sampler), so the tests compare the core against a separate computation. Also the scene
 //! builders several tests share: deterministic and random crowds on the controller grid
 //! ([`constant_velocity`], [`bench_crowd`], [`random_crowd`], [`hard_crowd`]), and
-//! [`RecordedBatch`], a batch as a `BatchEvaluator` receives it.
+//! [`RecordedBatch`], a batch as a `BatchEvaluator` receives it. And [`prop`], the property
+//! suites' proptest configuration (case count and seed from the environment).
+
+pub mod prop;
 
 use drcc_core::cem::{Evaluation, RiskContext};
 use drcc_core::cost::CostWeights;

@@ -8,7 +8,7 @@ use drcc_core::dynamics::{DiffDrive, InputBound, Plant, SingleIntegrator};
 use drcc_core::risk::{RiskAllocation, RiskModel};
 use drcc_core::{Controller, ControllerConfig, InputError, Moments, Predictions, Sym2, Vec2};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed};
+use proptest::test_runner::Config;
 use rand_core::SeedableRng;
 
 /// Floats that include NaN, ±∞, huge, tiny and ordinary values.
@@ -103,13 +103,9 @@ fn config() -> impl Strategy<Value = ControllerConfig> {
 
 type Small = Controller<6, 24, 4, 3>;
 
+/// 512 cases from seed `0xbad`, or what the environment says (`drcc_tests::prop`).
 fn cfg() -> Config {
-    Config {
-        cases: 512,
-        rng_seed: RngSeed::Fixed(0xbad),
-        failure_persistence: None,
-        ..Config::default()
-    }
+    drcc_tests::prop::config("robustness", 512, 0xbad)
 }
 
 proptest! {
