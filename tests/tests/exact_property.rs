@@ -8,10 +8,10 @@ use drcc_core::risk::{self, RiskModel};
 use drcc_core::{Moments, Sym2, Vec2};
 use drcc_tests::{
     Case, Family, MC_SAMPLES, boundary_distance, collides, core_value, covariance, draw,
-    exact_delta2, exact_value, verdicts, worst_case,
+    exact_delta2, exact_value, geometry, tight_value, verdicts, worst_case,
 };
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed};
+use proptest::test_runner::Config;
 use rand_core::{Rng, SeedableRng};
 
 /// Cases with elongated and correlated covariances (anisotropy up to 10⁴), robot direction
@@ -34,13 +34,29 @@ fn cases() -> impl Strategy<Value = (Case, f64, f64)> {
         })
 }
 
+/// `cases` cases from seed `0xe7ac7`, or what the environment says (`drcc_tests::prop`).
 fn config(cases: u32) -> Config {
-    Config {
-        cases,
-        rng_seed: RngSeed::Fixed(0xe7ac7),
-        failure_persistence: None,
-        ..Config::default()
+    drcc_tests::prop::config("exact_property", cases, 0xe7ac7)
+}
+
+/// The distance along direction `phi` from `μ` at which the core's exact model
+/// (`drcc_core::risk::evaluate`, `f32`) turns feasible, by bisection between `r_c` and 10⁴ m;
+/// `None` if it is not feasible at 10⁴ m.
+fn core_boundary_distance(c: &Case, phi: f64) -> Option<f64> {
+    let at = |rho: f64| core_value(RiskModel::Exact, c, c.robot(phi, rho));
+    let (mut lo, mut hi) = (c.rc, 1.0e4);
+    if at(hi) > 0.0 {
+        return None;
     }
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
 }
 
 fn well_conditioned(c: &Case) -> bool {
@@ -84,17 +100,23 @@ proptest! {
         prop_assert!(q <= c.eps * (1.0 + 1e-5), "worst case {q} > ε = {} at {p:?}", c.eps);
     }
 
-    /// Tightness: on the boundary, the worst-case distribution collides with probability ≈ ε.
+    /// Tightness of the core's exact model: at the first position along a ray that the core's
+    /// `Exact` model accepts (bisection on `drcc_core::risk::evaluate`), the Marshall–Olkin
+    /// worst-case distribution of the f64 oracle collides with probability ε — its atom carries
+    /// `1/(1 + δ²) = ε` within 1e-3 relative, and a Monte Carlo of the whole mixture is within
+    /// the two-sided binomial margin. A core that is optimistic puts the boundary where the
+    /// worst case exceeds ε; one that is conservative by more than 0.1 % of `δ²` puts it where
+    /// the worst case is below ε by more than the tolerance.
     #[test]
     fn exact_bound_is_attained_on_the_boundary((c, phi, _slack) in cases()) {
         prop_assume!(well_conditioned(&c));
-        let rho = boundary_distance(&c, phi, &exact_value);
+        let rho = core_boundary_distance(&c, phi);
         prop_assume!(rho.is_some());
-            let p = c.robot(phi, rho.unwrap());
+        let p = c.robot(phi, rho.unwrap());
         let (atom, q, rest) = worst_case(&c, p);
         prop_assert!(collides(&c, p, atom));
         // The atom alone carries almost all of ε.
-        prop_assert!(q >= c.eps * (1.0 - 1e-3) && q <= c.eps * (1.0 + 1e-3), "q = {q}, ε = {}", c.eps);
+        prop_assert!(q >= c.eps * (1.0 - 1e-3) && q <= c.eps * (1.0 + 1e-3), "q = {q}, ε = {} at the core's boundary {p:?}", c.eps);
         // Monte Carlo of the whole mixture: within the two-sided binomial margin of ε.
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(c.cov.1.to_bits() ^ phi.to_bits());
         let n = MC_SAMPLES;
@@ -109,7 +131,13 @@ proptest! {
         prop_assert!((f - c.eps).abs() <= margin, "frequency {f} vs ε {} ± {margin}", c.eps);
     }
 
-    /// Exact ≤ Tight ≤ Paper, value by value (the core's f32 values, 1e-5 relative slack).
+    /// Exact ≤ Tight ≤ Paper, value by value. The core's exact value is held against the f64
+    /// oracle of the tight bound (`drcc_tests::tight_value`), not the core's own tight value
+    /// (which the exact model's minimum would make true by construction): the exact model is
+    /// never more conservative than Cantelli. The core's tight and paper values are two
+    /// different formulas; 1e-5 relative slack for their `f32` rounding (for the exact value
+    /// against the oracle, times `ρ/d`: the core rounds `p − μ` to `f32`, which moves the
+    /// clearance `d` by an ulp of `ρ`).
     #[test]
     fn exact_tight_paper_ordering((c, phi, slack) in cases(), far in 1.0..6.0f64) {
         let p = c.robot(phi, c.rc * far * (1.0 + slack) + 0.01);
@@ -118,8 +146,13 @@ proptest! {
             core_value(RiskModel::Tight, &c, p),
             core_value(RiskModel::Paper, &c, p),
         );
+        let (_, _, rho, d) = geometry(&c, p);
+        if d > 0.0 {
+            let t64 = tight_value(&c, p).min(f64::from(risk::RISK_CAP));
+            let tol = 1e-5 * (1.0 + t64.abs()) * (rho / d).max(1.0);
+            prop_assert!(f64::from(e) <= t64 + tol, "core exact {e} > oracle tight {t64}");
+        }
         let tol = |v: f32| 1e-5 * v.abs().max(1.0);
-        prop_assert!(e <= t + tol(t), "exact {e} > tight {t}");
         prop_assert!(t <= pa + tol(pa), "tight {t} > paper {pa}");
     }
 }

@@ -1,6 +1,8 @@
-//! The property the user asked for: **whenever the trace bound holds, the collision probability
-//! is at most ε** — for every distribution with the forecast's mean and covariance, not only the
-//! Gaussian. And the power of that check: the same harness rejects deliberately wrong bounds.
+//! The property the user asked for: **whenever the core's bound holds, the collision
+//! probability is at most ε** — for every distribution with the forecast's mean and covariance,
+//! not only the Gaussian — for the paper's bound, the tight half-plane bound and the exact bound
+//! for the disk, each evaluated by `drcc_core::risk::evaluate`. And the power of that check:
+//! the same harness rejects deliberately wrong bounds (the `harness_check_*` tests).
 //!
 //! Cases are biased towards nearly tight constraints (the robot placed on or just beyond the
 //! boundary of the bound along a random or eigen-aligned direction) and include strongly
@@ -8,11 +10,15 @@
 //! `drcc_tests::Family` (Gaussian, bimodal mixture, Student-t, and exact two/three-point
 //! distributions that make Cantelli's and Markov's inequalities tight), with a one-sided
 //! binomial margin of five standard deviations for the sampled ones.
+//!
+//! Depth and seed: 192 cases from a fixed seed by default; `PROPTEST_CASES` and
+//! `DRCC_PROPTEST_SEED` override them (`drcc_tests::prop`, docs/testing.md).
 
 use drcc_core::risk::RiskModel;
 use drcc_tests::{
-    Case, Family, P2, boundary_distance, core_value, covariance, gaussian_value, paper_value,
-    tight_value, verdicts, wrong_reflected, wrong_without_epsilon,
+    Case, Family, P2, boundary_distance, collides, core_value, covariance, exact_value,
+    gaussian_value, paper_value, tight_value, verdicts, worst_case, wrong_reflected,
+    wrong_without_epsilon,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
@@ -61,7 +67,14 @@ fn seed_of(c: &Case, phi: f64) -> u64 {
         .wrapping_mul(0x9e37_79b9_7f4a_7c15)
 }
 
+/// The properties' configuration: 192 cases from seed `0x5afe`, or what the environment says.
 fn config() -> Config {
+    drcc_tests::prop::config("safety_property", 192, 0x5afe)
+}
+
+/// The harness checks' configuration: always the fixed default (they measure the harness's
+/// power on a fixed set of cases; the environment does not deepen them).
+fn harness_config() -> Config {
     Config {
         cases: 192,
         rng_seed: RngSeed::Fixed(0x5afe),
@@ -116,6 +129,28 @@ proptest! {
         }
     }
 
+    /// The exact bound for the disk (DESIGN §1.4b), through `drcc_core` like the two above:
+    /// the robot on the f64 oracle's exact boundary (dense search over the disk,
+    /// `drcc_tests::exact_value`) times `1 + slack`, kept when the core's `Exact` model accepts
+    /// it; the core agrees with the oracle, every family stays within ε, and so does the
+    /// Marshall–Olkin worst case (its atom alone carries `1/(1 + δ²)`).
+    #[test]
+    fn exact_bound_holds_for_every_family((c, phi, slack) in cases()) {
+        let p = accepted(RiskModel::Exact, &exact_value, &c, phi, slack);
+        prop_assume!(p.is_some());
+        let p = p.unwrap();
+        let want = exact_value(&c, p);
+        let got = f64::from(core_value(RiskModel::Exact, &c, p));
+        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0), "core {got} vs oracle {want}");
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
+        for v in verdicts(&c, p, &mut rng) {
+            prop_assert!(!v.violates(), "{c:?} robot {p:?}: {v:?}");
+        }
+        let (atom, q, _) = worst_case(&c, p);
+        prop_assert!(collides(&c, p, atom));
+        prop_assert!(q <= c.eps * (1.0 + 1e-5), "worst case {q} > ε = {} at {p:?}", c.eps);
+    }
+
     /// The tight form is never more conservative than the paper's.
     #[test]
     fn tight_never_more_conservative((c, phi, slack) in cases()) {
@@ -156,7 +191,7 @@ fn find_counterexample(
     correlated_only: bool,
 ) -> (Option<(Case, P2, Family, f64)>, usize) {
     use proptest::strategy::ValueTree;
-    let mut runner = proptest::test_runner::TestRunner::new(config());
+    let mut runner = proptest::test_runner::TestRunner::new(harness_config());
     let strategy = cases();
     for tried in 1..=300 {
         let (c, phi, slack) = strategy.new_tree(&mut runner).unwrap().current();
@@ -178,8 +213,15 @@ fn find_counterexample(
     (None, 300)
 }
 
+// The three `harness_check_*` tests below are checks of the test harness, not of the project:
+// they call only the oracles and the Monte Carlo harness of `drcc_tests` (no `drcc_core` code),
+// so no change to the core can make them fail. They show the harness's power — that the
+// families and the boundary placement the properties above rely on do find a counterexample to
+// a bound that is wrong — and fail if a change to `tests/src` takes that power away.
+
+/// Harness check: the paper's bound without its `1/ε` is found unsafe.
 #[test]
-fn harness_rejects_the_bound_without_one_over_epsilon() {
+fn harness_check_finds_the_bound_without_one_over_epsilon_unsafe() {
     let (found, tried) = find_counterexample(&wrong_without_epsilon, false);
     let (c, p, family, prob) = found.expect("the harness must find a counterexample");
     eprintln!(
@@ -189,8 +231,10 @@ fn harness_rejects_the_bound_without_one_over_epsilon() {
     assert!(prob > c.eps);
 }
 
+/// Harness check: the reference code's reflected ellipse is found unsafe (for correlated
+/// covariances), where the correct ellipse's oracle rejects the position.
 #[test]
-fn harness_rejects_the_reference_reflected_ellipse() {
+fn harness_check_finds_the_reference_reflected_ellipse_unsafe() {
     let (found, tried) = find_counterexample(&wrong_reflected, true);
     let (c, p, family, prob) = found.expect("the harness must find a counterexample");
     eprintln!(
@@ -202,9 +246,10 @@ fn harness_rejects_the_reference_reflected_ellipse() {
     assert!(paper_value(&c, p) > 0.0);
 }
 
-/// Sensitivity: the tight form with ε inflated by only 10 % is caught by the Cantelli atoms.
+/// Harness check (sensitivity): the tight form with ε inflated by only 10 % is found unsafe by
+/// the Cantelli atoms.
 #[test]
-fn harness_rejects_a_tight_bound_ten_percent_too_loose() {
+fn harness_check_finds_a_tight_bound_ten_percent_too_loose_unsafe() {
     let loose = |c: &Case, p: P2| {
         tight_value(
             &Case {
@@ -236,7 +281,7 @@ fn gaussian_baseline_is_safe_for_gaussians_only() {
         c.eps
     );
     assert_ne!(family, Family::Gaussian);
-    let mut runner = proptest::test_runner::TestRunner::new(config());
+    let mut runner = proptest::test_runner::TestRunner::new(harness_config());
     let strategy = cases();
     for _ in 0..64 {
         let (c, phi, slack) = strategy.new_tree(&mut runner).unwrap().current();
