@@ -159,8 +159,9 @@ pub fn risk_summary<const K: usize>(
 /// `max_i` of the constraint value at step `k` (`−1` without pedestrians).
 ///
 /// For [`RiskModel::Exact`] the root solve is paid only where it can matter: the exact value
-/// never exceeds the tight one, so the pedestrian with the largest tight value is solved first
-/// and any other whose tight value does not exceed the running maximum is skipped.
+/// never exceeds its ceiling, Cantelli's value in `f64` ([`risk::exact_ceiling`]), so the
+/// pedestrian with the largest ceiling is solved first and any other whose ceiling does not
+/// exceed the running maximum is skipped.
 fn step_max_risk<const K: usize>(
     ctx: &RiskContext,
     p: Vec2,
@@ -178,11 +179,11 @@ fn step_max_risk<const K: usize>(
         }
         return step_max;
     }
-    let tight = |ped: &[Moments; K]| risk::evaluate(RiskModel::Tight, p, &ped[k], rc, eps).value;
+    let ceiling = |ped: &[Moments; K]| risk::exact_ceiling(p, &ped[k], rc, eps).value;
     let mut first: Option<usize> = None;
     let mut t_first = f32::NEG_INFINITY;
     for (i, ped) in predictions.iter().enumerate() {
-        let t = tight(ped);
+        let t = ceiling(ped);
         if t > t_first {
             (first, t_first) = (Some(i), t);
         }
@@ -193,7 +194,7 @@ fn step_max_risk<const K: usize>(
         risk::evaluate(RiskModel::Exact, p, &predictions[first][k], rc, eps).value,
     );
     for (i, ped) in predictions.iter().enumerate() {
-        if i != first && tight(ped) > step_max {
+        if i != first && ceiling(ped) > step_max {
             step_max = libm::fmaxf(
                 step_max,
                 risk::evaluate(RiskModel::Exact, p, &ped[k], rc, eps).value,
@@ -266,10 +267,11 @@ pub fn is_feasible<const K: usize, const P: usize>(
             }
             let m = &predictions[i][k];
             let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
-            // Exact: the tight form decides every pair it can (it is never less conservative);
-            // only the rest pay for the root solve, which stops once its bracket decides.
+            // Exact: the exact model's ceiling (Cantelli's value in f64) decides every pair it
+            // can (the exact value is their minimum); only the rest pay for the root solve, which
+            // stops once its bracket decides.
             if ctx.model == RiskModel::Exact {
-                if risk::evaluate(RiskModel::Tight, *p, m, rc, eps).value <= 0.0 {
+                if risk::exact_ceiling(*p, m, rc, eps).value <= 0.0 {
                     continue;
                 }
                 if !crate::exact::is_safe(m.cov, *p - m.mean, rc, eps) {

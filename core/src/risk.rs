@@ -50,7 +50,8 @@ pub enum RiskModel {
     Tight,
     /// The exact worst case for the collision disk (DESIGN §1.4b, [`crate::exact`]):
     /// `1/(1+δ²) ≤ ε` ⇔ `−1 + (1−ε)/(ε δ²) ≤ 0`, `δ²` the Mahalanobis distance from the mean
-    /// to the disk. Never more conservative than [`RiskModel::Tight`].
+    /// to the disk, taken no larger than Cantelli's value computed in `f64` ([`exact_ceiling`]):
+    /// never more conservative than [`RiskModel::Tight`] (up to the latter's `f32` rounding).
     Exact,
     /// Baseline, **not robust**: the Gaussian chance constraint on the half-plane,
     /// `1 − Φ(d/σ) ≤ ε` ⇔ `−1 + z²σ²/d² ≤ 0` with `σ² = nᵀΣn` and `z = Φ⁻¹(1−ε)` (the `1−ε`
@@ -110,6 +111,65 @@ pub fn trace_sigma_e(cov: Sym2, n: Vec2, d: f32) -> f32 {
     cov.quad(n) / (d * d) + cov.quad(n.perp()) / (r * r)
 }
 
+/// The exact model's ceiling (DESIGN §1.4b): Cantelli's bound of DESIGN §1.4 for robot
+/// position `p` and moments `m`, evaluated like [`evaluate`] (same clearance test in `f32`, same
+/// penetration value, same cap) but with `σ² = nᵀΣn = rᵀΣr/|r|²` and `d = |r| − r_c` computed in
+/// `f64` from the `f32` offset `r = p − μ`, and bound `σ²/(σ² + d²)` and value
+/// `−1 + (1−ε)σ²/(ε d²)` each rounded to `f32` once.
+///
+/// The exact worst case is never above Cantelli's (`δ² ≥ d²/nᵀΣn`), so [`RiskModel::Exact`]
+/// takes the minimum of its root solve and this, and the optimizer skips the root solve of a
+/// pair whose ceiling is already feasible or not above a step's running maximum
+/// ([`crate::cem`]): `evaluate(RiskModel::Exact, ..).value ≤ exact_ceiling(..).value` always.
+/// Why `f64`: in `f32`, `nᵀΣn` cancels when `Σ` is nearly singular and `n` lies along its minor
+/// axis (relative error up to about `2⁻²⁴·λ_max/λ_min`; 5 % observed at anisotropy 10⁶), and the
+/// clearance loses the digits of `|r|` near the disk (`2⁻²⁴·|r|/d`), which made the minimum
+/// optimistic. In `f64` they are exact to about `1e-16·λ_max/λ_min` and `1e-16·|r|/d`, so the
+/// minimum is never optimistic beyond the final rounding to `f32` (half an ulp).
+/// [`RiskModel::Tight`] itself stays in `f32`.
+pub fn exact_ceiling(p: Vec2, m: &Moments, r_c: f32, epsilon: f32) -> RiskEval {
+    let r = p - m.mean;
+    let d = r.norm() - r_c;
+    if !(d > 0.0) {
+        return penetration(d, r_c);
+    }
+    let (bound, value) = cantelli_f64(m.cov, r, r_c, epsilon);
+    RiskEval {
+        clearance: d,
+        bound,
+        value: libm::fminf(value, RISK_CAP),
+    }
+}
+
+/// Cantelli's `(bound, value)` of [`exact_ceiling`] in `f64`; `(1, +∞)` where the `f64`
+/// clearance is not positive (the `f32` one may be, by a rounding).
+fn cantelli_f64(cov: Sym2, r: Vec2, r_c: f32, epsilon: f32) -> (f32, f32) {
+    let (rx, ry) = (f64::from(r.x), f64::from(r.y));
+    let rho2 = rx * rx + ry * ry;
+    let d = libm::sqrt(rho2) - f64::from(r_c);
+    if !(d > 0.0) {
+        return (1.0, f32::INFINITY);
+    }
+    let (xx, xy, yy) = (f64::from(cov.xx), f64::from(cov.xy), f64::from(cov.yy));
+    let s2 = (xx * rx * rx + 2.0 * xy * rx * ry + yy * ry * ry) / rho2;
+    let d2 = d * d;
+    let e = f64::from(epsilon);
+    (
+        (s2 / (s2 + d2)) as f32,
+        (-1.0 + (1.0 - e) * s2 / (e * d2)) as f32,
+    )
+}
+
+/// The evaluation of a step whose mean clearance is `d ≤ 0`: bound 1, value
+/// `PENETRATION_RISK·(1 − d/r_c)`.
+fn penetration(d: f32, r_c: f32) -> RiskEval {
+    RiskEval {
+        clearance: d,
+        bound: 1.0,
+        value: PENETRATION_RISK * (1.0 - d / r_c),
+    }
+}
+
 /// Evaluates the risk of robot position `p` against pedestrian moments `m` with collision radius
 /// `r_c` and per-pair level `epsilon` (DESIGN §1.3/§1.4; see the module docs for the formulas).
 ///
@@ -119,11 +179,7 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
     let rho = r.norm();
     let d = rho - r_c;
     if !(d > 0.0) {
-        return RiskEval {
-            clearance: d,
-            bound: 1.0,
-            value: PENETRATION_RISK * (1.0 - d / r_c),
-        };
+        return penetration(d, r_c);
     }
     let n = r * (1.0 / rho);
     let (bound, value) = match model {
@@ -138,19 +194,16 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
         }
         RiskModel::Exact => {
             // The exact bound is never above Cantelli's (the disk lies in the half-plane), but
-            // the solve's eigenvalue floor and rounding could put it an ulp or more above in
-            // floating point; taking the minimum with the tight value keeps `Exact ≤ Tight`
-            // exactly (which the screening relies on) and stays conservative, since both are
-            // valid bounds.
+            // the solve's eigenvalue floor makes it more conservative than Cantelli's where Σ is
+            // (nearly) singular; the minimum with Cantelli's value keeps the better of two valid
+            // bounds. Cantelli's is computed in f64 ([`exact_ceiling`]): the f32 `nᵀΣn` cancels
+            // for a nearly singular Σ with `n` along its minor axis and made the minimum
+            // optimistic.
             let delta2 = crate::exact::mahalanobis_to_disk(m.cov, r, r_c);
-            let s2 = m.cov.quad(n);
-            let tight = -1.0 + (1.0 - epsilon) * s2 / (epsilon * (d * d));
+            let (c_bound, c_value) = cantelli_f64(m.cov, r, r_c, epsilon);
             let exact = crate::exact::constraint_value(delta2, epsilon);
             let bound = (1.0 / (1.0 + delta2)) as f32;
-            (
-                libm::fminf(bound, s2 / (s2 + d * d)),
-                libm::fminf(exact, tight),
-            )
+            (libm::fminf(bound, c_bound), libm::fminf(exact, c_value))
         }
         RiskModel::Gaussian => {
             let s2 = m.cov.quad(n);
@@ -199,7 +252,7 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
                 2.0 * lambda / epsilon
             }
         }
-        // The exact bound is never more conservative than the tight one.
+        // The exact value is never above its ceiling, Cantelli's value (`exact_ceiling`).
         RiskModel::Tight | RiskModel::Exact => (1.0 - epsilon) * lambda / epsilon,
         RiskModel::Gaussian => {
             let z = libm::fmaxf(normal_quantile(1.0 - epsilon), 0.0);
@@ -455,22 +508,65 @@ mod tests {
         assert!(evaluate(RiskModel::MeanOnly, Vec2::new(0.3, 0.0), &mm, 0.4, 0.05).value > 0.0);
     }
 
-    /// Fuzz regressions (fuzz/regressions/exact_solver): the exact value never exceeds the
-    /// tight one, even where the eigenvalue floor makes the solve more conservative; and the
+    /// Fuzz regressions (fuzz/regressions/exact_solver): where the eigenvalue floor makes the
+    /// solve more conservative than Cantelli, the exact model takes Cantelli's value; and the
     /// distance screen stays conservative for a collision radius of kilometres.
+    ///
+    /// Closed form of the first: `Σ = diag(10⁶, 0)` puts all the pedestrian's mass on the line
+    /// `y = 0`, and the disk of radius 0.4 around `(0, 0.5)` lies in `0.1 ≤ y ≤ 0.9`: no
+    /// distribution with these moments can collide, the worst case is 0, so the exact value is
+    /// `−1` (`δ² = ∞`), and so is Cantelli's (`nᵀΣn = 0`). The solve alone, with its eigenvalue
+    /// floor `10⁻⁹·10⁶ m²`, gives `δ² = 0.01/10⁻³ = 10`, value `−1 + 19/10 = 0.9` (infeasible).
     #[test]
     fn fuzz_regressions_exact_ordering_and_screen_margin() {
         let mm = m(0.0, 0.0, 1.0e6, 0.0, 0.0);
         let p = Vec2::new(0.0, 0.5);
-        let e = evaluate(RiskModel::Exact, p, &mm, 0.4, 0.05).value;
-        let t = evaluate(RiskModel::Tight, p, &mm, 0.4, 0.05).value;
-        assert!(e <= t && t == -1.0, "exact {e} tight {t}");
+        let solve =
+            crate::exact::constraint_value(crate::exact::mahalanobis_to_disk(mm.cov, p, 0.4), 0.05);
+        assert!((solve - 0.9).abs() < 1e-3, "solve alone {solve}");
+        let e = evaluate(RiskModel::Exact, p, &mm, 0.4, 0.05);
+        assert_eq!((e.value, e.bound), (-1.0, 0.0), "exact {e:?}");
         let zero = m(0.0, 0.0, 0.0, 0.0, 0.0);
         for model in [RiskModel::Paper, RiskModel::Tight, RiskModel::Exact] {
             let r2 = safe_distance_squared(model, zero.cov, 4096.0, 0.05);
             // The robot at 4096 m is inside the 4096 m disk: the screen must not skip it.
             assert!(Vec2::new(4096.0, 0.0).norm_squared() < r2, "{model:?}");
             assert!(evaluate(model, Vec2::new(4096.0, 0.0), &zero, 4096.0, 0.05).value > 0.0);
+        }
+    }
+
+    /// The exact model's ceiling against an `f64` oracle on issue 25's nearly singular
+    /// covariance, `Σ = (0.02292, 0.04518, 0.08921)` (`det Σ ≈ 3.5e-6`, anisotropy ≈ 3000),
+    /// with the robot along its minor axis: the ceiling's bound within 1e-6 relative of
+    /// Cantelli's `σ²/(σ² + d²)` from `σ²` and `d` in `f64` (the `f32` `nᵀΣn` is 1.1e-4 low
+    /// there, and the exact model's minimum took it), and the exact value never above it.
+    #[test]
+    fn exact_ceiling_is_cancellation_free_on_a_nearly_singular_covariance() {
+        let (a, b, c) = (0.02292f32, 0.04518f32, 0.08921f32);
+        let (fa, fb, fc) = (f64::from(a), f64::from(b), f64::from(c));
+        // Minor axis of Σ (f64): angle of the major axis + π/2.
+        let th = 0.5 * libm::atan2(2.0 * fb, fa - fc) + core::f64::consts::FRAC_PI_2;
+        let mm = m(0.0, 0.0, a, b, c);
+        for i in 0..200 {
+            let rho = 0.45 + 0.01 * f64::from(i);
+            let p = Vec2::new((rho * libm::cos(th)) as f32, (rho * libm::sin(th)) as f32);
+            let (px, py) = (f64::from(p.x), f64::from(p.y));
+            let r = libm::sqrt(px * px + py * py);
+            let (nx, ny) = (px / r, py / r);
+            let s2 = fa * nx * nx + 2.0 * fb * nx * ny + fc * ny * ny;
+            let d = r - 0.4f64;
+            let want = s2 / (s2 + d * d);
+            let ceil = exact_ceiling(p, &mm, 0.4, 0.05);
+            assert!(
+                (f64::from(ceil.bound) - want).abs() <= 1e-6 * want,
+                "ceiling {} vs oracle {want} at ρ = {rho}",
+                ceil.bound
+            );
+            let e = evaluate(RiskModel::Exact, p, &mm, 0.4, 0.05);
+            assert!(
+                e.value <= ceil.value && e.bound <= ceil.bound,
+                "{e:?} {ceil:?}"
+            );
         }
     }
 
@@ -509,6 +605,7 @@ mod tests {
             for model in [
                 RiskModel::Paper,
                 RiskModel::Tight,
+                RiskModel::Exact,
                 RiskModel::Gaussian,
                 RiskModel::MeanOnly,
             ] {

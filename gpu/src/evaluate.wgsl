@@ -46,6 +46,8 @@ const EXACT_CLEARANCE_ROUNDING: f32 = 2.384185791015625e-7;
 // Unit of the lowering of δ² for the rounding of the f32 solve: 2^-21, four ulp (see
 // exact_delta2).
 const EXACT_ROUNDING: f32 = 4.76837158203125e-7;
+// Relative raise of nᵀΣn for the exact model's ceiling: 2^-20, sixteen ulp (see exact_ceiling).
+const CEILING_ROUNDING: f32 = 9.5367431640625e-7;
 // No pedestrian (the `None` of drcc_core::cem::step_max_risk's `first`).
 const NO_PEDESTRIAN: u32 = 0xffffffffu;
 
@@ -229,6 +231,42 @@ fn exact_delta2(sxx: f32, sxy: f32, syy: f32, det: f32, a: vec2<f32>, d_f32: f32
     return max(0.0, g - EXACT_ROUNDING * (2.0 * g + 8.0 * angle));
 }
 
+// Mirrors drcc_core::risk::exact_ceiling(..).value for robot position p and pedestrian i at
+// step k: Cantelli's value −1 + (1−ε)·nᵀΣn/(ε d²) (DESIGN §1.4), an upper bound of the exact
+// model's value, which is taken no larger than it and whose root solve `step_max_risk` skips
+// where it cannot exceed the running maximum. The core computes nᵀΣn and d in f64; here, in f32,
+// both are made to err upwards: f32 nᵀΣn cancels for a nearly singular Σ with n along its minor
+// axis, and its error (the rounding of n = r/ρ, about 2 ulp of common scale and 1 per
+// component, and of the quadratic form, 4 ulp) is at most 10 ulp of
+// M = |Σ₁₁|n_x² + 2|Σ₁₂||n_x n_y| + |Σ₂₂|n_y², so nᵀΣn + CEILING_ROUNDING·M is never below the
+// true value; the clearance is lowered as in exact_delta2. What remains is the rounding of the
+// last division, within the equivalence tests' optimism tolerance.
+fn exact_ceiling(p: vec2<f32>, k: u32, i: u32) -> f32 {
+    let at = 2u * (k * params.pedestrians + i);
+    let m0 = moments[at];
+    let m1 = moments[at + 1u];
+    let syy = m1.x;
+    let sxx = m0.z;
+    let sxy = m0.w;
+    let rc = params.collision_radius;
+    let r = vec2<f32>(p.x - m0.x, p.y - m0.y);
+    let rho = sqrt(norm_squared(r));
+    let d_f32 = rho - rc;
+    if !(d_f32 > 0.0) {
+        return PENETRATION_RISK * (1.0 - d_f32 / rc);
+    }
+    let inv_rho = 1.0 / rho;
+    let n = vec2<f32>(r.x * inv_rho, r.y * inv_rho);
+    let magnitude = abs(sxx) * n.x * n.x + 2.0 * abs(sxy * n.x * n.y) + abs(syy) * n.y * n.y;
+    let s2 = quad(sxx, sxy, syy, n) + CEILING_ROUNDING * magnitude;
+    let d = d_f32 - EXACT_CLEARANCE_ROUNDING * (d_f32 + rc);
+    if !(d > 0.0) {
+        return RISK_CAP;
+    }
+    let eps = params.epsilon;
+    return min(-1.0 + (1.0 - eps) * s2 / (eps * (d * d)), RISK_CAP);
+}
+
 // Mirrors drcc_core::risk::evaluate(model, ..).value for robot position p and pedestrian i at
 // step k (DESIGN §1.3 paper, §1.4 tight, §1.4b exact, reference-compatible). A new model is one
 // more case.
@@ -274,10 +312,9 @@ fn risk_value(model: u32, p: vec2<f32>, k: u32, i: u32) -> f32 {
             } else {
                 value = -1.0 + num / den;
             }
-            // drcc_core::risk::evaluate: the exact value is taken no larger than the tight one.
-            let s2 = quad(sxx, sxy, syy, n);
-            let tight = -1.0 + (1.0 - eps) * s2 / (eps * (d * d));
-            value = min(value, tight);
+            // drcc_core::risk::evaluate: the exact value is taken no larger than its ceiling,
+            // Cantelli's value made to err upwards (exact_ceiling).
+            value = min(value, exact_ceiling(p, k, i));
         }
         case MODEL_REFERENCE_COMPAT: {
             // Reflected, over-scaled ellipse: −1 + quad([Σ₁₁, −Σ₁₂, Σ₂₂], r)/(ε d⁴).
@@ -307,9 +344,9 @@ fn risk_value(model: u32, p: vec2<f32>, k: u32, i: u32) -> f32 {
 
 // Mirrors drcc_core::cem::step_max_risk: max_i of the constraint value at step k (−1 without
 // pedestrians). For the exact model the root solve is paid only where it can matter, in the
-// core's order: the tight value of every pedestrian, the exact value of the first with the
-// largest tight value, then the exact value of each other whose tight value exceeds the running
-// maximum (the exact value never exceeds the tight one).
+// core's order: the ceiling of every pedestrian (exact_ceiling), the exact value of the first
+// with the largest ceiling, then the exact value of each other whose ceiling exceeds the
+// running maximum (the exact value never exceeds its ceiling).
 fn step_max_risk(p: vec2<f32>, k: u32) -> f32 {
     var step_max = -1.0;
     if params.model != MODEL_EXACT {
@@ -321,7 +358,7 @@ fn step_max_risk(p: vec2<f32>, k: u32) -> f32 {
     var first = NO_PEDESTRIAN;
     var t_first = 0.0;
     for (var i = 0u; i < params.pedestrians; i = i + 1u) {
-        let t = risk_value(MODEL_TIGHT, p, k, i);
+        let t = exact_ceiling(p, k, i);
         if first == NO_PEDESTRIAN || t > t_first {
             first = i;
             t_first = t;
@@ -332,7 +369,7 @@ fn step_max_risk(p: vec2<f32>, k: u32) -> f32 {
     }
     step_max = max(step_max, risk_value(MODEL_EXACT, p, k, first));
     for (var i = 0u; i < params.pedestrians; i = i + 1u) {
-        if i != first && risk_value(MODEL_TIGHT, p, k, i) > step_max {
+        if i != first && exact_ceiling(p, k, i) > step_max {
             step_max = max(step_max, risk_value(MODEL_EXACT, p, k, i));
         }
     }

@@ -25,7 +25,8 @@
 //! The exact model ([`RiskModel::Exact`], DESIGN §1.4b) is the one exception: the core solves
 //! its secular equation in `f64`, which WGSL does not portably have, so the shader runs the
 //! same guarded Newton solve ([`drcc_core::exact`]) in `f32`, with the core's screening order
-//! (tight values first, see `drcc_core::cem::risk_summary`). Its cost is bit-identical as
+//! (Cantelli ceilings first, see [`drcc_core::risk::exact_ceiling`]; the shader's ceiling is
+//! `f32` with its rounding added, the core's `f64`). Its cost is bit-identical as
 //! above; its max risk and risk score agree with the core to a tolerance, and like the core's
 //! the `f32` solve returns the lower end of its root bracket, so it errs towards infeasible
 //! (the equivalence tests state the tolerances and check that the GPU never calls feasible a

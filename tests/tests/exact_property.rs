@@ -180,3 +180,106 @@ fn design_example_exact_versus_paper() {
     assert!((paper.bound - 0.197).abs() < 5e-3, "paper {}", paper.bound);
     assert!(exact.value <= 0.0 && paper.value > 0.0);
 }
+
+/// The largest relative optimism of the core's exact bound allowed against the f64 oracle:
+/// 1e-6, about 16 ulp of `f32` (the bound `1/(1 + δ²)` and the value are rounded to `f32` once,
+/// and the solve's `δ²` is exact to about 1e-12; see [`drcc_core::exact`]).
+const EXACT_OPTIMISM_TOL: f64 = 1e-6;
+
+/// Nearly singular covariances (anisotropy 10² to 10⁶) with the robot along the minor axis, or
+/// within a small angle of it: there `nᵀΣn` cancels in `f32`, and the exact model's minimum with
+/// Cantelli's value (DESIGN §1.4b) must not pick up that cancellation. Against the f64 dense
+/// search of `drcc_tests::exact_delta2` (fed the same `f32` offset `p − μ` the core sees), the
+/// core's bound `1/(1 + δ²)` is never below the oracle's by more than [`EXACT_OPTIMISM_TOL`]
+/// relative, nor its value below the oracle's by more than one `f32` ulp plus that times
+/// `1 + value` (the scale on which a relative error of `δ²` moves it). 20 000 deterministic cases and the covariance of
+/// issue 25, `Σ = (0.02292, 0.04518, 0.08921)`, where `f32` gave 1.1e-4 relative.
+#[test]
+fn exact_never_optimistic_for_nearly_singular_covariances() {
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0x5196);
+    let mut uni =
+        |lo: f64, hi: f64| lo + (hi - lo) * ((rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64);
+    let mut worst = (0.0f64, 0.0f64, String::new());
+    let mut checked = 0usize;
+    for i in 0..20_000 {
+        let (cov, theta) = if i < 64 {
+            // Issue 25's covariance; its minor axis by eigen-decomposition.
+            let (a, b, c) = (0.02292f64, 0.04518f64, 0.08921f64);
+            ((a, b, c), 0.5 * (2.0 * b).atan2(a - c))
+        } else {
+            let l1 = 10f64.powf(uni(-3.0, 0.5));
+            let th = uni(0.0, std::f64::consts::PI);
+            (covariance(l1, l1 / 10f64.powf(uni(2.0, 6.0)), th), th)
+        };
+        let c = Case {
+            mu: (uni(-2.0, 2.0), uni(-2.0, 2.0)),
+            cov,
+            rc: uni(0.1, 1.0),
+            eps: uni(0.01, 0.3),
+        }
+        .rounded();
+        // Minor axis (θ + π/2), either way, off by up to 10^-1 rad in a third of the cases.
+        let off = if i % 3 == 0 {
+            uni(-1.0, 1.0) * 10f64.powf(uni(-5.0, -1.0))
+        } else {
+            0.0
+        };
+        let phi = theta + std::f64::consts::FRAC_PI_2 * if i % 2 == 0 { 1.0 } else { -1.0 } + off;
+        let dir = (phi.cos(), phi.sin());
+        // Clearance 1 to 30 standard deviations along that direction: bounds from 0.5 to 1e-3.
+        let sd = c.quad(dir).sqrt();
+        let p = c.robot(phi, c.rc + sd * 10f64.powf(uni(0.0, 1.5)));
+        let m = Moments {
+            mean: Vec2::new(c.mu.0 as f32, c.mu.1 as f32),
+            cov: Sym2::new(c.cov.0 as f32, c.cov.1 as f32, c.cov.2 as f32),
+        };
+        let pv = Vec2::new(p.0 as f32, p.1 as f32);
+        let got = risk::evaluate(RiskModel::Exact, pv, &m, c.rc as f32, c.eps as f32);
+        if got.clearance <= 0.0 {
+            continue;
+        }
+        // The oracle sees the core's f32 offset.
+        let a = pv - m.mean;
+        let pa = (c.mu.0 + f64::from(a.x), c.mu.1 + f64::from(a.y));
+        let (d2, _) = exact_delta2(&c, pa);
+        let bound = 1.0 / (1.0 + d2);
+        let value = -1.0 + (1.0 - c.eps) / (c.eps * d2);
+        let rel_bound = (bound - f64::from(got.bound)) / bound;
+        // The value is an f32 near −1 where the bound is small: its own rounding (one ulp) is
+        // allowed on top of the relative tolerance.
+        let ulp = {
+            let v = (value as f32).abs();
+            f64::from(f32::from_bits(v.to_bits() + 1)) - f64::from(v)
+        };
+        let rel_value = if value < f64::from(risk::RISK_CAP) {
+            (value - f64::from(got.value) - ulp).max(0.0) / (1.0 + value)
+        } else {
+            0.0
+        };
+        checked += 1;
+        let opt = rel_bound.max(rel_value);
+        if opt > worst.0 {
+            worst = (
+                opt,
+                rel_bound,
+                format!(
+                    "case {i}: {c:?} robot {p:?}: core {got:?}, oracle bound {bound:.8e} value {value:.8e}"
+                ),
+            );
+        }
+    }
+    eprintln!(
+        "{checked} nearly singular cases: worst optimism {:.3e} relative (bound {:.3e}) at {}",
+        worst.0, worst.1, worst.2
+    );
+    assert!(
+        checked > 19_000,
+        "only {checked} cases with positive clearance"
+    );
+    assert!(
+        worst.0 <= EXACT_OPTIMISM_TOL,
+        "the exact model is optimistic by {:.3e} > {EXACT_OPTIMISM_TOL:e} relative at {}",
+        worst.0,
+        worst.2
+    );
+}
