@@ -76,6 +76,41 @@ pub fn geometry(c: &Case, p: P2) -> (P2, P2, f64, f64) {
     (n, (-n.1, n.0), rho, rho - c.rc)
 }
 
+/// The unit roundoff of `f32`, `u = 2⁻²⁴`.
+pub const F32_UNIT: f64 = 1.0 / 16_777_216.0;
+
+/// A bound on the rounding of the core's `f32` risk value at robot `p`, relative to
+/// `1 + value` (the scale of `nᵀΣn/d²`, which every model's value is an affine function of):
+///
+/// ```text
+/// 16u·(M_n + M_t d²/R²)/(nᵀΣn + tᵀΣt d²/R²) + 16u·ρ/d,   M_v = |Σ₁₁|v_x² + 2|Σ₁₂||v_x v_y| + |Σ₂₂|v_y²
+/// ```
+///
+/// The first term is the condition number of the quadratic forms (`nᵀΣn` cancels in `f32` when
+/// `Σ` is nearly singular and `n` lies along its minor axis: `M_n/nᵀΣn` up to `λ_max/λ_min`),
+/// the second that of the clearance `d = ρ − r_c` (`ρ` and `p − μ` are rounded to `f32` first),
+/// each with a generous count of roundings (16). The paper's and the tight models compute in
+/// `f32`, so they are safe up to this: a position they accept has a true bound of at most
+/// `ε·(1 + f32_rounding·(1 + |value|))`. `0` when `d ≤ 0`.
+pub fn f32_rounding(c: &Case, p: P2) -> f64 {
+    let (n, t, rho, d) = geometry(c, p);
+    if d <= 0.0 {
+        return 0.0;
+    }
+    let magnitude = |v: P2| {
+        c.cov.0.abs() * v.0 * v.0 + 2.0 * (c.cov.1 * v.0 * v.1).abs() + c.cov.2.abs() * v.1 * v.1
+    };
+    let r = d.max(100.0);
+    let w = d * d / (r * r);
+    let quad = c.quad(n) + c.quad(t) * w;
+    let cond = if quad > 0.0 {
+        (magnitude(n) + magnitude(t) * w) / quad
+    } else {
+        1.0
+    };
+    16.0 * F32_UNIT * (cond + rho / d)
+}
+
 /// `f64` oracle of the paper's DR-CVaR (DESIGN §1.3): `−1 + (nᵀΣn/d² + tᵀΣt/R²)/ε`.
 pub fn paper_value(c: &Case, p: P2) -> f64 {
     let (n, t, _, d) = geometry(c, p);

@@ -9,7 +9,11 @@
 //! anisotropic and correlated covariances. Each accepted case is checked against the families of
 //! `drcc_tests::Family` (Gaussian, bimodal mixture, Student-t, and exact two/three-point
 //! distributions that make Cantelli's and Markov's inequalities tight), with a one-sided
-//! binomial margin of five standard deviations for the sampled ones.
+//! binomial margin of five standard deviations for the sampled ones. The core computes in
+//! `f32`: its agreement with the `f64` oracle, and ε, are allowed its stated rounding
+//! (`drcc_tests::f32_rounding`: the condition numbers of `nᵀΣn` and of the clearance, 16 ulp
+//! each), which matters only for nearly singular covariances with the robot along the minor
+//! axis (about 1e-4 relative at anisotropy 10³) or the robot close to the disk.
 //!
 //! Depth and seed: 192 cases from a fixed seed by default; `PROPTEST_CASES` and
 //! `DRCC_PROPTEST_SEED` override them (`drcc_tests::prop`, docs/testing.md).
@@ -17,7 +21,7 @@
 use drcc_core::risk::RiskModel;
 use drcc_tests::{
     Case, Family, P2, boundary_distance, collides, core_value, covariance, exact_value,
-    gaussian_value, paper_value, tight_value, verdicts, worst_case, wrong_reflected,
+    f32_rounding, gaussian_value, paper_value, tight_value, verdicts, worst_case, wrong_reflected,
     wrong_without_epsilon,
 };
 use proptest::prelude::*;
@@ -108,10 +112,12 @@ proptest! {
         // The core agrees with the f64 oracle.
         let want = paper_value(&c, p);
         let got = f64::from(core_value(RiskModel::Paper, &c, p));
-        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0), "core {got} vs oracle {want}");
+        // The core's f32 rounding, stated (drcc_tests::f32_rounding), on top of 1e-4.
+        let rounding = f32_rounding(&c, p) * (1.0 + want.abs());
+        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding, "core {got} vs oracle {want}");
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
         for v in verdicts(&c, p, &mut rng) {
-            prop_assert!(!v.violates(), "{c:?} robot {p:?}: {v:?}");
+            prop_assert!(v.probability <= v.limit + c.eps * rounding, "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})");
         }
     }
 
@@ -122,10 +128,12 @@ proptest! {
         let p = p.unwrap();
         let want = tight_value(&c, p);
         let got = f64::from(core_value(RiskModel::Tight, &c, p));
-        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0), "core {got} vs oracle {want}");
+        // The core's f32 rounding, stated (drcc_tests::f32_rounding), on top of 1e-4.
+        let rounding = f32_rounding(&c, p) * (1.0 + want.abs());
+        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding, "core {got} vs oracle {want}");
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
         for v in verdicts(&c, p, &mut rng) {
-            prop_assert!(!v.violates(), "{c:?} robot {p:?}: {v:?}");
+            prop_assert!(v.probability <= v.limit + c.eps * rounding, "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})");
         }
     }
 
@@ -141,10 +149,12 @@ proptest! {
         let p = p.unwrap();
         let want = exact_value(&c, p);
         let got = f64::from(core_value(RiskModel::Exact, &c, p));
-        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0), "core {got} vs oracle {want}");
+        // The core's f32 rounding, stated (drcc_tests::f32_rounding), on top of 1e-4.
+        let rounding = f32_rounding(&c, p) * (1.0 + want.abs());
+        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding, "core {got} vs oracle {want}");
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
         for v in verdicts(&c, p, &mut rng) {
-            prop_assert!(!v.violates(), "{c:?} robot {p:?}: {v:?}");
+            prop_assert!(v.probability <= v.limit + c.eps * rounding, "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})");
         }
         let (atom, q, _) = worst_case(&c, p);
         prop_assert!(collides(&c, p, atom));
