@@ -1,10 +1,15 @@
 //! Behaviour of the constrained CEM in small scenes whose right answer is known, for the
 //! paper's controller and the smooth default (acceleration-limited, which needs more steps to
-//! arrive: `(config, steps)`).
+//! arrive: `(config, steps)`); the sampling floor `s_min` and the joint risk allocation through
+//! the controller.
 
-use drcc_core::cem::{self, RiskContext};
-use drcc_core::{ControllerConfig, Moments, PaperController, PaperPredictions, Status, Sym2, Vec2};
-use drcc_tests::{Case, paper_value};
+use drcc_core::cem::{self, Evaluation, RiskContext};
+use drcc_core::risk::RiskAllocation;
+use drcc_core::{
+    BatchEvaluator, Controller, ControllerConfig, Moments, PaperController, PaperPredictions,
+    Predictions, Problem, Status, Sym2, Vec2,
+};
+use drcc_tests::{Case, RecordedBatch, paper_value};
 use rand_core::{Rng, SeedableRng};
 
 fn standing(mean: Vec2, var: f32) -> [Moments; 40] {
@@ -148,4 +153,160 @@ fn least_risky(cfg: ControllerConfig, slack: f32) {
             &u[..5]
         );
     }
+}
+
+/// Records every batch `Controller::step_batched` hands over (one per CEM iteration) and
+/// evaluates it with the core's reference, `Problem::evaluate`.
+#[derive(Default)]
+struct Recorder {
+    batch: RecordedBatch<40, 16>,
+    iterations: Vec<Vec<[Vec2; 40]>>,
+}
+
+impl BatchEvaluator<40, 16> for Recorder {
+    type Error = &'static str;
+    fn begin(&mut self, p: &Problem<'_, 40, 16>) -> Result<(), Self::Error> {
+        self.batch.begin(p);
+        Ok(())
+    }
+    fn push(&mut self, index: u32, inputs: &[Vec2; 40]) {
+        self.batch.push(index, inputs);
+    }
+    fn evaluate(
+        &mut self,
+        visit: &mut dyn FnMut(u32, &[Vec2; 40], Evaluation),
+    ) -> Result<(), Self::Error> {
+        self.iterations.push(self.batch.inputs.clone());
+        let evals = self.batch.reference().ok_or("begin not called")?;
+        for (i, (u, e)) in self.batch.inputs.iter().zip(evals).enumerate() {
+            visit(i as u32, u, e);
+        }
+        Ok(())
+    }
+}
+
+/// The floor `s_min` of the sampling standard deviation (DESIGN §1.7 step 4): with a single
+/// elite the elites' spread is zero, and the next iteration must still sample with spread
+/// `s_min`. Paper controller, one elite, no pedestrians, goal 1.1 m away (so the mean stays
+/// well inside the input bound and the projection is inactive on the steps used). Oracle: in
+/// iterations 2..5, over the steps whose mean input is at least 0.3 m/s inside the bound, the
+/// root mean square of `u_c − u_0` (candidate 0 is the mean itself) over candidates, steps and
+/// axes is `s_min` within 5 % (a χ² estimate over ≥ 10⁴ normals has a relative standard
+/// error below 0.7 %); the first iteration's is near `u_max = 2` (no floor involved).
+#[test]
+fn sampling_spread_keeps_its_floor_after_the_elites_collapse() {
+    let cfg = ControllerConfig::PAPER;
+    let s_min = f64::from(cfg.cem.std_min);
+    let mut ctl = Controller::<40, 400, 1, 16>::new(cfg).unwrap();
+    let preds = Predictions::<16, 40>::new();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0xf100);
+    let mut rec = Recorder::default();
+    ctl.step_batched(Vec2::ZERO, Vec2::new(1.0, 0.5), &preds, &mut rng, &mut rec)
+        .unwrap();
+    assert_eq!(rec.iterations.len(), cfg.cem.iterations);
+    for (it, cands) in rec.iterations.iter().enumerate() {
+        let mean = &cands[0];
+        let (mut sum, mut count) = (0.0f64, 0usize);
+        for k in 0..40 {
+            if mean[k].norm() > 2.0 - 0.3 {
+                continue;
+            }
+            for c in &cands[1..] {
+                let d = c[k] - mean[k];
+                sum += f64::from(d.x).powi(2) + f64::from(d.y).powi(2);
+                count += 2;
+            }
+        }
+        let rms = (sum / count.max(1) as f64).sqrt();
+        eprintln!(
+            "iteration {}: rms spread {rms:.5} m/s over {count} normals",
+            it + 1
+        );
+        if it == 0 {
+            // Spread u_max, partly projected: well above the floor.
+            assert!(rms > 1.0, "iteration 1: spread {rms}");
+            continue;
+        }
+        assert!(
+            count >= 10_000,
+            "iteration {}: only {count} normals",
+            it + 1
+        );
+        assert!(
+            (rms / s_min - 1.0).abs() <= 0.05,
+            "iteration {}: sampled spread {rms} m/s, the floor is s_min = {s_min} m/s",
+            it + 1
+        );
+    }
+}
+
+/// `RiskAllocation::Joint` through `Controller::step` (DESIGN §1.5): a pedestrian stands on
+/// the straight line; with `ε = 0.1` the per-step controller passes it at a distance the joint
+/// allocation (`ε/(P·K) = 0.1/40` per pair) refuses. Oracle: the f64 paper bound of every
+/// planned position at the per-pair level of each allocation. In a closed loop of 60 steps,
+/// the per-step controller returns feasible plans with a pair above the joint level (so the
+/// scene tells the two apart), and every feasible plan of the joint controller has every pair
+/// within the joint level; the joint controller's plans are feasible (it goes around wider).
+#[test]
+fn joint_allocation_refuses_a_plan_the_per_step_one_accepts() {
+    let preds = {
+        let mut p = PaperPredictions::new();
+        p.push(1, &standing(Vec2::new(0.0, 0.0), 0.02)).unwrap();
+        p
+    };
+    let case = |eps: f64| {
+        Case {
+            mu: (0.0, 0.0),
+            cov: (f64::from(0.02f32), 0.0, f64::from(0.02f32)),
+            rc: 0.4,
+            eps,
+        }
+        .rounded()
+    };
+    let worst = |plan: &drcc_core::Plan<40>, eps: f64| {
+        plan.positions
+            .iter()
+            .map(|p| paper_value(&case(eps), (f64::from(p.x), f64::from(p.y))))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let joint_eps = f64::from(0.1f32 / 40.0);
+    let mut per_step_beyond_joint = 0;
+    let mut joint_feasible = 0;
+    for allocation in [RiskAllocation::PerStep, RiskAllocation::Joint] {
+        let mut cfg = ControllerConfig::PAPER;
+        cfg.risk.epsilon = 0.1;
+        cfg.risk.allocation = allocation;
+        let mut ctl = PaperController::new(cfg).unwrap();
+        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0x1017);
+        let (mut robot, goal) = (Vec2::new(-3.0, 0.0), Vec2::new(3.0, 0.0));
+        for step in 0..60 {
+            let plan = *ctl.step(robot, goal, &preds, &mut rng).unwrap();
+            if plan.status == Status::Feasible {
+                let at_joint = worst(&plan, joint_eps);
+                match allocation {
+                    RiskAllocation::PerStep => {
+                        assert!(worst(&plan, 0.1) <= 1e-4, "per-step plan {step} infeasible");
+                        per_step_beyond_joint += usize::from(at_joint > 0.0);
+                    }
+                    RiskAllocation::Joint => {
+                        assert!(
+                            at_joint <= 1e-4,
+                            "step {step}: the joint controller's feasible plan has a pair at \
+                             oracle value {at_joint} for the per-pair level ε/(P·K) = {joint_eps}"
+                        );
+                        joint_feasible += 1;
+                    }
+                }
+            }
+            robot += plan.control * 0.1;
+        }
+    }
+    assert!(
+        per_step_beyond_joint >= 10,
+        "only {per_step_beyond_joint} per-step plans beyond the joint level"
+    );
+    assert!(
+        joint_feasible >= 50,
+        "only {joint_feasible} joint plans feasible"
+    );
 }
