@@ -1,19 +1,32 @@
 //! Zero heap allocations per control step on the host path, counted by a global allocator.
+//! Only the test thread's allocations count: libtest's main thread allocates now and then while
+//! a test runs (under load it did so between the two readings of a process-wide counter, and
+//! the test failed with 4 allocations that were not the controller's).
 #![allow(unsafe_code)] // a counting GlobalAlloc needs `unsafe impl`; the core itself has none.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use drcc_core::{ControllerConfig, Moments, PaperController, PaperPredictions, Sym2, Vec2};
 use rand_core::SeedableRng;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread (const-initialized: reading it never allocates).
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// This thread's allocation count.
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 // SAFETY: forwards to the system allocator unchanged and only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        // `try_with`: a thread being torn down has no counter any more.
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -49,7 +62,7 @@ fn steps_allocate_nothing(cfg: ControllerConfig) {
         preds.push(i, &[m; 40]).unwrap();
     }
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(1);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs();
     let mut robot = Vec2::new(-4.0, -1.0);
     for _ in 0..5 {
         let plan = ctl
@@ -57,9 +70,9 @@ fn steps_allocate_nothing(cfg: ControllerConfig) {
             .unwrap();
         robot += plan.control * 0.1;
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs();
     assert_eq!(after - before, 0, "control steps allocated");
     // The counter works (the assertion above is not vacuous).
     let v: Vec<u8> = std::hint::black_box(vec![1u8; 10]);
-    assert!(ALLOCS.load(Ordering::SeqCst) > after && v.capacity() >= 10);
+    assert!(allocs() > after && v.capacity() >= 10);
 }
