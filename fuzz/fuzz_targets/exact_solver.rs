@@ -7,8 +7,9 @@
 //! Invariants: `δ²` is finite and ≥ 0; `is_safe` agrees with
 //! `constraint_value(mahalanobis_to_disk(..), ε) <= 0`; and, for every model, the controller's
 //! fast feasibility check (`cem::is_feasible`, with its distance screen and, for the exact
-//! model, the tight-form shortcut and early-exit solve) agrees with the full evaluation
-//! (`cem::risk_summary(..).max_risk <= 0`) on one pedestrian at one step, as `cem` documents.
+//! model, the shortcut of its f64 Cantelli ceiling, `risk::exact_ceiling`, and the early-exit
+//! solve) agrees with the full evaluation (`cem::risk_summary(..).max_risk <= 0`) on one
+//! pedestrian at one step, as `cem` documents.
 #![no_main]
 
 use drcc_core::cem::{self, RiskContext, Screen};
