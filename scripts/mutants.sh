@@ -2,7 +2,8 @@
 # Mutation testing of the core: applies each planted bug of scripts/mutants.txt, one at a time,
 # to a scratch copy of the working tree, runs the core's unit tests and the CPU suites of
 # drcc-tests, and prints a table of killed / survived mutants. Not part of scripts/test.sh (it
-# builds and tests once per mutant: about 25 minutes on a 2-vCPU VM; docs/testing.md).
+# builds and tests once per mutant: about 6.5 minutes for the 22 on a 2-vCPU VM with a warm
+# build cache; docs/testing.md).
 #
 #   bash scripts/mutants.sh              # every mutant of scripts/mutants.txt
 #   bash scripts/mutants.sh NAME...      # only these (e.g. time-misalignment)
@@ -81,13 +82,14 @@ print(" ".join(sorted(set(files))))
 PY
 }
 
-# run LOG: the core's unit tests and the suites, in $tree; status 0 iff all pass.
+# run LOG: the core's unit tests and the suites (both, whatever the first says, so the table
+# lists every test a mutant fails), in $tree; status 0 iff all pass.
 run() {
-    (
-        cd "$tree"
-        cargo test --locked --no-fail-fast -p drcc-core --lib &&
-            cargo test --locked --no-fail-fast -p drcc-tests "${test_args[@]}"
-    ) >"$1" 2>&1
+    local unit=0 suites=0
+    (cd "$tree" && cargo test --locked --no-fail-fast -p drcc-core --lib) >"$1" 2>&1 || unit=1
+    (cd "$tree" && cargo test --locked --no-fail-fast -p drcc-tests "${test_args[@]}") \
+        >>"$1" 2>&1 || suites=1
+    [ "$unit" -eq 0 ] && [ "$suites" -eq 0 ]
 }
 
 # failing LOG: the failing tests of a log, "suite::test" (or the build error).
@@ -96,7 +98,8 @@ failing() {
         echo "build error"
         return
     fi
-    awk '/Running (unittests|tests\/)/ { s = $2; sub(/^tests\//, "", s); sub(/\.rs$/, "", s) }
+    awk '/Running unittests/ { s = "drcc-core" }
+         /Running tests\// { s = $2; sub(/^tests\//, "", s); sub(/\.rs$/, "", s) }
          / \.\.\. FAILED$/ { printf "%s%s::%s", sep, s, $2; sep = ", " }' "$1"
 }
 
