@@ -10,7 +10,10 @@
 #
 # MUTANTS_GPU=1 adds tests/gpu_equivalence.rs to the suites (needs a Vulkan adapter).
 # MUTANTS_DIR sets the scratch copy (default ${TMPDIR:-/tmp}/drcc-mutants; kept between runs,
-# so builds are reused); CARGO_TARGET_DIR is honoured (default: the scratch copy's target/).
+# so builds are reused). The builds go to its own target/ (MUTANTS_TARGET_DIR overrides that),
+# never to CARGO_TARGET_DIR: cargo names a workspace crate's artifacts by its path relative to
+# the workspace root, so a target directory shared with another checkout would hand that
+# checkout a mutant's build (its sources being older than the artifact).
 # Each mutant's test output is in $MUTANTS_DIR/logs/NAME.log. Exits 1 if a mutant survived or
 # could not be applied, or if the unmutated tree fails its tests.
 set -euo pipefail
@@ -18,7 +21,7 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 repo=$(pwd)
 list="$repo/scripts/mutants.txt"
 scratch="${MUTANTS_DIR:-${TMPDIR:-/tmp}/drcc-mutants}"
-export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$scratch/target}"
+export CARGO_TARGET_DIR="${MUTANTS_TARGET_DIR:-$scratch/target}"
 
 suites=(batched cem_behaviour determinism exact_property no_alloc robustness safety_property
     smooth_motion time_alignment work_bound)
