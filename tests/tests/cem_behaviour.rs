@@ -192,7 +192,8 @@ impl BatchEvaluator<40, 16> for Recorder {
 /// iterations 2..5, over the steps whose mean input is at least 0.3 m/s inside the bound, the
 /// root mean square of `u_c − u_0` (candidate 0 is the mean itself) over candidates, steps and
 /// axes is `s_min` within 5 % (a χ² estimate over ≥ 10⁴ normals has a relative standard
-/// error below 0.7 %); the first iteration's is near `u_max = 2` (no floor involved).
+/// error below 0.7 %); the first iteration's (spread `u_max = 2`, partly projected onto the
+/// input bound) is above 1 m/s.
 #[test]
 fn sampling_spread_keeps_its_floor_after_the_elites_collapse() {
     let cfg = ControllerConfig::PAPER;
