@@ -68,17 +68,7 @@ impl Ped {
 }
 
 fn views(peds: &[Ped]) -> Vec<PedestrianForecast<'_>> {
-    peds.iter()
-        .enumerate()
-        .map(|(i, p)| PedestrianForecast {
-            id: i as u32,
-            position: p.origin,
-            origin: p.origin,
-            made_at: 0.0,
-            samples: &p.samples,
-            moments: &[],
-        })
-        .collect()
+    common::forecast_views(peds.iter().map(|p| (p.origin, p.samples.as_slice())))
 }
 
 fn input<'a>(

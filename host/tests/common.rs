@@ -39,3 +39,23 @@ pub fn drcc_ok(args: &[&str], out: Option<&std::path::Path>) -> std::process::Ou
     );
     o
 }
+
+/// Forecasts made at t = 0 by pedestrians standing at `origin` with `samples[m][h]` at
+/// `(h+1)·0.4 s`, as planners see them (id = index, no moments).
+pub fn forecast_views<'a>(
+    peds: impl IntoIterator<Item = ([f64; 2], &'a [Vec<[f64; 2]>])>,
+) -> Vec<drcc_host::planners::PedestrianForecast<'a>> {
+    peds.into_iter()
+        .enumerate()
+        .map(
+            |(i, (origin, samples))| drcc_host::planners::PedestrianForecast {
+                id: i as u32,
+                position: origin,
+                origin,
+                made_at: 0.0,
+                samples,
+                moments: &[],
+            },
+        )
+        .collect()
+}

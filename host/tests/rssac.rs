@@ -5,6 +5,8 @@
 //! both Jacobians, a whole update re-derived from finite-difference coefficients, and the
 //! planner in the closed loop.
 
+mod common;
+
 use drcc_host::planners::rssac::{CostateModel, Rssac, RssacConfig, optimal_action, risk_weights};
 use drcc_host::planners::{PedestrianForecast, Planner, PlannerInput, entropic_risk};
 use drcc_host::replay::Interpolation;
@@ -73,17 +75,7 @@ fn crowd(rng: &mut Pcg64Mcg) -> Vec<Walker> {
 }
 
 fn views(w: &[Walker]) -> Vec<PedestrianForecast<'_>> {
-    w.iter()
-        .enumerate()
-        .map(|(i, p)| PedestrianForecast {
-            id: i as u32,
-            position: p.origin,
-            origin: p.origin,
-            made_at: 0.0,
-            samples: &p.samples,
-            moments: &[],
-        })
-        .collect()
+    common::forecast_views(w.iter().map(|p| (p.origin, p.samples.as_slice())))
 }
 
 fn at_start<'a>(robot: [f64; 2], peds: &'a [PedestrianForecast<'a>]) -> PlannerInput<'a> {

@@ -195,10 +195,16 @@ pub fn saturate(u: [f64; 2], u_max: f64) -> [f64; 2] {
     }
 }
 
+/// Every pedestrian sample's position at the `steps + 1` grid times `t + k·dt` of the control
+/// step `dt` ([`sample_grid_at`] with `input.dt`).
+pub fn sample_grid(input: &PlannerInput<'_>, steps: usize) -> Vec<Vec<Vec<[f64; 2]>>> {
+    sample_grid_at(input, steps, input.dt)
+}
+
 /// Every pedestrian sample's position at the `steps + 1` grid times `t + k·dt`,
 /// `k = 0 … steps`: `out[i][m][k]`. Pedestrians without samples get one "sample", their
 /// forecast origin held (a static obstacle).
-pub fn sample_grid(input: &PlannerInput<'_>, steps: usize) -> Vec<Vec<Vec<[f64; 2]>>> {
+pub fn sample_grid_at(input: &PlannerInput<'_>, steps: usize, dt: f64) -> Vec<Vec<Vec<[f64; 2]>>> {
     input
         .pedestrians
         .iter()
@@ -210,7 +216,7 @@ pub fn sample_grid(input: &PlannerInput<'_>, steps: usize) -> Vec<Vec<Vec<[f64; 
                         .map(|k| {
                             ped.position_at(
                                 m,
-                                age + k as f64 * input.dt,
+                                age + k as f64 * dt,
                                 input.dt_pred,
                                 input.interpolation,
                             )
@@ -220,6 +226,28 @@ pub fn sample_grid(input: &PlannerInput<'_>, steps: usize) -> Vec<Vec<Vec<[f64; 
                 .collect()
         })
         .collect()
+}
+
+/// The block velocities of the entropic search and RSSAC, in the reference's order
+/// (`params_control.jl` `u_nominal_cand` without its `[0, 0]`): speed-major, then heading,
+/// `a·(cos θ_j, sin θ_j)`, `θ_j = j·360°/headings`.
+pub fn block_velocities(magnitudes: &[f64], headings: usize) -> Vec<[f64; 2]> {
+    let mut v = Vec::with_capacity(magnitudes.len() * headings);
+    for &a in magnitudes {
+        for j in 0..headings {
+            let th = (j as f64) * std::f64::consts::TAU / headings as f64;
+            v.push([a * th.cos(), a * th.sin()]);
+        }
+    }
+    v
+}
+
+/// `magnitudes` scaled so that the fastest is `max_speed` (unchanged if all are 0): the block
+/// speeds for a robot of another top speed ([`super::Method::for_robot`]).
+pub fn scaled_to(magnitudes: &[f64], max_speed: f64) -> Vec<f64> {
+    let top = magnitudes.iter().copied().fold(0.0, f64::max);
+    let scale = if top > 0.0 { max_speed / top } else { 1.0 };
+    magnitudes.iter().map(|m| m * scale).collect()
 }
 
 /// The control steps in one `duration` (both in seconds), at least 1.

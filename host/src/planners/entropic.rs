@@ -28,6 +28,7 @@
 //! straight line at `target_speed = 0.7 m/s` (`params_data_trajectron.jl`, not overridden in
 //! the RSSAC notebook), re-planned beyond 2 m of deviation.
 
+use super::cost::block_velocities;
 use super::{
     CostParams, Planner, PlannerError, PlannerInput, PlannerStep, TargetTrajectory,
     commit_schedule, entropic_risk, sample_grid, steps_in,
@@ -75,14 +76,7 @@ impl Default for EntropicConfig {
 impl EntropicConfig {
     /// The candidate block velocities in the reference's order (speed-major, then heading).
     pub fn blocks(&self) -> Vec<[f64; 2]> {
-        let mut v = Vec::new();
-        for &a in &self.magnitudes {
-            for j in 0..self.headings {
-                let th = (j as f64) * std::f64::consts::TAU / self.headings as f64;
-                v.push([a * th.cos(), a * th.sin()]);
-            }
-        }
-        v
+        block_velocities(&self.magnitudes, self.headings)
     }
 }
 

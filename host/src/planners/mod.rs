@@ -298,23 +298,15 @@ impl Method {
                 min_dist: 2.0 * r_c,
                 ..c.clone()
             }),
-            Self::Entropic(c) => {
-                let top = c.magnitudes.iter().copied().fold(0.0, f64::max);
-                let scale = if top > 0.0 { max_speed / top } else { 1.0 };
-                Self::Entropic(EntropicConfig {
-                    magnitudes: c.magnitudes.iter().map(|m| m * scale).collect(),
-                    ..c.clone()
-                })
-            }
-            Self::Rssac(c) => {
-                let top = c.magnitudes.iter().copied().fold(0.0, f64::max);
-                let scale = if top > 0.0 { max_speed / top } else { 1.0 };
-                Self::Rssac(RssacConfig {
-                    magnitudes: c.magnitudes.iter().map(|m| m * scale).collect(),
-                    u_max: max_speed,
-                    ..c.clone()
-                })
-            }
+            Self::Entropic(c) => Self::Entropic(EntropicConfig {
+                magnitudes: cost::scaled_to(&c.magnitudes, max_speed),
+                ..c.clone()
+            }),
+            Self::Rssac(c) => Self::Rssac(RssacConfig {
+                magnitudes: cost::scaled_to(&c.magnitudes, max_speed),
+                u_max: max_speed,
+                ..c.clone()
+            }),
         }
     }
 

@@ -59,6 +59,7 @@
 //! trajectory is the reference's line at 0.7 m/s, re-planned beyond 2 m of deviation, as for the
 //! other baselines ([`super::TargetTrajectory`]).
 
+use super::cost::{block_velocities, sample_grid_at};
 use super::{
     CostParams, Planner, PlannerError, PlannerInput, PlannerStep, TargetTrajectory, dist2,
     entropic_risk, saturate, steps_in,
@@ -133,14 +134,7 @@ impl RssacConfig {
     /// The 16 moving block candidates in the reference's order (speed-major, then heading); the
     /// reference's first candidate, `[0, 0]`, stands for the unchanged schedule.
     pub fn candidates(&self) -> Vec<[f64; 2]> {
-        let mut v = Vec::new();
-        for &a in &self.magnitudes {
-            for j in 0..self.headings {
-                let th = (j as f64) * std::f64::consts::TAU / self.headings as f64;
-                v.push([a * th.cos(), a * th.sin()]);
-            }
-        }
-        v
+        block_velocities(&self.magnitudes, self.headings)
     }
 
     /// The reference's assertions (`ControlParameter`, `sac_control_update`): every candidate
@@ -235,27 +229,7 @@ impl SacScene {
         let refs = (0..=n)
             .map(|j| target.at(input.time + j as f64 * dtc))
             .collect();
-        let grid: Vec<Vec<Vec<[f64; 2]>>> = input
-            .pedestrians
-            .iter()
-            .map(|ped| {
-                let age = input.time - ped.made_at;
-                (0..ped.sample_count())
-                    .map(|m| {
-                        (0..=n)
-                            .map(|j| {
-                                ped.position_at(
-                                    m,
-                                    age + j as f64 * dtc,
-                                    input.dt_pred,
-                                    input.interpolation,
-                                )
-                            })
-                            .collect()
-                    })
-                    .collect()
-            })
-            .collect();
+        let grid = sample_grid_at(input, n, dtc);
         let samples = grid.iter().map(Vec::len).max().unwrap_or(1).max(1);
         Self {
             cost,
