@@ -101,40 +101,51 @@ fn accepted(
     (core_value(model, c, p) <= 0.0).then_some(p)
 }
 
+/// What every bound's property checks, for `model` with its `f64` oracle `bound`: the robot on
+/// the oracle's boundary times `1 + slack` along `phi` ([`accepted`]; a case the core's model
+/// does not accept is rejected), the core agreeing with the oracle to 1e-4 plus its stated f32
+/// rounding (`drcc_tests::f32_rounding`), and every family's collision probability within its
+/// limit plus ε times that rounding. Returns the accepted position.
+fn bound_holds(
+    model: RiskModel,
+    bound: &dyn Fn(&Case, P2) -> f64,
+    c: &Case,
+    phi: f64,
+    slack: f64,
+) -> Result<P2, TestCaseError> {
+    let Some(p) = accepted(model, bound, c, phi, slack) else {
+        return Err(TestCaseError::reject(
+            "the core's model does not accept the position",
+        ));
+    };
+    let want = bound(c, p);
+    let got = f64::from(core_value(model, c, p));
+    let rounding = f32_rounding(c, p) * (1.0 + want.abs());
+    prop_assert!(
+        (got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding,
+        "core {got} vs oracle {want}"
+    );
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(c, phi));
+    for v in verdicts(c, p, &mut rng) {
+        prop_assert!(
+            v.probability <= v.limit + c.eps * rounding,
+            "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})"
+        );
+    }
+    Ok(p)
+}
+
 proptest! {
     #![proptest_config(config())]
 
     #[test]
     fn paper_bound_holds_for_every_family((c, phi, slack) in cases()) {
-        let p = accepted(RiskModel::Paper, &paper_value, &c, phi, slack);
-        prop_assume!(p.is_some());
-        let p = p.unwrap();
-        // The core agrees with the f64 oracle.
-        let want = paper_value(&c, p);
-        let got = f64::from(core_value(RiskModel::Paper, &c, p));
-        // The core's f32 rounding, stated (drcc_tests::f32_rounding), on top of 1e-4.
-        let rounding = f32_rounding(&c, p) * (1.0 + want.abs());
-        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding, "core {got} vs oracle {want}");
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
-        for v in verdicts(&c, p, &mut rng) {
-            prop_assert!(v.probability <= v.limit + c.eps * rounding, "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})");
-        }
+        bound_holds(RiskModel::Paper, &paper_value, &c, phi, slack)?;
     }
 
     #[test]
     fn tight_bound_holds_for_every_family((c, phi, slack) in cases()) {
-        let p = accepted(RiskModel::Tight, &tight_value, &c, phi, slack);
-        prop_assume!(p.is_some());
-        let p = p.unwrap();
-        let want = tight_value(&c, p);
-        let got = f64::from(core_value(RiskModel::Tight, &c, p));
-        // The core's f32 rounding, stated (drcc_tests::f32_rounding), on top of 1e-4.
-        let rounding = f32_rounding(&c, p) * (1.0 + want.abs());
-        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding, "core {got} vs oracle {want}");
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
-        for v in verdicts(&c, p, &mut rng) {
-            prop_assert!(v.probability <= v.limit + c.eps * rounding, "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})");
-        }
+        bound_holds(RiskModel::Tight, &tight_value, &c, phi, slack)?;
     }
 
     /// The exact bound for the disk (DESIGN §1.4b), through `drcc_core` like the two above:
@@ -144,18 +155,7 @@ proptest! {
     /// Marshall–Olkin worst case (its atom alone carries `1/(1 + δ²)`).
     #[test]
     fn exact_bound_holds_for_every_family((c, phi, slack) in cases()) {
-        let p = accepted(RiskModel::Exact, &exact_value, &c, phi, slack);
-        prop_assume!(p.is_some());
-        let p = p.unwrap();
-        let want = exact_value(&c, p);
-        let got = f64::from(core_value(RiskModel::Exact, &c, p));
-        // The core's f32 rounding, stated (drcc_tests::f32_rounding), on top of 1e-4.
-        let rounding = f32_rounding(&c, p) * (1.0 + want.abs());
-        prop_assert!((got - want).abs() <= 1e-4 * want.abs().max(1.0) + rounding, "core {got} vs oracle {want}");
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed_of(&c, phi));
-        for v in verdicts(&c, p, &mut rng) {
-            prop_assert!(v.probability <= v.limit + c.eps * rounding, "{c:?} robot {p:?}: {v:?} (rounding {rounding:e})");
-        }
+        let p = bound_holds(RiskModel::Exact, &exact_value, &c, phi, slack)?;
         let (atom, q, _) = worst_case(&c, p);
         prop_assert!(collides(&c, p, atom));
         prop_assert!(q <= c.eps * (1.0 + 1e-5), "worst case {q} > ε = {} at {p:?}", c.eps);
