@@ -40,23 +40,12 @@ fn config(cases: u32) -> Config {
 }
 
 /// The distance along direction `phi` from `μ` at which the core's exact model
-/// (`drcc_core::risk::evaluate`, `f32`) turns feasible, by bisection between `r_c` and 10⁴ m;
-/// `None` if it is not feasible at 10⁴ m.
+/// (`drcc_core::risk::evaluate`, `f32`) turns feasible (`boundary_distance`'s bisection between
+/// `r_c` and 10⁴ m); `None` if it is not feasible at 10⁴ m.
 fn core_boundary_distance(c: &Case, phi: f64) -> Option<f64> {
-    let at = |rho: f64| core_value(RiskModel::Exact, c, c.robot(phi, rho));
-    let (mut lo, mut hi) = (c.rc, 1.0e4);
-    if at(hi) > 0.0 {
-        return None;
-    }
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        if at(mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    Some(hi)
+    boundary_distance(c, phi, &|c, p| {
+        f64::from(core_value(RiskModel::Exact, c, p))
+    })
 }
 
 fn well_conditioned(c: &Case) -> bool {
