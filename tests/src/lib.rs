@@ -13,7 +13,7 @@ pub mod prop;
 use drcc_core::cem::{Evaluation, RiskContext};
 use drcc_core::cost::CostWeights;
 use drcc_core::dynamics::Plant;
-use drcc_core::{Moments, Predictions, Problem, Sym2, Vec2};
+use drcc_core::{BatchEvaluator, Moments, Predictions, Problem, Sym2, Vec2};
 use rand_core::Rng;
 
 /// A 2-vector in `f64`.
@@ -697,5 +697,38 @@ impl<const K: usize, const P: usize> RecordedBatch<K, P> {
                 .map(|u| problem.evaluate(u, &mut pos))
                 .collect(),
         )
+    }
+}
+
+/// A test backend for `Controller::step_batched`: evaluates each batch with the core's
+/// reference ([`RecordedBatch::reference`]) and keeps every batch's candidates, one entry per
+/// CEM iteration.
+#[derive(Clone, Debug, Default)]
+pub struct CandidateRecorder<const K: usize, const P: usize> {
+    /// The batch being evaluated.
+    pub batch: RecordedBatch<K, P>,
+    /// The candidates of every evaluated batch, in order.
+    pub iterations: Vec<Vec<[Vec2; K]>>,
+}
+
+impl<const K: usize, const P: usize> BatchEvaluator<K, P> for CandidateRecorder<K, P> {
+    type Error = &'static str;
+    fn begin(&mut self, p: &Problem<'_, K, P>) -> Result<(), Self::Error> {
+        self.batch.begin(p);
+        Ok(())
+    }
+    fn push(&mut self, index: u32, inputs: &[Vec2; K]) {
+        self.batch.push(index, inputs);
+    }
+    fn evaluate(
+        &mut self,
+        visit: &mut dyn FnMut(u32, &[Vec2; K], Evaluation),
+    ) -> Result<(), Self::Error> {
+        self.iterations.push(self.batch.inputs.clone());
+        let evals = self.batch.reference().ok_or("begin not called")?;
+        for (i, (u, e)) in self.batch.inputs.iter().zip(evals).enumerate() {
+            visit(i as u32, u, e);
+        }
+        Ok(())
     }
 }

@@ -3,13 +3,13 @@
 //! arrive: `(config, steps)`); the sampling floor `s_min` and the joint risk allocation through
 //! the controller.
 
-use drcc_core::cem::{self, Evaluation, RiskContext};
+use drcc_core::cem::{self, RiskContext};
 use drcc_core::risk::RiskAllocation;
 use drcc_core::{
-    BatchEvaluator, Controller, ControllerConfig, Moments, PaperController, PaperPredictions,
-    Predictions, Problem, Status, Sym2, Vec2,
+    Controller, ControllerConfig, Moments, PaperController, PaperPredictions, Predictions, Status,
+    Sym2, Vec2,
 };
-use drcc_tests::{Case, RecordedBatch, paper_value};
+use drcc_tests::{CandidateRecorder, Case, paper_value};
 use rand_core::{Rng, SeedableRng};
 
 fn standing(mean: Vec2, var: f32) -> [Moments; 40] {
@@ -155,36 +155,6 @@ fn least_risky(cfg: ControllerConfig, slack: f32) {
     }
 }
 
-/// Records every batch `Controller::step_batched` hands over (one per CEM iteration) and
-/// evaluates it with the core's reference, `Problem::evaluate`.
-#[derive(Default)]
-struct Recorder {
-    batch: RecordedBatch<40, 16>,
-    iterations: Vec<Vec<[Vec2; 40]>>,
-}
-
-impl BatchEvaluator<40, 16> for Recorder {
-    type Error = &'static str;
-    fn begin(&mut self, p: &Problem<'_, 40, 16>) -> Result<(), Self::Error> {
-        self.batch.begin(p);
-        Ok(())
-    }
-    fn push(&mut self, index: u32, inputs: &[Vec2; 40]) {
-        self.batch.push(index, inputs);
-    }
-    fn evaluate(
-        &mut self,
-        visit: &mut dyn FnMut(u32, &[Vec2; 40], Evaluation),
-    ) -> Result<(), Self::Error> {
-        self.iterations.push(self.batch.inputs.clone());
-        let evals = self.batch.reference().ok_or("begin not called")?;
-        for (i, (u, e)) in self.batch.inputs.iter().zip(evals).enumerate() {
-            visit(i as u32, u, e);
-        }
-        Ok(())
-    }
-}
-
 /// The floor `s_min` of the sampling standard deviation (DESIGN §1.7 step 4): with a single
 /// elite the elites' spread is zero, and the next iteration must still sample with spread
 /// `s_min`. Paper controller, one elite, no pedestrians, goal 1.1 m away (so the mean stays
@@ -201,7 +171,7 @@ fn sampling_spread_keeps_its_floor_after_the_elites_collapse() {
     let mut ctl = Controller::<40, 400, 1, 16>::new(cfg).unwrap();
     let preds = Predictions::<16, 40>::new();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(0xf100);
-    let mut rec = Recorder::default();
+    let mut rec = CandidateRecorder::<40, 16>::default();
     ctl.step_batched(Vec2::ZERO, Vec2::new(1.0, 0.5), &preds, &mut rng, &mut rec)
         .unwrap();
     assert_eq!(rec.iterations.len(), cfg.cem.iterations);

@@ -4,15 +4,10 @@
 //! the differential-drive plant reaches a goal within its bounds. Each oracle is computed here
 //! in `f64`, not by the core.
 
-use std::convert::Infallible;
-
-use drcc_core::cem::{Evaluation, PlanChoice};
+use drcc_core::cem::PlanChoice;
 use drcc_core::dynamics::{DiffDrive, InputBound, Plant, Pose, SingleIntegrator};
-use drcc_core::{
-    BatchEvaluator, Controller, ControllerConfig, PaperController, PaperPredictions, Problem,
-    Status, Vec2,
-};
-use drcc_tests::{Case, RecordedBatch, paper_value, random_crowd};
+use drcc_core::{Controller, ControllerConfig, PaperController, PaperPredictions, Status, Vec2};
+use drcc_tests::{CandidateRecorder, Case, paper_value, random_crowd};
 use rand_core::SeedableRng;
 
 /// `|a − b|` in `f64`.
@@ -117,33 +112,6 @@ fn the_mean_goes_straight_and_ramps_at_a_max() {
     assert!(paper > smooth, "paper {paper} vs smooth {smooth}");
 }
 
-/// A backend that records each batch and evaluates it with the core's reference.
-struct Recorder {
-    batch: RecordedBatch<40, 16>,
-    first: Option<Vec<[Vec2; 40]>>,
-}
-
-impl BatchEvaluator<40, 16> for Recorder {
-    type Error = Infallible;
-    fn begin(&mut self, p: &Problem<'_, 40, 16>) -> Result<(), Infallible> {
-        self.batch.begin(p);
-        Ok(())
-    }
-    fn push(&mut self, index: u32, inputs: &[Vec2; 40]) {
-        self.batch.push(index, inputs);
-    }
-    fn evaluate(
-        &mut self,
-        visit: &mut dyn FnMut(u32, &[Vec2; 40], Evaluation),
-    ) -> Result<(), Infallible> {
-        self.first.get_or_insert_with(|| self.batch.inputs.clone());
-        for (i, e) in self.batch.reference().unwrap().into_iter().enumerate() {
-            visit(i as u32, &self.batch.inputs[i], e);
-        }
-        Ok(())
-    }
-}
-
 /// The first iteration's candidates are `box(m + s ξ)` with `m = 0`, `s = u_max`, so without
 /// an acceleration limit `u/u_max` is `ξ` clipped to `[−1, 1]`. Its sample variance and lag-1
 /// and lag-3 moments over 399 candidates × 2 axes are compared with a Monte Carlo oracle in
@@ -161,14 +129,11 @@ fn sampling_noise_has_the_documented_ar1_correlation() {
         cfg.cem.noise_correlation = beta;
         let mut ctl: Controller<40, 400, 40, 16> = Controller::new(cfg).unwrap();
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(u64::from(beta.to_bits()));
-        let mut rec = Recorder {
-            batch: RecordedBatch::default(),
-            first: None,
-        };
+        let mut rec = CandidateRecorder::<40, 16>::default();
         let preds = PaperPredictions::new();
         ctl.step_batched(Vec2::ZERO, Vec2::new(3.0, 0.0), &preds, &mut rng, &mut rec)
             .unwrap();
-        let cands = rec.first.unwrap();
+        let cands = rec.iterations.swap_remove(0);
         let u_max = 1.0e3f64;
         let (mut s0, mut s1, mut s3, mut n0, mut n1, mut n3) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for c in &cands[1..] {
