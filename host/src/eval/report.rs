@@ -473,14 +473,8 @@ pub fn write_reports(
             "Closed loop: truth inside the 2-σ ellipse of the forecasts the controller got (pedestrians seen ≥ 2 times)",
             samples,
             &lines,
-        )
-        .map_err(|source| ReportError::Plot {
-            figure: "forecast",
-            source,
-        })?;
-        let path = dir.join(format!("{stem}-forecasts.svg"));
-        write_file(&path, svg.as_bytes())?;
-        paths.push(path);
+        );
+        paths.push(write_figure(dir, stem, "forecasts", "forecast", svg)?);
     }
     if let Some(p) = paper {
         let rows = super::paper_report::table1_rows(&summaries, p);
@@ -488,14 +482,8 @@ pub fn write_reports(
             let svg = plot::table1_svg(
                 "Table I: the paper (grey: mean ± std) and ours (blue: mean ± std)",
                 &rows,
-            )
-            .map_err(|source| ReportError::Plot {
-                figure: "Table I",
-                source,
-            })?;
-            let path = dir.join(format!("{stem}-table1.svg"));
-            write_file(&path, svg.as_bytes())?;
-            paths.push(path);
+            );
+            paths.push(write_figure(dir, stem, "table1", "Table I", svg)?);
         }
     }
     let lines = frontier_lines(&summaries);
@@ -503,16 +491,25 @@ pub fn write_reports(
         let svg = plot::frontier_svg(
             "Safety against positional cost, one point per ε (±1 standard error)",
             &lines,
-        )
-        .map_err(|source| ReportError::Plot {
-            figure: "trade-off",
-            source,
-        })?;
-        let path = dir.join(format!("{stem}-frontier.svg"));
-        write_file(&path, svg.as_bytes())?;
-        paths.push(path);
+        );
+        paths.push(write_figure(dir, stem, "frontier", "trade-off", svg)?);
     }
     Ok((md, paths))
+}
+
+/// Writes the drawn figure `svg` to `<dir>/<stem>-<suffix>.svg` and returns its path; a figure
+/// plotters could not draw is a [`ReportError::Plot`] naming `figure`.
+fn write_figure(
+    dir: &Path,
+    stem: &str,
+    suffix: &str,
+    figure: &'static str,
+    svg: Result<String, PlotError>,
+) -> Result<PathBuf, ReportError> {
+    let svg = svg.map_err(|source| ReportError::Plot { figure, source })?;
+    let path = dir.join(format!("{stem}-{suffix}.svg"));
+    write_file(&path, svg.as_bytes())?;
+    Ok(path)
 }
 
 /// The heading of `drcc eval`'s report: the comparison's (`all_methods`) or one method's, with
