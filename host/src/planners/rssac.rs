@@ -516,8 +516,14 @@ impl Rssac {
             .iter()
             .map(|&dte| self.perturb(&nominal, insertion, dte))
             .collect();
-        let perturbation_risks: Vec<f64> = perturbed.iter().map(|s| risk(s)).collect();
         let nominal_risk = nominal_risks[best];
+        // A zero duration leaves the best nominal as it is: its risk is known.
+        let perturbation_risks: Vec<f64> = cfg
+            .dtexec
+            .iter()
+            .zip(&perturbed)
+            .map(|(&dte, s)| if dte <= 0.0 { nominal_risk } else { risk(s) })
+            .collect();
         let mut chosen = 0;
         let mut min = f64::INFINITY;
         for (i, r) in perturbation_risks.iter().enumerate() {
