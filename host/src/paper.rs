@@ -88,13 +88,6 @@ pub struct PaperTable {
 }
 
 impl PaperTable {
-    /// The row of `scene`, `method` and `param`.
-    pub fn row(&self, scene: &str, method: &str, param: &str) -> Option<&PaperRow> {
-        self.rows
-            .iter()
-            .find(|r| r.scene == scene && r.method == method && r.param == param)
-    }
-
     /// The rows of `scene`, in file order.
     pub fn scene_rows<'a>(&'a self, scene: &'a str) -> impl Iterator<Item = &'a PaperRow> + 'a {
         self.rows.iter().filter(move |r| r.scene == scene)

@@ -103,6 +103,11 @@ fn missing(p: &PaperRow) -> String {
     format!("| | ours: {why} | | | | | | |\n")
 }
 
+/// Whether our row `s` is the paper's row `p`'s method ([`paper_key`]; the scene aside).
+fn is_paper_row(s: &Summary, p: &PaperRow) -> bool {
+    paper_key(&s.method, s.epsilon).is_some_and(|(m, q)| m == p.method && q == p.param)
+}
+
 /// The rows of the Table I figure ([`crate::plot::table1_svg`]): every paper row of the scenes
 /// of `summaries`, with the first row of ours [`paper_key`] maps to it. Success's band is the
 /// report's tolerance at our run count.
@@ -110,11 +115,9 @@ pub fn table1_rows(summaries: &[Summary], paper: &PaperTable) -> Vec<Table1Row> 
     let mut out = Vec::new();
     for sc in scenes_of(summaries, paper) {
         for p in paper.scene_rows(sc) {
-            let ours = summaries.iter().find(|s| {
-                s.scene == sc
-                    && paper_key(&s.method, s.epsilon)
-                        .is_some_and(|(m, q)| m == p.method && q == p.param)
-            });
+            let ours = summaries
+                .iter()
+                .find(|s| s.scene == sc && is_paper_row(s, p));
             let runs = ours.map_or(0, |s| s.runs);
             out.push(Table1Row {
                 scene: title(sc),
@@ -166,9 +169,7 @@ pub fn table1_markdown(summaries: &[Summary], paper: &PaperTable) -> String {
             out.push_str(&paper_line(p));
             let mut any = false;
             for (i, s) in here.iter().enumerate() {
-                if paper_key(&s.method, s.epsilon)
-                    .is_some_and(|(m, q)| m == p.method && q == p.param)
-                {
+                if is_paper_row(s, p) {
                     out.push_str(&ours_line(s, Some(p)));
                     matched[i] = true;
                     any = true;
