@@ -282,3 +282,28 @@ fn malformed_tables_are_located_errors() {
     let e = paper::load(&p).unwrap_err().to_string();
     assert!(e.contains("no data rows"), "{e}");
 }
+
+/// `drcc eval` with a malformed paper table fails with the table's location and writes no
+/// report (the table is read before the runs).
+#[test]
+fn a_malformed_table_stops_eval_before_any_run() {
+    let d = common::data();
+    let dir = tempfile::tempdir().unwrap();
+    for sub in ["eth-ucy", "drcc-protocol"] {
+        std::os::unix::fs::symlink(d.root.join(sub), dir.path().join(sub)).unwrap();
+    }
+    std::fs::create_dir(dir.path().join("paper")).unwrap();
+    std::fs::write(dir.path().join("paper/table1.csv"), "scene,x\n").unwrap();
+    let out = dir.path().join("o");
+    let data = dir.path().display().to_string();
+    let o = common::drcc(
+        &[
+            "eval", "--data", &data, "--runs", "1..300", "--scenes", "hotel", "--quiet",
+        ],
+        Some(&out),
+    );
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("table1.csv:1:1: expected the header"), "{e}");
+    assert!(!out.join("eval.json").exists());
+}

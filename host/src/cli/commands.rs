@@ -251,6 +251,8 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
     } else {
         vec![opts.clone()]
     };
+    // Read (and so checked) before the runs: a malformed table fails at once, not after them.
+    let paper = paper_table(&data)?;
     let t0 = Instant::now();
     let (records, threads) = with_threads(a.run.threads, || {
         (
@@ -267,7 +269,6 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
     m["methods"] = serde_json::json!(rows.iter().map(EvalOptions::method).collect::<Vec<_>>());
     let header =
         eval::report::eval_header(&opts, &rows, a.all_methods, records.len(), threads, wall);
-    let paper = paper_table(&data)?;
     let (md, mut paths) =
         eval::report::write_reports(&a.common.out, &stem, &records, m, &header, paper.as_ref())?;
     paths.extend(scenario_figures(&data, &rows[0], &a.common.out, &stem)?);
@@ -460,6 +461,7 @@ fn cmd_sweep(a: &SweepArgs) -> Result<(), CliError> {
         a.shard.as_deref(),
         &a.run,
     )?;
+    let paper = paper_table(&data)?;
     let t0 = Instant::now();
     let records = with_threads(a.run.threads, || eval::evaluate(&data, &opts))??;
     let wall = t0.elapsed().as_secs_f64();
@@ -477,7 +479,6 @@ fn cmd_sweep(a: &SweepArgs) -> Result<(), CliError> {
     let path = a.common.out.join(format!("{stem}.svg"));
     write_file(&path, svg.as_bytes())?;
     let header = format!("## ε sweep ({:.1} s wall)", wall);
-    let paper = paper_table(&data)?;
     let (md, mut paths) = eval::report::write_reports(
         &a.common.out,
         &stem,
