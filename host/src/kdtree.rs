@@ -79,7 +79,7 @@ impl KdTree {
     /// Builds the tree over `points` (row-major, `dim` values per point). `dim` must be in
     /// `1..=255` and divide `points.len()`; the point count must fit in `u32`.
     pub fn build(points: &[f32], dim: usize) -> Result<Self, KdTreeError> {
-        if dim == 0 || dim > 255 || points.len() % dim != 0 {
+        if dim == 0 || dim > 255 || !points.len().is_multiple_of(dim) {
             return Err(KdTreeError::Shape {
                 values: points.len(),
                 dim,

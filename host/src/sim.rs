@@ -522,12 +522,19 @@ pub fn run_world(
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         max_visible = max_visible.max(order.len());
+        let velocity_of = |id: u32| {
+            states
+                .iter()
+                .find(|(i, _)| *i == id)
+                .map_or([0.0; 2], |(_, s)| [s[2], s[3]])
+        };
         let peds: Vec<PedestrianForecast<'_>> = order
             .iter()
             .map(|&(_, id, position)| match forecasts.get(&id) {
                 Some(f) => PedestrianForecast {
                     id,
                     position,
+                    velocity: velocity_of(id),
                     origin: f.position,
                     made_at: f.made_at,
                     samples: &f.samples,
@@ -536,6 +543,7 @@ pub fn run_world(
                 None => PedestrianForecast {
                     id,
                     position,
+                    velocity: velocity_of(id),
                     origin: position,
                     made_at: t,
                     samples: &none,

@@ -51,6 +51,7 @@ pub fn forecast_views<'a>(
             |(i, (origin, samples))| drcc_host::planners::PedestrianForecast {
                 id: i as u32,
                 position: origin,
+                velocity: [0.0; 2],
                 origin,
                 made_at: 0.0,
                 samples,

@@ -278,7 +278,7 @@ impl Planner for Exhaustive {
             self.cfg.target_speed,
         );
         let seg_steps = steps_in(self.cfg.segment_duration, input.dt);
-        let updated = self.steps_done % seg_steps == 0;
+        let updated = self.steps_done.is_multiple_of(seg_steps);
         if updated {
             let (sched, best) = self.search(input);
             self.schedule = sched;

@@ -34,6 +34,7 @@ pub mod drcc;
 pub mod entropic;
 pub mod exhaustive;
 pub mod rssac;
+pub mod sarl;
 
 use drcc_core::{ControllerConfig, Moments};
 
@@ -48,6 +49,7 @@ pub use drcc::{Backend, CAPACITY, DrccPlanner, EvalController, EvalPredictions};
 pub use entropic::{Entropic, EntropicConfig};
 pub use exhaustive::{Exhaustive, ExhaustiveConfig};
 pub use rssac::{CostateModel, Rssac, RssacConfig};
+pub use sarl::{SarlConfig, SarlDeploy, SarlModel, SarlPlanner};
 
 /// Why a planner could not plan a step (the closed loop adds the time).
 #[derive(Debug, thiserror::Error)]
@@ -87,6 +89,10 @@ pub struct PedestrianForecast<'a> {
     pub id: u32,
     /// Position now (m).
     pub position: [f64; 2],
+    /// Velocity now (m/s): the backward difference over the last `Δt_pred` (0.4 s), the
+    /// velocity the forecasters' neighbour features see (zero for a pedestrian not present
+    /// then). SARL reads it; the other planners use the forecasts.
+    pub velocity: [f64; 2],
     /// Position observed when the forecast was made (the forecast's node 0).
     pub origin: [f64; 2],
     /// Time (s) the forecast was made.
@@ -217,6 +223,8 @@ pub enum Method {
     Entropic(EntropicConfig),
     /// RSSAC (reference §8.3).
     Rssac(RssacConfig),
+    /// CrowdNav's SARL, a trained value network (reference §8.4).
+    Sarl(SarlConfig),
 }
 
 impl Method {
@@ -236,6 +244,10 @@ impl Method {
                 (CostateModel::SingleIntegrator, true) => "rssac-sigma0",
                 (CostateModel::Reference, false) => "rssac-reference",
                 (CostateModel::Reference, true) => "rssac-reference-sigma0",
+            },
+            Self::Sarl(c) => match c.deploy {
+                SarlDeploy::Velocity => "crowdnav",
+                SarlDeploy::ReferenceAcceleration => "crowdnav-reference",
             },
         }
     }
@@ -268,12 +280,18 @@ impl Method {
                     CostateModel::Reference => ", reference double-integrator costates",
                 }
             ),
+            Self::Sarl(c) => match c.deploy {
+                SarlDeploy::Velocity => "CrowdNav (SARL)".into(),
+                SarlDeploy::ReferenceAcceleration => {
+                    "CrowdNav (SARL, reference accel.-as-velocity)".into()
+                }
+            },
         }
     }
 
-    /// Whether the method uses the forecaster (every one but BIC).
+    /// Whether the method uses the forecaster (every one but BIC and SARL).
     pub fn uses_forecasts(&self) -> bool {
-        !matches!(self, Self::Bic(_))
+        !matches!(self, Self::Bic(_) | Self::Sarl(_))
     }
 
     /// Whether the method uses `ε` (only DRCC-MPC does; its risk model may still ignore it).
@@ -307,6 +325,11 @@ impl Method {
                 u_max: max_speed,
                 ..c.clone()
             }),
+            Self::Sarl(c) => Self::Sarl(SarlConfig {
+                v_pref: max_speed,
+                radius: r_c / 2.0,
+                ..c.clone()
+            }),
         }
     }
 
@@ -326,6 +349,7 @@ impl Method {
             Self::Bic(c) => Box::new(Bic::new(c.clone(), start, goal)),
             Self::Entropic(c) => Box::new(Entropic::new(c.clone(), start, goal)),
             Self::Rssac(c) => Box::new(Rssac::new(c.clone(), start, goal)?),
+            Self::Sarl(c) => Box::new(SarlPlanner::new(c.clone())?),
         })
     }
 }
