@@ -180,6 +180,9 @@ pub fn paper_key(label: &str, epsilon: f64) -> Option<(&'static str, String)> {
     if label == "BIC" {
         return Some(("BIC", String::new()));
     }
+    if label == "CrowdNav (SARL)" {
+        return Some(("CrowdNav", String::new()));
+    }
     if label.starts_with("Exhaustive search (9 primitives × 4 segments, no latency)") {
         return Some(("Exhaustive", String::new()));
     }

@@ -45,6 +45,10 @@ const LAYERS: &[(&str, usize, &str)] = &[
     ("planners::entropic", 3, "planners"),
     ("planners::exhaustive", 3, "planners"),
     ("planners::rssac", 3, "planners"),
+    ("planners::sarl", 3, "planners"),
+    ("planners::sarl::network", 3, "planners"),
+    ("planners::sarl::env", 3, "planners"),
+    ("planners::sarl::train", 3, "planners"),
     ("sim", 4, "closed loop"),
     ("eval", 5, "evaluation"),
     ("eval::run", 5, "evaluation"),
@@ -64,6 +68,7 @@ const LAYERS: &[(&str, usize, &str)] = &[
     ("cli", 7, "CLI"),
     ("cli::args", 7, "CLI"),
     ("cli::commands", 7, "CLI"),
+    ("cli::crowdnav", 7, "CLI"),
     ("<lib>", 7, "CLI"),
     ("<main>", 7, "CLI"),
 ];

@@ -738,6 +738,8 @@ fn methods_parse_and_run_in_the_closed_loop() {
         ("rssac-sigma0", 30),
         ("rssac-reference", 30),
         ("rssac-reference-sigma0", 30),
+        ("crowdnav", 8),
+        ("crowdnav-reference", 8),
     ] {
         let m = drcc_host::cli::parse_method(name).unwrap();
         assert_eq!(m.name(), name);
@@ -760,10 +762,19 @@ fn methods_parse_and_run_in_the_closed_loop() {
                     .all(|p| !p.moments.is_empty())
             );
         }
-        // It moved towards the goal.
+        // It moved towards the goal (SARL, at 0.7 m/s, may first step aside from the head-on
+        // walker: it moved at least 1 m).
         let start_d = d2(setup.start, setup.goal).sqrt();
         let end_d = d2(*tr.robot.last().unwrap(), setup.goal).sqrt();
-        assert!(end_d < start_d - 0.5, "{name}: {start_d} -> {end_d}");
+        if name.starts_with("crowdnav") {
+            let walked: f64 = tr.robot.windows(2).map(|w| d2(w[0], w[1]).sqrt()).sum();
+            assert!(
+                walked > 1.0 && end_d < start_d,
+                "{name}: walked {walked} m, {start_d} -> {end_d}"
+            );
+        } else {
+            assert!(end_d < start_d - 0.5, "{name}: {start_d} -> {end_d}");
+        }
     }
     // DRCC-MPC through run_method is run().
     let a = drcc_host::sim::run(&crowd, &pred, &setup).unwrap();
@@ -782,21 +793,24 @@ fn eval_runs_baselines_once_per_start_with_their_label() {
         progress: false,
         ..EvalOptions::default()
     };
-    let rows = eval::all_methods(&base);
+    let sarl =
+        drcc_host::planners::SarlModel::load(&drcc_host::planners::sarl::default_model_path())
+            .unwrap();
+    let rows = eval::all_methods(&base, Some(&sarl));
     let recs = eval::evaluate_set(&d, &base, &rows).unwrap();
     // DRCC-MPC paper model (paper CEM and smooth), tight, exact, Gaussian: 2 ε × 2 runs; two
-    // BIC rows, the two exhaustive searches, three RSSAC rows, the entropic search, mean-only:
-    // 2 runs.
-    assert_eq!(recs.len(), 5 * 4 + 9 * 2);
+    // BIC rows, two SARL rows, the two exhaustive searches, three RSSAC rows, the entropic
+    // search, mean-only: 2 runs.
+    assert_eq!(recs.len(), 5 * 4 + 11 * 2);
     let s = eval::summarize(&recs);
-    assert_eq!(s.len(), 5 * 2 + 9);
+    assert_eq!(s.len(), 5 * 2 + 11);
     for r in &recs {
         assert!(r.error.is_none(), "{r:?}");
         // Run 10 starts in collision on Hotel.
         assert_eq!(r.excluded, r.run == 10);
     }
     let free: Vec<&eval::RunRecord> = recs.iter().filter(|r| r.epsilon == 0.0).collect();
-    assert_eq!(free.len(), 18);
+    assert_eq!(free.len(), 22);
     assert_eq!(free.iter().filter(|r| r.method == "BIC").count(), 2);
     for prefix in [
         "BIC (reference accel.-as-velocity)",
@@ -805,6 +819,8 @@ fn eval_runs_baselines_once_per_start_with_their_label() {
         "RSSAC (σ = 0)",
         "RSSAC (σ = 1)",
         "RSSAC (σ = 1, reference double-integrator costates)",
+        "CrowdNav (SARL)",
+        "CrowdNav (SARL, reference accel.-as-velocity)",
         "Entropic-risk search",
     ] {
         assert_eq!(

@@ -612,3 +612,78 @@ fn motion_flags_are_checked() {
         }
     }
 }
+
+/// SARL's model file through the CLI: missing, damaged and not a model are errors that name
+/// the file (and say how to make one); `train-crowdnav --test-only` runs CrowdNav's test on a
+/// model and writes its report.
+#[test]
+fn crowdnav_model_files_are_checked_and_tested() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("none.bin");
+    let m = format!("crowdnav:{}", missing.display());
+    let o = drcc(
+        &["eval", "--method", &m, "--runs", "1", "--quiet"],
+        Some(dir.path()),
+    );
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("none.bin") && e.contains("drcc train-crowdnav"),
+        "{e}"
+    );
+    let shipped = std::fs::read(drcc_host::planners::sarl::default_model_path()).unwrap();
+    let damaged = dir.path().join("damaged.bin");
+    let mut bytes = shipped.clone();
+    bytes[1000] ^= 0x40;
+    std::fs::write(&damaged, &bytes).unwrap();
+    let m = format!("crowdnav-reference:{}", damaged.display());
+    let o = drcc(
+        &["eval", "--method", &m, "--runs", "1", "--quiet"],
+        Some(dir.path()),
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("damaged.bin: checksum mismatch"),
+        "{}",
+        stderr(&o)
+    );
+    let other = dir.path().join("table.bin");
+    std::fs::write(&other, b"scene,method\n").unwrap();
+    let o = drcc(
+        &[
+            "train-crowdnav",
+            "--test-only",
+            other.to_str().unwrap(),
+            "--quiet",
+        ],
+        Some(dir.path()),
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("not a SARL model file"),
+        "{}",
+        stderr(&o)
+    );
+    // The test on the shipped model, 20 episodes.
+    let good = dir.path().join("good.bin");
+    std::fs::write(&good, &shipped).unwrap();
+    let out = dir.path().join("test");
+    let o = drcc(
+        &[
+            "train-crowdnav",
+            "--test-only",
+            good.to_str().unwrap(),
+            "--test-episodes",
+            "20",
+            "--quiet",
+        ],
+        Some(&out),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = std::fs::read_to_string(out.join("sarl-test.md")).unwrap();
+    assert!(md.contains("20 circle-crossing episodes"), "{md}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("sarl-test.json")).unwrap()).unwrap();
+    assert_eq!(json["test"]["episodes"], 20);
+    assert_eq!(stdout(&o), md);
+}

@@ -7,6 +7,8 @@ mod common;
 
 use drcc_host::eval::{self, EvalOptions, Summary};
 use drcc_host::paper::{self, CostUnit, paper_key, reference_positional_cost};
+use drcc_host::planners::SarlModel;
+use drcc_host::planners::sarl::default_model_path;
 
 /// The CSV as this test reads it: `(scene, method, param, nine numbers)` per row.
 fn csv_rows() -> Vec<(String, String, String, Vec<f64>)> {
@@ -79,7 +81,7 @@ fn expected_mark(ours: f64, paper: f64, tol: f64) -> Option<char> {
 
 /// The report's Table I section for the paper's rows of ours on Hotel run 9 (and the same
 /// summaries relabelled ETH): every paper cell of both scenes printed to its precision, every
-/// paper row but CrowdNav with our row under it, and every mark the one its numbers call for.
+/// paper row with our row under it, and every mark the one its numbers call for.
 #[test]
 fn the_report_prints_every_paper_cell_beside_ours() {
     let d = common::data();
@@ -89,11 +91,16 @@ fn the_report_prints_every_paper_cell_beside_ours() {
         progress: false,
         ..EvalOptions::default()
     };
-    let rows: Vec<EvalOptions> = eval::all_methods(&base)
+    let sarl = SarlModel::load(&default_model_path()).unwrap();
+    let rows: Vec<EvalOptions> = eval::all_methods(&base, Some(&sarl))
         .into_iter()
         .filter(|r| paper_key(&r.method(), 0.05).is_some())
         .collect();
-    assert_eq!(rows.len(), 5, "BIC, exhaustive, RSSAC ×2, DRCC-MPC");
+    assert_eq!(
+        rows.len(),
+        6,
+        "BIC, CrowdNav, exhaustive, RSSAC ×2, DRCC-MPC"
+    );
     let recs = eval::evaluate_set(&d, &base, &rows).unwrap();
     let mut sums = eval::summarize(&recs);
     let eth: Vec<Summary> = sums
@@ -147,10 +154,6 @@ fn the_report_prints_every_paper_cell_beside_ours() {
             }
         }
         let ours = lines[i + 1];
-        if method == "CrowdNav" {
-            assert!(ours.contains("no CrowdNav"), "{ours}");
-            continue;
-        }
         assert!(ours.starts_with("| | ours: "), "{scene} {label}: {ours}");
         let c: Vec<&str> = ours.split('|').collect();
         let runs: usize = 1;
@@ -175,20 +178,16 @@ fn the_report_prints_every_paper_cell_beside_ours() {
             }
         }
     }
-    assert!(checked_marks >= 50, "{checked_marks}");
-    // The figure: every paper row, our dot in every panel of the rows we ran (7 of 8 a scene).
+    assert!(checked_marks >= 56, "{checked_marks}");
+    // The figure: every paper row, our dot in every panel of every row.
     let rows = eval::paper_report::table1_rows(&sums, &table);
     assert_eq!(rows.len(), 16);
-    assert_eq!(
-        rows.iter().filter(|r| r.ours.is_none()).count(),
-        2,
-        "CrowdNav"
-    );
+    assert!(rows.iter().all(|r| r.ours.is_some()));
     let svg = drcc_host::plot::table1_svg("t", &rows).unwrap();
     for r in &rows {
         assert!(svg.contains(&r.label), "{}", r.label);
     }
-    assert_eq!(svg.matches("<circle").count(), 14 * 4);
+    assert_eq!(svg.matches("<circle").count(), 16 * 4);
 }
 
 /// The success tolerance: `100·(2·√(p(1−p)/n) + 1/n)`.
@@ -216,7 +215,8 @@ fn reference_positional_cost_by_hand() {
 #[test]
 fn paper_rows_are_the_methods_as_the_paper_ran_them() {
     let base = EvalOptions::default();
-    let keyed: Vec<(String, Option<(&str, String)>)> = eval::all_methods(&base)
+    let sarl = SarlModel::load(&default_model_path()).unwrap();
+    let keyed: Vec<(String, Option<(&str, String)>)> = eval::all_methods(&base, Some(&sarl))
         .iter()
         .map(|r| (r.method(), paper_key(&r.method(), 0.1)))
         .collect();
@@ -228,6 +228,7 @@ fn paper_rows_are_the_methods_as_the_paper_ran_them() {
         names,
         [
             ("BIC", ""),
+            ("CrowdNav", ""),
             ("Exhaustive", ""),
             ("RSSAC", "sigma=0"),
             ("RSSAC", "sigma=1"),
@@ -236,6 +237,7 @@ fn paper_rows_are_the_methods_as_the_paper_ran_them() {
     );
     for (label, key) in &keyed {
         if label.contains("reference double-integrator")
+            || label.contains("reference accel.-as-velocity")
             || label.starts_with("Entropic")
             || label.starts_with("Exhaustive search (9 primitives × 4 segments) ")
             || label.contains("/tight/")

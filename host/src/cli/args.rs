@@ -58,6 +58,43 @@ pub enum Command {
     /// window from a built-in forecaster: an example of the format, and a template for
     /// forecasts made offline (e.g. by Trajectron++).
     ExportForecasts(ExportArgs),
+    /// Trains CrowdNav's SARL policy (imitation learning from ORCA, then temporal-difference
+    /// learning in circle crossing with ORCA humans) and runs CrowdNav's test; writes
+    /// sarl.bin, sarl-train.json and sarl-train.md.
+    TrainCrowdnav(TrainCrowdnavArgs),
+}
+
+/// `drcc train-crowdnav`.
+#[derive(Args, Clone)]
+pub struct TrainCrowdnavArgs {
+    /// Seed: fixes the initial weights, the training episodes, the exploration and the
+    /// mini-batches.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Imitation-learning episodes (CrowdNav: 3000).
+    #[arg(long, default_value_t = 3000)]
+    pub il_episodes: usize,
+    /// Imitation-learning epochs (CrowdNav: 50).
+    #[arg(long, default_value_t = 50)]
+    pub il_epochs: usize,
+    /// Reinforcement-learning episodes (CrowdNav: 10000).
+    #[arg(long, default_value_t = 10_000)]
+    pub rl_episodes: usize,
+    /// Validation every this many RL episodes, 100 episodes each (CrowdNav: 1000; 0 = none).
+    #[arg(long, default_value_t = 1000)]
+    pub evaluation_interval: usize,
+    /// Test episodes at the end (CrowdNav: 500).
+    #[arg(long, default_value_t = 500)]
+    pub test_episodes: usize,
+    /// Skip training: run CrowdNav's test on this model file.
+    #[arg(long)]
+    pub test_only: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `drcc export-forecasts`.
@@ -233,8 +270,9 @@ pub struct Common {
     #[arg(long, default_value = "cpu")]
     pub backend: String,
     /// Controller: drcc | exhaustive | exhaustive-free | bic | bic-lqstep | bic-reference | entropic |
-    /// entropic-free | rssac | rssac-sigma0 | rssac-reference | rssac-reference-sigma0 (the
-    /// baselines ignore --model, --allocation and --eps).
+    /// entropic-free | rssac | rssac-sigma0 | rssac-reference | rssac-reference-sigma0 |
+    /// crowdnav[:MODEL] | crowdnav-reference[:MODEL] (CrowdNav's SARL, the shipped model or
+    /// MODEL) (the baselines ignore --model, --allocation and --eps).
     #[arg(long, default_value = "drcc")]
     pub method: String,
     /// DRCC-MPC as the paper runs it, bit for bit as this tool did before the smooth default:

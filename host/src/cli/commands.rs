@@ -42,6 +42,7 @@ pub fn run(cli: &Cli) -> Result<(), CliError> {
         Command::FitForecaster(a) => cmd_fit(a),
         Command::ForecastEval(a) => cmd_forecast_eval(a),
         Command::ExportForecasts(a) => cmd_export(a),
+        Command::TrainCrowdnav(a) => super::crowdnav::cmd_train_crowdnav(a),
     }
 }
 
@@ -247,7 +248,9 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
         &a.run,
     )?;
     let rows = if a.all_methods {
-        eval::all_methods(&opts)
+        let path = crate::planners::sarl::default_model_path();
+        let sarl = crate::planners::SarlModel::load(&path)?;
+        eval::all_methods(&opts, Some(&sarl))
     } else {
         vec![opts.clone()]
     };

@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod commands;
+pub mod crowdnav;
 
 use std::path::PathBuf;
 
@@ -26,7 +27,7 @@ use crate::output::WriteError;
 use crate::planners::drcc::{ControlOptions, Robot};
 use crate::planners::{
     Backend, BicConfig, BicPlant, CostateModel, EntropicConfig, ExhaustiveConfig, Method,
-    RssacConfig,
+    RssacConfig, SarlConfig, SarlDeploy, SarlModel,
 };
 use crate::plot::PlotError;
 use crate::replay::{Clock, Interpolation};
@@ -97,6 +98,12 @@ pub enum CliError {
     /// A model file.
     #[error(transparent)]
     Model(#[from] ModelError),
+    /// A SARL model file.
+    #[error(transparent)]
+    SarlModel(#[from] crate::planners::sarl::network::ModelFileError),
+    /// CrowdNav's environment (a scenario that cannot be placed).
+    #[error("CrowdNav environment: {0}")]
+    Crowd(#[from] crate::crowd::CrowdError),
     /// A figure.
     #[error(transparent)]
     Plot(#[from] PlotError),
@@ -263,8 +270,26 @@ pub fn parse_spread_scale(s: &str) -> Result<(f64, f64), ValueError> {
 /// acceleration/velocity mix), `entropic`, `entropic-free` (no latency), `rssac` (σ = 1),
 /// `rssac-sigma0`, `rssac-reference` and `rssac-reference-sigma0` (the reference's
 /// double-integrator costates); the names
-/// [`Method::name`] writes.
-pub fn parse_method(s: &str) -> Result<Method, ValueError> {
+/// [`Method::name`] writes; `crowdnav[:MODEL]` and `crowdnav-reference[:MODEL]` (SARL, the
+/// velocity held or the reference's acceleration applied as a velocity) with the shipped
+/// model or `MODEL` (a file `drcc train-crowdnav` wrote).
+pub fn parse_method(s: &str) -> Result<Method, CliError> {
+    let (name, file) = match s.split_once(':') {
+        Some((n, f)) => (n, Some(f)),
+        None => (s, None),
+    };
+    if let Some(deploy) = match name {
+        "crowdnav" => Some(SarlDeploy::Velocity),
+        "crowdnav-reference" => Some(SarlDeploy::ReferenceAcceleration),
+        _ => None,
+    } {
+        let path = file.map_or_else(crate::planners::sarl::default_model_path, PathBuf::from);
+        let model = SarlModel::load(&path)?;
+        return Ok(Method::Sarl(SarlConfig {
+            deploy,
+            ..SarlConfig::new(model)
+        }));
+    }
     Ok(match s {
         "drcc" => Method::Drcc,
         "exhaustive" => Method::Exhaustive(ExhaustiveConfig::default()),
@@ -304,8 +329,9 @@ pub fn parse_method(s: &str) -> Result<Method, ValueError> {
             return Err(ValueError::new(
                 "method",
                 s,
-                "a method (drcc, exhaustive, exhaustive-free, bic, bic-lqstep, bic-reference, entropic, entropic-free, rssac, rssac-sigma0, rssac-reference, rssac-reference-sigma0)",
-            ));
+                "a method (drcc, exhaustive, exhaustive-free, bic, bic-lqstep, bic-reference, entropic, entropic-free, rssac, rssac-sigma0, rssac-reference, rssac-reference-sigma0, crowdnav[:MODEL], crowdnav-reference[:MODEL])",
+            )
+            .into());
         }
     })
 }

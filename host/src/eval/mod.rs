@@ -21,7 +21,7 @@ use crate::forecasters::PredictorChoice;
 use crate::planners::drcc::{ControlOptions, allocation_name, model_name};
 use crate::planners::{
     Backend, BicConfig, BicPlant, CAPACITY, CostateModel, EntropicConfig, ExhaustiveConfig, Method,
-    RssacConfig,
+    RssacConfig, SarlConfig, SarlDeploy, SarlModel,
 };
 use crate::replay::Interpolation;
 use crate::seeds::run_seed;
@@ -333,7 +333,8 @@ impl EvalOptions {
 /// The rows of the full comparison (`drcc eval --all-methods`, the paper's Table I), as
 /// variants of `base` (which fixes the runs, scenes, ε list, forecaster, clock and DRCC-MPC's
 /// controller), in the paper's order first:
-/// - the paper's rows ([`crate::paper::paper_key`]): BIC; the exhaustive search over all
+/// - the paper's rows ([`crate::paper::paper_key`]): BIC; CrowdNav's SARL (`crowdnav`, when
+///   `crowdnav` gives a model); the exhaustive search over all
 ///   9⁴ = 6561 primitive sequences (no latency); RSSAC at σ = 0 and σ = 1; DRCC-MPC with the
 ///   paper's risk model and the paper's CEM (`ControlOptions::PAPER`) at every ε;
 /// - the rows the paper does not have: DRCC-MPC with `base`'s controller where it is not the
@@ -341,11 +342,12 @@ impl EvalOptions {
 ///   constraints at every ε and the mean-only constraint, with `base`'s controller; the
 ///   reference's exhaustive search with its 0.4 s latency (729 distinct sequences); the
 ///   reference's BIC (its acceleration applied as a velocity); RSSAC with
-///   the reference's double-integrator costates (σ = 1); the entropic-risk search (RSSAC's
-///   nominal search alone).
+///   the reference's double-integrator costates (σ = 1); SARL with the reference's
+///   acceleration applied as a velocity (`crowdnav-reference`); the entropic-risk search
+///   (RSSAC's nominal search alone).
 ///
 /// The baselines and the mean-only constraint are ε-free (one run per start).
-pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
+pub fn all_methods(base: &EvalOptions, crowdnav: Option<&SarlModel>) -> Vec<EvalOptions> {
     let drcc = |model, control| EvalOptions {
         method: Method::Drcc,
         model,
@@ -364,8 +366,17 @@ pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
             ..RssacConfig::default()
         }))
     };
-    let mut rows = vec![
-        baseline(Method::Bic(BicConfig::default())),
+    let sarl = |deploy| {
+        crowdnav.map(|m| {
+            baseline(Method::Sarl(SarlConfig {
+                deploy,
+                ..SarlConfig::new(m.clone())
+            }))
+        })
+    };
+    let mut rows = vec![baseline(Method::Bic(BicConfig::default()))];
+    rows.extend(sarl(SarlDeploy::Velocity));
+    rows.extend([
         baseline(Method::Exhaustive(ExhaustiveConfig {
             latency: false,
             ..ExhaustiveConfig::default()
@@ -373,7 +384,7 @@ pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
         rssac(0.0, CostateModel::SingleIntegrator),
         rssac(1.0, CostateModel::SingleIntegrator),
         drcc(RiskModel::Paper, ControlOptions::PAPER),
-    ];
+    ]);
     if base.control != ControlOptions::PAPER {
         rows.push(drcc(RiskModel::Paper, base.control));
     }
@@ -388,7 +399,8 @@ pub fn all_methods(base: &EvalOptions) -> Vec<EvalOptions> {
             ..BicConfig::default()
         })),
         rssac(1.0, CostateModel::Reference),
-        baseline(Method::Entropic(EntropicConfig::default())),
     ]);
+    rows.extend(sarl(SarlDeploy::ReferenceAcceleration));
+    rows.push(baseline(Method::Entropic(EntropicConfig::default())));
     rows
 }

@@ -95,12 +95,8 @@ fn ours_line(s: &Summary, p: Option<&PaperRow>) -> String {
 
 /// Why a paper row has no row of ours under it.
 fn missing(p: &PaperRow) -> String {
-    let why = if p.method == "CrowdNav" {
-        "no CrowdNav (SARL) row yet"
-    } else {
-        "not in this run set (`drcc eval --all-methods` runs it)"
-    };
-    format!("| | ours: {why} | | | | | | |\n")
+    let _ = p;
+    "| | ours: not in this run set (`drcc eval --all-methods` runs it) | | | | | | |\n".into()
 }
 
 /// Whether our row `s` is the paper's row `p`'s method ([`paper_key`]; the scene aside).

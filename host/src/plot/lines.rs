@@ -435,3 +435,73 @@ pub fn spread_score_svg(title: &str, panels: &[(String, Vec<CoverageLine>)]) -> 
     }
     Ok(svg)
 }
+
+/// The training curves of a learned policy (`drcc train-crowdnav`): on the left the
+/// mini-batch loss against the training step (each imitation epoch, then each reinforcement
+/// episode, log scale); on the right the validation success and collision rates against the
+/// reinforcement episode.
+pub fn training_svg(
+    title: &str,
+    loss: &[CoverageLine],
+    validation: &[CoverageLine],
+) -> PlotResult<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1100, 460)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
+        let (left, right) = root.split_horizontally(560);
+        let pts = |ls: &[CoverageLine]| -> Vec<(f64, f64)> {
+            ls.iter().flat_map(|l| l.points.iter().copied()).collect()
+        };
+        let lp: Vec<(f64, f64)> = pts(loss).into_iter().filter(|p| p.1 > 0.0).collect();
+        let x1 = lp.iter().map(|p| p.0).fold(1.0f64, f64::max);
+        let (lo, hi) = lp.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            (lo * 0.8, hi * 1.25)
+        } else {
+            (1e-4, 1.0)
+        };
+        let mut chart = ChartBuilder::on(&left)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(65)
+            .build_cartesian_2d(0.0..x1, (lo..hi).log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("training step (imitation epochs, then reinforcement episodes)")
+            .y_desc("mean squared error")
+            .draw()
+            .map_err(err)?;
+        for l in loss {
+            let l = CoverageLine {
+                points: l.points.iter().copied().filter(|p| p.1 > 0.0).collect(),
+                ..l.clone()
+            };
+            draw_line(&mut chart, &l)?;
+        }
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        let x1 = pts(validation).iter().map(|p| p.0).fold(1.0f64, f64::max);
+        let mut chart = ChartBuilder::on(&right)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..x1 * 1.05, 0.0..1.0)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("reinforcement episode")
+            .y_desc("validation rate (100 episodes)")
+            .draw()
+            .map_err(err)?;
+        for l in validation {
+            draw_line(&mut chart, l)?;
+        }
+        legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
