@@ -271,8 +271,8 @@ pub struct Common {
     pub backend: String,
     /// Controller: drcc | exhaustive | exhaustive-free | bic | bic-lqstep | bic-reference | entropic |
     /// entropic-free | rssac | rssac-sigma0 | rssac-reference | rssac-reference-sigma0 |
-    /// crowdnav[:MODEL] | crowdnav-reference[:MODEL] (CrowdNav's SARL, the shipped model or
-    /// MODEL) (the baselines ignore --model, --allocation and --eps).
+    /// crowdnav | crowdnav:MODEL | crowdnav-reference | crowdnav-reference:MODEL (CrowdNav's
+    /// SARL, the shipped model or MODEL) (the baselines ignore --model, --allocation and --eps).
     #[arg(long, default_value = "drcc")]
     pub method: String,
     /// DRCC-MPC as the paper runs it, bit for bit as this tool did before the smooth default:

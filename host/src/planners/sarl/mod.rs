@@ -5,7 +5,7 @@
 //!
 //! - [`network`]: the value network (pairwise interaction, attention pooling), its input and
 //!   its model file;
-//! - [`env`]: CrowdNav's circle-crossing environment on the project's ORCA crowd;
+//! - [`mod@env`]: CrowdNav's circle-crossing environment on the project's ORCA crowd;
 //! - [`train`]: imitation learning from ORCA demonstrations, then temporal-difference value
 //!   learning with ε-greedy exploration (`crowd_nav/train.py`, `utils/trainer.py`,
 //!   `utils/explorer.py`), and CrowdNav's test;
