@@ -178,11 +178,35 @@ fn model(seed: u64) -> SarlModel {
     )
 }
 
+/// PyTorch's initialisation with every weight ×4: a network whose attention and pooling move
+/// its value far more than a fresh one's (where they hide under 1e-4), and the shipped model.
+fn sharp_and_trained() -> Vec<Weights> {
+    let mut sharp = Weights::init(7);
+    for l in &mut sharp.layers {
+        l.weight.iter_mut().for_each(|w| *w *= 4.0);
+    }
+    let shipped = ModelFile::load(&default_model_path()).unwrap().weights;
+    vec![sharp, shipped]
+}
+
 #[test]
 fn network_matches_the_f64_oracle_and_ignores_the_humans_order() {
-    let m = model(7);
-    let w = Weights::init(7);
-    assert_eq!(w.parameter_count(), 96_502);
+    assert_eq!(Weights::init(7).parameter_count(), 96_502);
+    for w in sharp_and_trained() {
+        check_network(&w);
+    }
+}
+
+fn check_network(w: &Weights) {
+    let m = SarlModel::new(
+        ModelFile {
+            weights: w.clone(),
+            seed: 0,
+            il_episodes: 0,
+            rl_episodes: 0,
+        },
+        "test",
+    );
     for humans in [1usize, 2, 5, 9] {
         let batch: Vec<Vec<[f32; JOINT_STATE_DIM]>> = (0..4)
             .map(|k| {
@@ -193,7 +217,7 @@ fn network_matches_the_f64_oracle_and_ignores_the_humans_order() {
         let flat: Vec<f32> = batch.iter().flatten().flatten().copied().collect();
         let v = m.values(flat, 4, humans);
         for (k, state) in batch.iter().enumerate() {
-            let o = oracle_value(&w, state);
+            let o = oracle_value(w, state);
             assert!(
                 close(f64::from(v[k]), o, 1e-4),
                 "{humans} humans, state {k}: {} vs {o}",
