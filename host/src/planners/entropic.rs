@@ -202,15 +202,6 @@ impl Planner for Entropic {
         }
         self.schedule = best.schedule;
         let (u, plan) = commit_schedule(&mut self.schedule, input.robot, input.dt);
-        Ok(PlannerStep {
-            control: u,
-            turn_rate: 0.0,
-            updated: true,
-            feasible: true,
-            plan,
-            objective: best.risk,
-            considered: input.pedestrians.len(),
-            held_forecasts: 0,
-        })
+        Ok(PlannerStep::holonomic(input, u, true, plan, best.risk))
     }
 }

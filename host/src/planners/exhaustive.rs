@@ -287,15 +287,12 @@ impl Planner for Exhaustive {
         let (u, plan) = commit_schedule(&mut self.schedule, input.robot, input.dt);
         self.steps_done += 1;
         debug_assert!(dist2(u, [0.0, 0.0]).sqrt() <= self.cfg.speed + 1e-9);
-        Ok(PlannerStep {
-            control: u,
-            turn_rate: 0.0,
+        Ok(PlannerStep::holonomic(
+            input,
+            u,
             updated,
-            feasible: true,
             plan,
-            objective: self.last_objective,
-            considered: input.pedestrians.len(),
-            held_forecasts: 0,
-        })
+            self.last_objective,
+        ))
     }
 }

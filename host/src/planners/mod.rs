@@ -198,6 +198,29 @@ pub struct PlannerStep {
     pub held_forecasts: u32,
 }
 
+impl PlannerStep {
+    /// The step of a holonomic baseline that always finds a plan: `control` with no turn,
+    /// feasible, every visible pedestrian of `input` considered, no forecast held.
+    pub fn holonomic(
+        input: &PlannerInput<'_>,
+        control: [f64; 2],
+        updated: bool,
+        plan: Vec<[f64; 2]>,
+        objective: f64,
+    ) -> Self {
+        Self {
+            control,
+            turn_rate: 0.0,
+            updated,
+            feasible: true,
+            plan,
+            objective,
+            considered: input.pedestrians.len(),
+            held_forecasts: 0,
+        }
+    }
+}
+
 /// A controller behind the closed loop's interface. One planner serves one run (it may keep a
 /// control schedule and a target trajectory between steps).
 pub trait Planner {

@@ -624,15 +624,6 @@ impl Planner for Rssac {
         }
         self.schedule.drain(..k.min(self.schedule.len()));
         self.schedule.resize(self.cfg.steps(), [0.0, 0.0]);
-        Ok(PlannerStep {
-            control,
-            turn_rate: 0.0,
-            updated: true,
-            feasible: true,
-            plan,
-            objective: up.risk,
-            considered: input.pedestrians.len(),
-            held_forecasts: 0,
-        })
+        Ok(PlannerStep::holonomic(input, control, true, plan, up.risk))
     }
 }

@@ -335,15 +335,6 @@ impl Planner for SarlPlanner {
                 [input.robot[0] + u[0] * t, input.robot[1] + u[1] * t]
             })
             .collect();
-        Ok(PlannerStep {
-            control: u,
-            turn_rate: 0.0,
-            updated,
-            feasible: true,
-            plan,
-            objective: 0.0,
-            considered: input.pedestrians.len(),
-            held_forecasts: 0,
-        })
+        Ok(PlannerStep::holonomic(input, u, updated, plan, 0.0))
     }
 }
