@@ -41,7 +41,13 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(parse_forecaster(&p.label()), Ok(p.clone()), "{s:?}");
     }
     if let Ok(m) = parse_method(s) {
-        assert_eq!(parse_method(m.name()), Ok(m.clone()), "{s:?}");
+        // SARL's `crowdnav:MODEL` names the method, not its model file: its name gives the
+        // shipped model back.
+        if !matches!(m, drcc_host::planners::Method::Sarl(_)) {
+            assert_eq!(parse_method(m.name()).ok(), Some(m.clone()), "{s:?}");
+        } else {
+            assert!(m.name().starts_with("crowdnav"), "{s:?}");
+        }
     }
     if let Ok(n) = parse_scene("scene", s) {
         assert_eq!(parse_scene("scene", n.as_str()), Ok(n), "{s:?}");

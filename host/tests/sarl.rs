@@ -393,6 +393,11 @@ fn model_file_round_trips_and_names_what_is_wrong() {
     let mut bad = file.clone();
     bad.weights.layers[3].weight[7] = f32::NAN;
     assert!(msg(&bad.to_bytes()).contains("layer 3 holds a non-finite weight"));
+    // A directory or a device is not read.
+    let e = ModelFile::load(Path::new("/dev/zero"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a regular file"), "{e}");
     // Missing: the path and how to make one.
     let e = ModelFile::load(Path::new("/nonexistent/sarl.bin"))
         .unwrap_err()

@@ -214,7 +214,7 @@ impl SarlConfig {
 
 impl PartialEq for SarlConfig {
     fn eq(&self, other: &Self) -> bool {
-        Arc::ptr_eq(&self.model.file, &other.model.file)
+        (Arc::ptr_eq(&self.model.file, &other.model.file) || self.model.file == other.model.file)
             && self.v_pref == other.v_pref
             && self.radius == other.radius
             && self.period == other.period

@@ -320,6 +320,10 @@ pub struct ModelFileError {
 /// The model file's first bytes.
 pub const MAGIC: &[u8; 8] = b"DRCCSARL";
 
+/// The largest model file read (bytes): SARL's is 386 136, so anything far larger is not one
+/// (and a device file is never read).
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
 /// The model file's format version.
 pub const FORMAT_VERSION: u32 = 1;
 
@@ -448,8 +452,18 @@ impl ModelFile {
         })
     }
 
-    /// Reads the model file at `path`.
+    /// Reads the model file at `path` (a regular file of at most [`MAX_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ModelFileError> {
+        if let Ok(meta) = std::fs::metadata(path) {
+            if !meta.is_file() || meta.len() > MAX_FILE_BYTES {
+                return Err(ModelFileError {
+                    path: path.to_path_buf(),
+                    problem: format!(
+                        "not a SARL model file (not a regular file of at most {MAX_FILE_BYTES} bytes)"
+                    ),
+                });
+            }
+        }
         let bytes = std::fs::read(path).map_err(|e| ModelFileError {
             path: path.to_path_buf(),
             problem: format!(
