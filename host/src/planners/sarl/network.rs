@@ -454,15 +454,15 @@ impl ModelFile {
 
     /// Reads the model file at `path` (a regular file of at most [`MAX_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ModelFileError> {
-        if let Ok(meta) = std::fs::metadata(path) {
-            if !meta.is_file() || meta.len() > MAX_FILE_BYTES {
-                return Err(ModelFileError {
-                    path: path.to_path_buf(),
-                    problem: format!(
-                        "not a SARL model file (not a regular file of at most {MAX_FILE_BYTES} bytes)"
-                    ),
-                });
-            }
+        if let Ok(meta) = std::fs::metadata(path)
+            && (!meta.is_file() || meta.len() > MAX_FILE_BYTES)
+        {
+            return Err(ModelFileError {
+                path: path.to_path_buf(),
+                problem: format!(
+                    "not a SARL model file (not a regular file of at most {MAX_FILE_BYTES} bytes)"
+                ),
+            });
         }
         let bytes = std::fs::read(path).map_err(|e| ModelFileError {
             path: path.to_path_buf(),
