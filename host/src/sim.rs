@@ -509,32 +509,28 @@ pub fn run_world(
                 made.push(*id);
             }
         }
-        // Nearest first (ties by id).
-        let mut order: Vec<(f64, u32, [f64; 2])> = present
+        // Nearest first (ties by id), each with its state at this check (`states` holds the
+        // present pedestrians' positions and velocities).
+        let mut order: Vec<(f64, u32, [f64; 2], [f64; 2])> = states
             .iter()
-            .map(|(id, p)| {
+            .map(|&(id, s)| {
                 (
-                    (p[0] - robot[0]).powi(2) + (p[1] - robot[1]).powi(2),
-                    *id,
-                    *p,
+                    (s[0] - robot[0]).powi(2) + (s[1] - robot[1]).powi(2),
+                    id,
+                    [s[0], s[1]],
+                    [s[2], s[3]],
                 )
             })
             .collect();
         order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         max_visible = max_visible.max(order.len());
-        let velocity_of = |id: u32| {
-            states
-                .iter()
-                .find(|(i, _)| *i == id)
-                .map_or([0.0; 2], |(_, s)| [s[2], s[3]])
-        };
         let peds: Vec<PedestrianForecast<'_>> = order
             .iter()
-            .map(|&(_, id, position)| match forecasts.get(&id) {
+            .map(|&(_, id, position, velocity)| match forecasts.get(&id) {
                 Some(f) => PedestrianForecast {
                     id,
                     position,
-                    velocity: velocity_of(id),
+                    velocity,
                     origin: f.position,
                     made_at: f.made_at,
                     samples: &f.samples,
@@ -543,7 +539,7 @@ pub fn run_world(
                 None => PedestrianForecast {
                     id,
                     position,
-                    velocity: velocity_of(id),
+                    velocity,
                     origin: position,
                     made_at: t,
                     samples: &none,

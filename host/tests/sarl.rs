@@ -166,16 +166,21 @@ fn scene(humans: usize, k: usize) -> (RobotState, Vec<HumanState>) {
     (robot, hs)
 }
 
-fn model(seed: u64) -> SarlModel {
+/// A model with `weights` (no training record).
+fn model_of(weights: Weights) -> SarlModel {
     SarlModel::new(
         ModelFile {
-            weights: Weights::init(seed),
-            seed,
+            weights,
+            seed: 0,
             il_episodes: 0,
             rl_episodes: 0,
         },
         "test",
     )
+}
+
+fn model(seed: u64) -> SarlModel {
+    model_of(Weights::init(seed))
 }
 
 /// PyTorch's initialisation with every weight ×4: a network whose attention and pooling move
@@ -198,15 +203,7 @@ fn network_matches_the_f64_oracle_and_ignores_the_humans_order() {
 }
 
 fn check_network(w: &Weights) {
-    let m = SarlModel::new(
-        ModelFile {
-            weights: w.clone(),
-            seed: 0,
-            il_episodes: 0,
-            rl_episodes: 0,
-        },
-        "test",
-    );
+    let m = model_of(w.clone());
     for humans in [1usize, 2, 5, 9] {
         let batch: Vec<Vec<[f32; JOINT_STATE_DIM]>> = (0..4)
             .map(|k| {

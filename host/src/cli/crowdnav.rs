@@ -91,7 +91,7 @@ pub fn cmd_train_crowdnav(a: &TrainCrowdnavArgs) -> Result<(), CliError> {
     let t1 = Instant::now();
     let test = train::evaluate(&model, &env, (0..config.test_size).map(train::test_seed))?;
     let test_s = t1.elapsed().as_secs_f64();
-    let md = sarl::train::report_markdown(&model, &config, &test, test_s, &log);
+    let md = sarl::train::report_markdown(&model, &test, test_s, &log);
     print!("{md}");
     let stem = if a.test_only.is_some() {
         "sarl-test"

@@ -93,11 +93,9 @@ fn ours_line(s: &Summary, p: Option<&PaperRow>) -> String {
     )
 }
 
-/// Why a paper row has no row of ours under it.
-fn missing(p: &PaperRow) -> String {
-    let _ = p;
-    "| | ours: not in this run set (`drcc eval --all-methods` runs it) | | | | | | |\n".into()
-}
+/// The line under a paper row that has no row of ours.
+const MISSING: &str =
+    "| | ours: not in this run set (`drcc eval --all-methods` runs it) | | | | | | |\n";
 
 /// Whether our row `s` is the paper's row `p`'s method ([`paper_key`]; the scene aside).
 fn is_paper_row(s: &Summary, p: &PaperRow) -> bool {
@@ -172,7 +170,7 @@ pub fn table1_markdown(summaries: &[Summary], paper: &PaperTable) -> String {
                 }
             }
             if !any {
-                out.push_str(&missing(p));
+                out.push_str(MISSING);
             }
         }
         let others: Vec<&&Summary> = here

@@ -204,10 +204,7 @@ impl TrainEnv {
                 dmin = d;
             }
         }
-        let end = [p[0] + action[0] * dt, p[1] + action[1] * dt];
-        let g = self.robot.goal;
-        let reaching =
-            ((end[0] - g[0]).powi(2) + (end[1] - g[1]).powi(2)).sqrt() < self.robot.radius;
+        let reaching = super::propagate(&self.robot, action, dt).reached_goal();
         if self.time >= self.config.scenario.time_limit - 1.0 {
             (0.0, StepInfo::Timeout)
         } else if collision {

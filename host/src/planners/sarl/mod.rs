@@ -39,6 +39,7 @@ use std::sync::Arc;
 use burn::tensor::Device;
 
 use super::{Planner, PlannerError, PlannerInput, PlannerStep};
+use env::RewardParams;
 use network::{HumanState, JOINT_STATE_DIM, ModelFile, RobotState, ValueNetwork, joint_state};
 
 /// SARL's action space (`policy.config`, `[action_space]`: holonomic, `speed_samples = 5`,
@@ -143,9 +144,11 @@ pub fn propagate(robot: &RobotState, a: [f64; 2], dt: f64) -> RobotState {
 }
 
 /// CrowdNav's reward of a propagated state (`multi_human_rl.py`, `compute_reward`, the
-/// deployed path): −0.25 if some human's disk overlaps the robot's, 1 if the robot is within
-/// its radius of the goal, `(d_min − 0.2)·0.5·Δt` below 0.2 m of gap, else 0.
+/// deployed path, with [`RewardParams::CROWDNAV`]): −0.25 if some human's disk overlaps the
+/// robot's, 1 if the robot is within its radius of the goal, `(d_min − 0.2)·0.5·Δt` below
+/// 0.2 m of gap, else 0.
 pub fn lookahead_reward(robot: &RobotState, humans: &[HumanState], dt: f64) -> f64 {
+    let r = RewardParams::CROWDNAV;
     let mut dmin = f64::INFINITY;
     for h in humans {
         let d = ((robot.position[0] - h.position[0]).powi(2)
@@ -154,16 +157,14 @@ pub fn lookahead_reward(robot: &RobotState, humans: &[HumanState], dt: f64) -> f
             - robot.radius
             - h.radius;
         if d < 0.0 {
-            return -0.25;
+            return r.collision;
         }
         dmin = dmin.min(d);
     }
-    let g = robot.goal;
-    let to_goal = ((robot.position[0] - g[0]).powi(2) + (robot.position[1] - g[1]).powi(2)).sqrt();
-    if to_goal < robot.radius {
-        1.0
-    } else if dmin < 0.2 {
-        (dmin - 0.2) * 0.5 * dt
+    if robot.reached_goal() {
+        r.success
+    } else if dmin < r.discomfort_dist {
+        (dmin - r.discomfort_dist) * r.discomfort_factor * dt
     } else {
         0.0
     }
@@ -278,11 +279,11 @@ impl SarlPlanner {
             input.goal[0] - input.robot[0],
             input.goal[1] - input.robot[1],
         ];
-        let d = (to_goal[0].powi(2) + to_goal[1].powi(2)).sqrt();
-        if d < c.radius {
+        if robot.reached_goal() {
             // `multi_human_rl.py`, `predict`: at the goal, stop.
             return [0.0, 0.0];
         }
+        let d = (to_goal[0].powi(2) + to_goal[1].powi(2)).sqrt();
         if input.pedestrians.len() < 2 {
             return [to_goal[0] / d * c.v_pref, to_goal[1] / d * c.v_pref];
         }

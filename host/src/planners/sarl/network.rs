@@ -61,6 +61,18 @@ pub struct RobotState {
     pub v_pref: f64,
 }
 
+impl RobotState {
+    /// Whether the robot is within its radius of its goal (`agent.py`, `reached_destination`;
+    /// `policy.py`, `reach_destination`).
+    pub fn reached_goal(&self) -> bool {
+        let (dx, dy) = (
+            self.goal[0] - self.position[0],
+            self.goal[1] - self.position[1],
+        );
+        (dx * dx + dy * dy).sqrt() < self.radius
+    }
+}
+
 /// A human as SARL sees it (`ObservableState`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HumanState {

@@ -290,12 +290,7 @@ fn run_episode(
         let action = match *driver {
             Driver::Orca(safety) => orca_action(&env, safety),
             Driver::Sarl(model, epsilon) => {
-                let g = robot.goal;
-                let at_goal = ((robot.position[0] - g[0]).powi(2)
-                    + (robot.position[1] - g[1]).powi(2))
-                .sqrt()
-                    < robot.radius;
-                if at_goal {
+                if robot.reached_goal() {
                     [0.0, 0.0]
                 } else if epsilon > 0.0 && drcc_core::rng::uniform(rng) < epsilon {
                     actions[below(rng, actions.len())]
@@ -417,7 +412,6 @@ pub fn train(
     mut checkpoint: impl FnMut(&ModelFile, &[LogEntry]),
 ) -> Result<Trained, CrowdError> {
     let device = Device::flex().autodiff();
-    let plain = Device::flex();
     let humans = env.scenario.humans;
     let mut rng = Pcg64Mcg::seed_from_u64(combine(seed, hash_str("crowdnav-train-rng")));
     let mut network = ValueNetwork::from_weights(&Weights::init(seed), &device);
@@ -511,7 +505,6 @@ pub fn train(
     };
     let mut target = snapshot(&network);
     let mut optim = sgd();
-    let _ = &plain;
     for episode in 0..config.rl_episodes {
         if config.evaluation_interval > 0 && episode % config.evaluation_interval == 0 {
             let stats = evaluate(&snapshot(&network), env, (0..config.val_size).map(val_seed))?;
@@ -612,7 +605,6 @@ fn sample(n: usize, k: usize, rng: &mut Pcg64Mcg) -> Vec<usize> {
 /// invisible) and the validation runs during training.
 pub fn report_markdown(
     model: &SarlModel,
-    config: &TrainConfig,
     test: &EpisodeStats,
     test_seconds: f64,
     log: &[LogEntry],
@@ -662,6 +654,5 @@ pub fn report_markdown(
         }
         s.push('\n');
     }
-    let _ = config;
     s
 }
