@@ -67,6 +67,41 @@ pub enum ForecasterError {
     },
 }
 
+/// A forecaster supplied by the caller of the library (e.g. a Python callback through the
+/// `drcc` Python module): any [`Predictor`], shared by every scene and run of an evaluation.
+/// Two are equal when they are the same object.
+#[derive(Clone)]
+pub struct CustomPredictor(pub std::sync::Arc<dyn Predictor>);
+
+impl std::fmt::Debug for CustomPredictor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "CustomPredictor({})", self.0.name())
+    }
+}
+
+impl PartialEq for CustomPredictor {
+    fn eq(&self, other: &Self) -> bool {
+        std::sync::Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
+impl Eq for CustomPredictor {}
+
+impl Predictor for CustomPredictor {
+    fn name(&self) -> String {
+        self.0.name()
+    }
+
+    fn predict(
+        &self,
+        query: &crate::predict::Query<'_>,
+        spec: &ForecastSpec,
+        rng: &mut Pcg64Mcg,
+    ) -> Result<crate::predict::Samples, PredictError> {
+        self.0.predict(query, spec, rng)
+    }
+}
+
 /// Which forecaster to use.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum PredictorChoice {
@@ -79,6 +114,9 @@ pub enum PredictorChoice {
     /// The learned forecaster ([`crate::learned`]): fitted on the scene's leave-one-out train
     /// split at start-up (`None`), or read from a model file (`{scene}` replaced).
     Learned(Option<String>),
+    /// A forecaster supplied by the library's caller ([`CustomPredictor`]); no command-line
+    /// value names it. It forecasts recordings and reactive crowds alike.
+    Custom(CustomPredictor),
 }
 
 impl PredictorChoice {
@@ -90,6 +128,7 @@ impl PredictorChoice {
             Self::File(p) => format!("file:{p}"),
             Self::Learned(None) => "learned".into(),
             Self::Learned(Some(p)) => format!("learned:{p}"),
+            Self::Custom(c) => c.name(),
         }
     }
 }
@@ -154,6 +193,7 @@ pub fn build_predictor(
             };
             Box::new(learned::Learned::new(model, label)?)
         }
+        PredictorChoice::Custom(c) => Box::new(c.clone()),
     })
 }
 
@@ -185,6 +225,7 @@ pub fn build_layout_predictor(
                 format!("learned:{}", path.display()),
             )?)
         }
+        PredictorChoice::Custom(c) => Box::new(c.clone()),
         PredictorChoice::Oracle | PredictorChoice::File(_) => {
             return Err(ForecasterError::NoRecording(choice.label()));
         }

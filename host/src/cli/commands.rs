@@ -201,6 +201,57 @@ fn control_options(
     Ok(control)
 }
 
+/// `drcc eval` as a library call, for bindings (the Python module's `evaluate`): the runs that
+/// `drcc eval FLAGS…` would run, with the same defaults and the same errors, returned as records
+/// instead of written to files (no output folder is made; no progress bar unless `--quiet` is
+/// left out and stderr is a terminal). `flags` are `eval`'s flags without the program and
+/// subcommand names, e.g. `["--scenes", "eth", "--runs", "1..3", "--eps", "0.05"]`.
+///
+/// `forecaster`, when given, is the forecaster of every scene and run in place of
+/// `--forecaster` ([`PredictorChoice::Custom`]; naming both is an error). Records come in
+/// `drcc eval`'s order (row, scene, ε, run); a run that failed has its `error` set.
+pub fn evaluate_with_flags(
+    flags: &[String],
+    forecaster: Option<std::sync::Arc<dyn crate::predict::Predictor>>,
+) -> Result<Vec<RunRecord>, CliError> {
+    use clap::Parser;
+    let argv = ["drcc".to_string(), "eval".to_string()]
+        .into_iter()
+        .chain(flags.iter().cloned());
+    let cli = Cli::try_parse_from(argv).map_err(|e| CliError::Usage(e.render().to_string()))?;
+    let Command::Eval(a) = cli.command else {
+        return Err(CliError::Usage("expected the flags of drcc eval".into()));
+    };
+    let mut opts = eval_options(
+        &a.common,
+        [&a.runs, &a.scenes, &a.eps],
+        a.shard.as_deref(),
+        &a.run,
+    )?;
+    if let Some(f) = forecaster {
+        if flags
+            .iter()
+            .any(|f| f == "--forecaster" || f.starts_with("--forecaster="))
+        {
+            return Err(CliError::Usage(
+                "--forecaster: a forecaster is given by the caller already; pass one, not both"
+                    .into(),
+            ));
+        }
+        opts.predictor = PredictorChoice::Custom(forecasters::CustomPredictor(f));
+        opts.crowd.check(&opts.predictor)?;
+    }
+    let data = locate(a.common.data.as_deref())?;
+    let rows = if a.all_methods {
+        let path = crate::planners::sarl::default_model_path();
+        let sarl = crate::planners::SarlModel::load(&path)?;
+        eval::all_methods(&opts, Some(&sarl))
+    } else {
+        vec![opts.clone()]
+    };
+    with_threads(a.run.threads, || eval::evaluate_set(&data, &opts, &rows))?.map_err(CliError::from)
+}
+
 fn with_threads<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> T + Send,
