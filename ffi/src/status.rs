@@ -154,23 +154,23 @@ impl fmt::Display for Error {
     }
 }
 
-/// Capacity of the message kept in the controller's storage (the longest message is about 100
-/// bytes; a longer one would be cut, never overflow).
-pub const MESSAGE_CAP: usize = 128;
+/// Longest message (bytes, without the NUL) that `drcc_last_error_message` returns: a buffer of
+/// `DRCC_MESSAGE_CAPACITY + 1` bytes always holds the whole message (the longest is about 100).
+pub const DRCC_MESSAGE_CAPACITY: usize = 128;
 
-/// A message in fixed storage: `len ≤ MESSAGE_CAP` bytes of UTF-8 (cut at a character
+/// A message in fixed storage: `len ≤ DRCC_MESSAGE_CAPACITY` bytes of UTF-8 (cut at a character
 /// boundary if it had to be shortened).
 #[derive(Clone, Copy, Debug)]
 #[repr(C)]
 pub(crate) struct Message {
     len: u32,
-    bytes: [u8; MESSAGE_CAP],
+    bytes: [u8; DRCC_MESSAGE_CAPACITY],
 }
 
 impl Message {
     pub(crate) const EMPTY: Self = Self {
         len: 0,
-        bytes: [0; MESSAGE_CAP],
+        bytes: [0; DRCC_MESSAGE_CAPACITY],
     };
 
     /// The message of `e`.
@@ -183,15 +183,15 @@ impl Message {
 
     /// The stored bytes (a corrupted length is clamped to the capacity).
     pub(crate) fn as_bytes(&self) -> &[u8] {
-        let n = (self.len as usize).min(MESSAGE_CAP);
+        let n = (self.len as usize).min(DRCC_MESSAGE_CAPACITY);
         self.bytes.get(..n).unwrap_or(&[])
     }
 }
 
 impl Write for Message {
     fn write_str(&mut self, s: &str) -> fmt::Result {
-        let start = (self.len as usize).min(MESSAGE_CAP);
-        let room = MESSAGE_CAP - start;
+        let start = (self.len as usize).min(DRCC_MESSAGE_CAPACITY);
+        let room = DRCC_MESSAGE_CAPACITY - start;
         let mut n = s.len().min(room);
         while !s.is_char_boundary(n) {
             n -= 1;
