@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs every test of the project: formatting, lints, the workspace's unit, integration and
-# property tests, and the no_std / Cortex-M checks. This is the README's test command; CI
+# property tests, the no_std / Cortex-M checks and the C API's checks. This is the README's test command; CI
 # (.ci/run) calls it after installing what it needs.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -47,11 +47,14 @@ cargo fmt --all -- --check
 echo "==> cargo clippy (workspace, all targets, -D warnings)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-echo "==> cargo doc (core, gpu, host; broken intra-doc links are errors)"
-RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-gpu -p drcc-host
+echo "==> cargo doc (core, ffi, gpu, host; broken intra-doc links are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-ffi -p drcc-gpu -p drcc-host
 
 echo "==> cargo test (workspace)"
 cargo test --workspace --locked
 
 echo "==> no_std and Cortex-M checks"
 bash scripts/check-nostd.sh
+
+echo "==> C API: header, C example on the host and on the Cortex-M4F (QEMU), bits against the Rust API"
+bash scripts/check-ffi.sh
