@@ -9,7 +9,10 @@
 #      `cd fuzz && cargo +nightly fuzz tmin <target> <file>` and add it to fuzz/regressions/).
 # Every step runs to the end; the script fails at the end if any replay or target failed.
 #
-# Usage: scripts/fuzz.sh [TARGET]...   (default: all targets)
+# Usage: scripts/fuzz.sh [TARGET]...   (default: all targets, as `cargo fuzz list` gives them, so
+# a [[bin]] in fuzz/Cargo.toml is a target here; ffi_api fuzzes the C API of ffi/)
+# One target without drcc-host's tree (the core and C API targets need only drcc-core/drcc-ffi):
+#   cd fuzz && cargo +nightly fuzz run ffi_api --no-default-features -- -max_total_time=20
 # Environment: FUZZ_SECONDS (per target, default 60), FUZZ_RSS_MB (libFuzzer -rss_limit_mb and
 # -malloc_limit_mb, default 2048), FUZZ_TOOLCHAIN (default nightly), FUZZ_SEED (libFuzzer -seed,
 # for a repeatable exploration; default random).

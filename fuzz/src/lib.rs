@@ -126,6 +126,7 @@ pub fn write_scratch(tag: &str, data: &[u8]) -> PathBuf {
     path
 }
 
+#[cfg(feature = "host")]
 /// Checks a host [`drcc_host::data::DataError`] for `data` loaded from `path`: it names the file
 /// and a line within the text (1-based; the whole-file `Empty` error uses line 1) and a column
 /// ≥ 1; only an I/O error may have line 0, and then only because the bytes are not UTF-8 (the
@@ -155,6 +156,7 @@ pub fn check_data_error(e: &drcc_host::data::DataError, data: &[u8], path: &std:
     assert!(e.column >= 1, "column 0: {e}");
 }
 
+#[cfg(feature = "host")]
 /// Checks a loaded [`drcc_host::data::Recording`] and exercises its post-processing.
 pub fn check_recording(rec: &drcc_host::data::Recording) {
     assert!(!rec.rows.is_empty(), "Ok with no rows");
