@@ -106,6 +106,7 @@ insn=$(sed -n 's/^instructions (valid under -icount shift=0): //p' "$OUT/cortex-
 SUMMARY="C example (plan.c + startup.c + libdrcc_ffi.a, paper and small in one ELF, 128 KiB budget):
   arm-none-eabi-size: text $text  data $data  bss $bss
   $(field ram "$OUT/cortex-m.txt")
+  peak stack during the step: $(field peak_stack_step "$OUT/cortex-m.txt")
   instructions per control step (QEMU -icount): $insn"
 for cfg in paper small; do
     dir="$FW_OUT/$cfg"

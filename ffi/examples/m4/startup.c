@@ -78,15 +78,31 @@ static void calibration_loop(uint32_t n) {
     __asm__ volatile("1: subs %0, %0, #1\n bne 1b" : "+r"(n)::"cc");
 }
 
-/* Ticks of each step, in order (plan.c steps the paper configuration, then the small one). */
+/* Ticks and peak stack of each step, in order (plan.c steps the paper configuration, then the
+   small one). */
 static uint64_t step_t0, step_ticks[2];
+static uint32_t step_stack[2], *step_hi;
+/* The first painted range's top, and the lowest stack address seen before the last repaint. */
+static uint32_t *initial_hi, *overall_low = &_stack_top;
 static unsigned steps;
+static uint32_t *paint_stack(void);
+static uint32_t *low_water(uint32_t *hi);
 
-void example_step_begin(void) { step_t0 = ticks(); }
+void example_step_begin(void) {
+    /* Keep the low-water mark so far (initialisation's), then repaint for the step alone. */
+    uint32_t *low = low_water(initial_hi);
+    if (low < overall_low) {
+        overall_low = low;
+    }
+    step_hi = paint_stack();
+    step_t0 = ticks();
+}
 void example_step_end(void) {
     uint64_t t = ticks() - step_t0;
+    uint32_t *low = low_water(step_hi);
     if (steps < 2u) {
         step_ticks[steps] = t;
+        step_stack[steps] = (uint32_t)((uintptr_t)&_stack_top - (uintptr_t)low);
     }
     steps++;
 }
@@ -162,9 +178,12 @@ static void __attribute__((noinline)) run(void) {
     uint64_t empty = ticks() - t;
     uint64_t per = cal > empty ? cal - empty : 1;
 
-    uint32_t *hi = paint_stack();
+    initial_hi = paint_stack();
     int failed = drcc_example();
-    uint32_t *low = low_water(hi);
+    uint32_t *low = low_water(initial_hi);
+    if (overall_low < low) {
+        low = overall_low;
+    }
 
     /* instructions = ticks * (2 * CAL_LOOPS) / per, rounded. */
     char line[160], *p;
@@ -172,7 +191,11 @@ static void __attribute__((noinline)) run(void) {
     p = put_dec(p, (step_ticks[0] * (2u * CAL_LOOPS) + per / 2u) / per);
     p = put_str(p, " small = ");
     p = put_dec(p, (step_ticks[1] * (2u * CAL_LOOPS) + per / 2u) / per);
-    p = put_str(p, "\nsystick_per_instruction_calibration = ");
+    p = put_str(p, "\npeak_stack_step = paper ");
+    p = put_dec(p, step_stack[0]);
+    p = put_str(p, " small ");
+    p = put_dec(p, step_stack[1]);
+    p = put_str(p, " bytes\nsystick_per_instruction_calibration = ");
     p = put_dec(p, cal);
     p = put_str(p, " ticks for ");
     p = put_dec(p, 2u * CAL_LOOPS);
