@@ -22,7 +22,8 @@ fn fnv1a(mut h: u64, word: u32) -> u64 {
 }
 
 fn run<const K: usize, const N: usize, const E: usize, const P: usize>(name: &str) {
-    let mut controller = Controller::<K, N, E, P>::new(ControllerConfig::default()).expect("config");
+    let mut controller =
+        Controller::<K, N, E, P>::new(ControllerConfig::default()).expect("config");
     let mut preds = Predictions::<P, K>::new();
     for (i, (p, v)) in CROWD.iter().enumerate() {
         let mut steps = [Moments::default(); K];
