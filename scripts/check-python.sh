@@ -28,6 +28,9 @@ PY="$VENV/bin/python"
 log "maturin, numpy, pytest (PyPI)"
 "$PY" -m pip install -q --disable-pip-version-check "maturin>=1.9.4,<2" "numpy>=1.21" "pytest>=7"
 
+# Warns (on stderr) if the wheel's build would recompile crates with other features.
+(cd "$ROOT" && python3 scripts/feature-drift.py) || true
+
 log "pip install ./python (wheel built with the $PROFILE profile)"
 args=()
 [ "$PROFILE" = release ] || args=(--profile "$PROFILE")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of the project: formatting, lints, the workspace's unit, integration and
-# property tests, the no_std / Cortex-M checks and the C API's checks. This is the README's test command; CI
-# (.ci/run) calls it after installing what it needs.
+# property tests, the no_std / Cortex-M checks, the C API's checks and the Python bindings'
+# tests. This is the README's test command; CI (.ci/run) calls it after installing what it needs.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -47,8 +47,8 @@ cargo fmt --all -- --check
 echo "==> cargo clippy (workspace, all targets, -D warnings)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
-echo "==> cargo doc (core, ffi, gpu, host; broken intra-doc links are errors)"
-RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-ffi -p drcc-gpu -p drcc-host
+echo "==> cargo doc (core, ffi, gpu, host, py; broken intra-doc links are errors)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-ffi -p drcc-gpu -p drcc-host -p drcc-py
 
 echo "==> cargo test (workspace)"
 cargo test --workspace --locked
@@ -58,3 +58,6 @@ bash scripts/check-nostd.sh
 
 echo "==> C API: header, C example on the host and on the Cortex-M4F (QEMU), bits against the Rust API"
 bash scripts/check-ffi.sh
+
+echo "==> Python bindings: pip install ./python into a venv, pytest python/tests"
+bash scripts/check-python.sh

@@ -2,13 +2,13 @@
 //!
 //! Three things, on NumPy arrays:
 //!
-//! - [`PyController`]: the core's controller at the host's capacity
+//! - `PyController`: the core's controller at the host's capacity
 //!   ([`drcc_host::planners::EvalController`], `K = 40`, `N = 400`, `E = 40`, up to 32
-//!   pedestrians), stepped on forecast samples `(P, M, T, 2)` or moments, returning a [`PyPlan`].
+//!   pedestrians), stepped on forecast samples `(P, M, T, 2)` or moments, returning a `PyPlan`.
 //!   The step runs with the GIL released.
-//! - [`risk`]: the DR-CVaR constraint value of one pedestrian's moments at one or many robot
+//! - `risk`: the DR-CVaR constraint value of one pedestrian's moments at one or many robot
 //!   positions (the core's [`drcc_core::risk::evaluate`], every model).
-//! - [`evaluate`]: `drcc eval` as a call ([`drcc_host::cli::commands::evaluate_with_flags`]),
+//! - `evaluate`: `drcc eval` as a call ([`drcc_host::cli::commands::evaluate_with_flags`]),
 //!   with an optional Python forecaster called back for every forecast of the closed loop.
 //!
 //! Every invalid input raises `drcc.InputError` (a `ValueError`) with the core's message, which
