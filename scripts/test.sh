@@ -37,6 +37,11 @@ if [ -z "${XDG_RUNTIME_DIR:-}" ]; then
     mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
 fi
 
+# The Python extension (python/, drcc-py) is linked by the workspace's test build; linked the way
+# maturin links it (Python's symbols resolved by the interpreter that imports it, not against
+# libpython), so that scripts/check-python.sh can test that very file.
+export PYO3_BUILD_EXTENSION_MODULE=1
+
 echo "==> rustfmt, clippy"
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
