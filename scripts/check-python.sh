@@ -52,8 +52,9 @@ test)
     log "packaging: maturin sdist (pyproject.toml and the package's files)"
     "$VENV/bin/maturin" sdist -m python/Cargo.toml -o "$TARGET/python-sdist" >/dev/null 2>&1 || die "maturin sdist failed (run it without redirection to see why)"
     sdist=$(ls -t "$TARGET"/python-sdist/drcc-*.tar.gz | head -n1)
+    listing=$(tar -tzf "$sdist")
     for f in drcc/__init__.py drcc/_drcc.pyi drcc/py.typed pyproject.toml python/Cargo.toml python/src/lib.rs; do
-        tar -tzf "$sdist" | grep -q "/$f\$" || die "the sdist $sdist lacks $f"
+        grep -qx "drcc-[^/]*/$f" <<<"$listing" || die "the sdist $sdist lacks $f"
     done
     export PYTHONPATH="$STAGE${PYTHONPATH:+:$PYTHONPATH}"
     ;;

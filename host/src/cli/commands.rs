@@ -242,14 +242,20 @@ pub fn evaluate_with_flags(
         opts.crowd.check(&opts.predictor)?;
     }
     let data = locate(a.common.data.as_deref())?;
-    let rows = if a.all_methods {
+    let rows = eval_rows(&opts, a.all_methods)?;
+    with_threads(a.run.threads, || eval::evaluate_set(&data, &opts, &rows))?.map_err(CliError::from)
+}
+
+/// The rows `drcc eval` runs: every method of the comparison (with the shipped SARL model) for
+/// `--all-methods`, else `opts` alone.
+fn eval_rows(opts: &EvalOptions, all_methods: bool) -> Result<Vec<EvalOptions>, CliError> {
+    Ok(if all_methods {
         let path = crate::planners::sarl::default_model_path();
         let sarl = crate::planners::SarlModel::load(&path)?;
-        eval::all_methods(&opts, Some(&sarl))
+        eval::all_methods(opts, Some(&sarl))
     } else {
         vec![opts.clone()]
-    };
-    with_threads(a.run.threads, || eval::evaluate_set(&data, &opts, &rows))?.map_err(CliError::from)
+    })
 }
 
 fn with_threads<T: Send>(
@@ -298,13 +304,7 @@ fn cmd_eval(a: &EvalArgs) -> Result<(), CliError> {
         a.shard.as_deref(),
         &a.run,
     )?;
-    let rows = if a.all_methods {
-        let path = crate::planners::sarl::default_model_path();
-        let sarl = crate::planners::SarlModel::load(&path)?;
-        eval::all_methods(&opts, Some(&sarl))
-    } else {
-        vec![opts.clone()]
-    };
+    let rows = eval_rows(&opts, a.all_methods)?;
     // Read (and so checked) before the runs: a malformed table fails at once, not after them.
     let paper = paper_table(&data)?;
     let t0 = Instant::now();
