@@ -1,16 +1,23 @@
 """Python overhead per control step: drcc.Controller.step (array conversion, shape checks,
 moments, GIL release, the step, the Plan) against the same step timed inside Rust
 (Controller._time_rust_steps: the same controller, build and inputs, no Python in between),
-interleaved in blocks, medians. Run: python3 python/bench.py [--reps N] [--pedestrians P]."""
+interleaved in blocks, medians; every step is the same work (a cold start from the same
+generator state). Run: python3 python/bench.py [--reps N] [--pedestrians P]."""
 
 import argparse
+import os
 import platform
 import statistics
+import sys
 import time
 
 import numpy as np
 
-import drcc
+# The installed module, not python/drcc beside this script (which has no compiled extension).
+_here = os.path.dirname(os.path.abspath(__file__))
+sys.path = [p for p in sys.path if os.path.abspath(p or ".") != _here]
+
+import drcc  # noqa: E402
 
 
 def crowd(p):
@@ -41,12 +48,18 @@ def main():
         py_t, rs_t = [], []
         for _ in range(3):  # warm-up
             ctl.step(robot, goal, mean=mean, cov=cov)
+        # Every step is the same work: a cold start (reset) from the same generator state.
         for _ in range(args.reps // args.block):
             for _ in range(args.block):
+                ctl.reset()
+                ctl.seed(1)
                 t0 = time.perf_counter()
                 ctl.step(robot, goal, mean=mean, cov=cov)
                 py_t.append(time.perf_counter() - t0)
-            rs_t += ctl._c._time_rust_steps(robot, goal, mean, cov, args.block)
+            for _ in range(args.block):
+                ctl.reset()
+                ctl.seed(1)
+                rs_t += ctl._c._time_rust_steps(robot, goal, mean, cov, 1)
         a, b = statistics.median(py_t) * 1e3, statistics.median(rs_t) * 1e3
         print(f"| {p} | {a:.3f} | {b:.3f} | {(a - b) * 1e3:.1f} | {a / b:.3f} |")
 

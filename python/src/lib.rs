@@ -492,7 +492,8 @@ impl PyController {
         cov: PyReadonlyArrayDyn<'_, f64>,
         reps: usize,
     ) -> PyResult<Vec<f64>> {
-        let robot = point("robot", &robot)?;
+        // A `Pose`, as `step` passes: the same instantiation of `Controller::step`.
+        let robot = drcc_core::dynamics::Pose::from(point("robot", &robot)?);
         let goal = point("goal", &goal)?;
         let forecasts = Self::forecasts(None, Some(&mean), Some(&cov), None, None)?;
         let mut times = Vec::with_capacity(reps);
