@@ -437,37 +437,8 @@ impl PyController {
         let (controller, predictions, rng) =
             (&mut this.controller, &mut this.predictions, &mut this.rng);
         let plan = py.detach(move || -> Result<Plan<K>, PyErrMessage> {
-            predictions.clear();
-            for f in &forecasts {
-                match forecast_dt {
-                    None => {
-                        let steps: &[Moments; K] =
-                            f.moments.as_slice().try_into().map_err(|_| {
-                                PyErrMessage(format!(
-                                    "forecast of pedestrian {}: {} steps; the controller's grid has K = {K} steps of {DT} s (pass forecast_dt to interpolate a forecast on its own grid)",
-                                    f.id,
-                                    f.moments.len()
-                                ))
-                            })?;
-                        predictions.push(f.id, steps)?;
-                    }
-                    Some(dt_pred) => {
-                        let origin = f.origin.ok_or_else(|| {
-                            PyErrMessage(
-                                "origins: needed with forecast_dt (each pedestrian's observed position when its forecast was made)".into(),
-                            )
-                        })?;
-                        predictions.push_forecast(
-                            f.id,
-                            origin,
-                            &f.moments,
-                            dt_pred as f32,
-                            0.0,
-                            controller.config().plant.dt(),
-                        )?;
-                    }
-                }
-            }
+            let dt = controller.config().plant.dt();
+            load(predictions, &forecasts, forecast_dt, dt)?;
             Ok(*controller.step(pose, goal, predictions, rng)?)
         });
         match plan {
@@ -497,19 +468,11 @@ impl PyController {
         let goal = point("goal", &goal)?;
         let forecasts = Self::forecasts(None, Some(&mean), Some(&cov), None, None)?;
         let mut times = Vec::with_capacity(reps);
-        py.detach(|| -> Result<(), CoreInputError> {
+        let dt = self.controller.config().plant.dt();
+        py.detach(|| -> Result<(), PyErrMessage> {
             for _ in 0..reps {
                 let t0 = std::time::Instant::now();
-                self.predictions.clear();
-                for f in &forecasts {
-                    let steps: &[Moments; K] = f.moments.as_slice().try_into().map_err(|_| {
-                        CoreInputError::CapacityExceeded {
-                            field: "forecast steps",
-                            capacity: K,
-                        }
-                    })?;
-                    self.predictions.push(f.id, steps)?;
-                }
+                load(&mut self.predictions, &forecasts, None, dt)?;
                 std::hint::black_box(self.controller.step(
                     robot,
                     goal,
@@ -520,7 +483,7 @@ impl PyController {
             }
             Ok(())
         })
-        .map_err(input_error)?;
+        .map_err(|e| value_error(e.0))?;
         Ok(times)
     }
 
@@ -542,6 +505,41 @@ impl PyController {
         let u = self.controller.previous_input();
         Array1::from_vec(vec![f64::from(u.x), f64::from(u.y)]).into_pyarray(py)
     }
+}
+
+/// Replaces `predictions` with `forecasts`: on the controller's grid as they are
+/// (`forecast_dt` `None`), or interpolated from their own grid of step `forecast_dt` onto the
+/// controller's of step `dt` ([`EvalPredictions::push_forecast`], made now).
+fn load(
+    predictions: &mut EvalPredictions,
+    forecasts: &[Forecast],
+    forecast_dt: Option<f64>,
+    dt: f32,
+) -> Result<(), PyErrMessage> {
+    predictions.clear();
+    for f in forecasts {
+        match forecast_dt {
+            None => {
+                let steps: &[Moments; K] = f.moments.as_slice().try_into().map_err(|_| {
+                    PyErrMessage(format!(
+                        "forecast of pedestrian {}: {} steps; the controller's grid has K = {K} steps of {DT} s (pass forecast_dt to interpolate a forecast on its own grid)",
+                        f.id,
+                        f.moments.len()
+                    ))
+                })?;
+                predictions.push(f.id, steps)?;
+            }
+            Some(dt_pred) => {
+                let origin = f.origin.ok_or_else(|| {
+                    PyErrMessage(
+                        "origins: needed with forecast_dt (each pedestrian's observed position when its forecast was made)".into(),
+                    )
+                })?;
+                predictions.push_forecast(f.id, origin, &f.moments, dt_pred as f32, 0.0, dt)?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// An error message carried out of a GIL-free section (a `PyErr` is made after it).
