@@ -154,5 +154,8 @@ def test_bad_flags_are_the_clis_errors():
         drcc.evaluate(scenes="hotel", runs="1", no_such_flag=3)
     with pytest.raises(drcc.EvalError, match="pass one, not both|once"):
         drcc.evaluate(lambda q: None, scenes="hotel", runs="1", forecaster="cv")
+    # Under --forecaster's alias too: the flag's source decides, not its spelling.
+    with pytest.raises(drcc.EvalError, match="pass one, not both"):
+        drcc.evaluate(lambda q: None, scenes="hotel", runs="1", predictor="cv")
     with pytest.raises(drcc.EvalError, match="/nonexistent/forecasts.csv: cannot read file|/nonexistent/forecasts.csv"):
         drcc.evaluate_run("hotel", 1, "file:/nonexistent/forecasts.csv")

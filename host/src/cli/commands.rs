@@ -214,11 +214,19 @@ pub fn evaluate_with_flags(
     flags: &[String],
     forecaster: Option<std::sync::Arc<dyn crate::predict::Predictor>>,
 ) -> Result<Vec<RunRecord>, CliError> {
-    use clap::Parser;
+    use clap::parser::ValueSource;
+    use clap::{CommandFactory, FromArgMatches};
     let argv = ["drcc".to_string(), "eval".to_string()]
         .into_iter()
         .chain(flags.iter().cloned());
-    let cli = Cli::try_parse_from(argv).map_err(|e| CliError::Usage(e.render().to_string()))?;
+    let usage = |e: clap::Error| CliError::Usage(e.render().to_string());
+    let matches = Cli::command().try_get_matches_from(argv).map_err(usage)?;
+    // Given on the command line (under its name or its alias), not the default.
+    let forecaster_given = matches
+        .subcommand_matches("eval")
+        .and_then(|m| m.value_source("forecaster"))
+        == Some(ValueSource::CommandLine);
+    let cli = Cli::from_arg_matches(&matches).map_err(usage)?;
     let Command::Eval(a) = cli.command else {
         return Err(CliError::Usage("expected the flags of drcc eval".into()));
     };
@@ -229,17 +237,14 @@ pub fn evaluate_with_flags(
         &a.run,
     )?;
     if let Some(f) = forecaster {
-        if flags
-            .iter()
-            .any(|f| f == "--forecaster" || f.starts_with("--forecaster="))
-        {
+        if forecaster_given {
             return Err(CliError::Usage(
                 "--forecaster: a forecaster is given by the caller already; pass one, not both"
                     .into(),
             ));
         }
+        // Checked with the crowd by `evaluate_set`, as every forecaster is.
         opts.predictor = PredictorChoice::Custom(forecasters::CustomPredictor(f));
-        opts.crowd.check(&opts.predictor)?;
     }
     let data = locate(a.common.data.as_deref())?;
     let rows = eval_rows(&opts, a.all_methods)?;
