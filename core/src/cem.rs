@@ -144,6 +144,29 @@ pub fn risk_summary<const K: usize>(
     positions: &[Vec2; K],
     predictions: &[[Moments; K]],
 ) -> RiskSummary {
+    match risk_summary_below(ctx, positions, predictions, f32::INFINITY) {
+        Some(s) => s,
+        None => RiskSummary {
+            max_risk: f32::INFINITY,
+            score: f32::INFINITY,
+        },
+    }
+}
+
+/// [`risk_summary`], or `None` once the plan is known to be infeasible with a risk score of at
+/// least `cutoff` (so it cannot enter a full elite set whose worst score is `cutoff`).
+///
+/// The bound is exact in `f32`: every step's term `max_i DR-CVaR_i^k` is at least `−1` (the
+/// maximum starts there), so each remaining summand `fl(γ^k·max)` is at least `−γ^k`, and
+/// `f32` addition is monotone; adding `−γ^k` for the remaining steps to the partial score, in
+/// the same order and with the same `γ^k`, gives a lower bound of the final score. It is
+/// checked every fourth step once a step has been infeasible.
+pub fn risk_summary_below<const K: usize>(
+    ctx: &RiskContext,
+    positions: &[Vec2; K],
+    predictions: &[[Moments; K]],
+    cutoff: f32,
+) -> Option<RiskSummary> {
     let mut max_risk = -1.0f32;
     let mut score = 0.0f32;
     let mut g = 1.0f32;
@@ -152,8 +175,18 @@ pub fn risk_summary<const K: usize>(
         let step_max = step_max_risk(ctx, *p, predictions, k);
         max_risk = libm::fmaxf(max_risk, step_max);
         score += g * step_max;
+        if max_risk > 0.0 && cutoff < f32::INFINITY && (k + 1) % 4 == 0 && k + 1 < K {
+            let (mut lower, mut h) = (score, g);
+            for _ in k + 1..K {
+                h *= ctx.discount;
+                lower -= h;
+            }
+            if lower >= cutoff {
+                return None;
+            }
+        }
     }
-    RiskSummary { max_risk, score }
+    Some(RiskSummary { max_risk, score })
 }
 
 /// `max_i` of the constraint value at step `k` (`−1` without pedestrians).
@@ -170,6 +203,10 @@ fn step_max_risk<const K: usize>(
 ) -> f32 {
     let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
     let mut step_max = -1.0f32;
+    let at_k = predictions.iter().map(|ped| &ped[k]);
+    if let Some(max) = risk::max_value(ctx.model, p, at_k, rc, eps, step_max) {
+        return max;
+    }
     if ctx.model != RiskModel::Exact {
         for ped in predictions {
             step_max = libm::fmaxf(
@@ -215,76 +252,188 @@ pub struct Evaluation {
     pub score: f32,
 }
 
-/// One pedestrian at one step, as the feasibility screen needs it: the mean and the squared
-/// distance beyond which the pair is certainly feasible ([`risk::safe_distance_squared`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Screen {
-    /// Mean position, first coordinate.
-    pub x: f32,
-    /// Mean position, second coordinate.
-    pub y: f32,
-    /// Safe squared distance.
-    pub safe_r2: f32,
+/// Where the robot can be: every planned position `p[k+1]` lies within [`Reach::radius`]`(k)`
+/// of `origin` (the robot's position now), so a pedestrian whose safe distance
+/// ([`risk::safe_distance_squared`]) at step `k` lies beyond that disc is feasible for every
+/// candidate and the [`Screen`] drops it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reach {
+    /// The robot's position `p[0]`.
+    pub origin: Vec2,
+    /// A bound on the distance covered per step, `|p[k+1] − p[k]| ≤ step` (m): `Δt` times the
+    /// plant's largest speed ([`crate::dynamics::Plant::speed_bound`]).
+    pub step: f32,
 }
 
-/// Fills `screen[k][i]` for every pedestrian `i` of `predictions` (step-major, so that one step's
-/// pedestrians are contiguous in memory).
-pub fn build_screen<const K: usize, const P: usize>(
-    ctx: &RiskContext,
-    predictions: &[[Moments; K]],
-    screen: &mut [[Screen; P]; K],
-) {
-    for (i, ped) in predictions.iter().take(P).enumerate() {
-        for (row, m) in screen.iter_mut().zip(ped.iter()) {
-            row[i] = Screen {
-                x: m.mean.x,
-                y: m.mean.y,
-                safe_r2: risk::safe_distance_squared(
+impl Reach {
+    /// `R_k = (k+1)·step·1.001 + (k+1)·10⁻⁶·(|origin|_∞ + (k+1)·step) + 10⁻³`: the distance
+    /// `(k+1)·step` plus a margin for the rounding of the rollout's `k+1` additions in `f32`
+    /// (each at most `2⁻²⁴` of the position's magnitude), eight times over.
+    pub fn radius(&self, k: usize) -> f32 {
+        let n = (k + 1) as f32;
+        let travel = n * self.step;
+        travel * 1.001 + n * 1.0e-6 * (self.origin.max_abs() + travel) + 1.0e-3
+    }
+}
+
+/// The feasibility screen of one control step: for each step `k`, the pedestrians that a
+/// candidate could come within their safe distance of, in structure-of-arrays form (means and
+/// safe squared distances contiguous, so the distance test of a position against all of them
+/// vectorises), and the pair that last made a candidate infeasible, tested first.
+///
+/// A pair is in the screen unless [`Reach`] proves that no position the plant can reach at that
+/// step is within the pair's safe distance ([`risk::safe_distance_squared`]); the test then
+/// skips, without a square root, every pair whose position lies beyond it. Neither changes a
+/// decision: a dropped or skipped pair is feasible, and feasibility is the conjunction over
+/// pairs, whatever their order. At most 255 pedestrians (`P ≤ 255`, checked by
+/// [`crate::Controller::new`]).
+#[derive(Clone, Debug)]
+pub struct Screen<const K: usize, const P: usize> {
+    x: [[f32; P]; K],
+    y: [[f32; P]; K],
+    safe_r2: [[f32; P]; K],
+    pedestrian: [[u8; P]; K],
+    len: [u8; K],
+    /// `(k, slot)` of the pair that last made a candidate infeasible.
+    last: Option<(usize, usize)>,
+}
+
+impl<const K: usize, const P: usize> Default for Screen<K, P> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const K: usize, const P: usize> Screen<K, P> {
+    /// An empty screen (every candidate feasible).
+    pub const fn new() -> Self {
+        Self {
+            x: [[0.0; P]; K],
+            y: [[0.0; P]; K],
+            safe_r2: [[0.0; P]; K],
+            pedestrian: [[0; P]; K],
+            len: [0; K],
+            last: None,
+        }
+    }
+
+    /// Fills the screen for the first `min(P, 255)` pedestrians of `predictions`
+    /// (`predictions[i][k]`, pedestrian `i` at `p[k+1]`), dropping the pairs `reach` proves
+    /// out of reach (none with `reach = None`).
+    pub fn build(
+        &mut self,
+        ctx: &RiskContext,
+        predictions: &[[Moments; K]],
+        reach: Option<&Reach>,
+    ) {
+        self.last = None;
+        let n = predictions.len().min(P).min(255);
+        for k in 0..K {
+            let radius = reach.map(|r| (r.origin, r.radius(k)));
+            let mut len = 0;
+            for (i, ped) in predictions[..n].iter().enumerate() {
+                let m = &ped[k];
+                let safe_r2 = risk::safe_distance_squared(
                     ctx.model,
                     m.cov,
                     ctx.collision_radius,
                     ctx.epsilon,
-                ),
-            };
+                );
+                if let Some((origin, r)) = radius {
+                    // Every reachable p has |p − μ| ≥ |μ − origin| − r; with the margins the
+                    // f32 test `|p − μ|² ≥ safe_r2` then holds (its rounding is a few 1e-7).
+                    let dist = (m.mean - origin).norm();
+                    if dist * (1.0 - 1.0e-5)
+                        >= r + crate::geom::sqrtf(safe_r2) * (1.0 + 1.0e-4) + 1.0e-4
+                    {
+                        continue;
+                    }
+                }
+                self.x[k][len] = m.mean.x;
+                self.y[k][len] = m.mean.y;
+                self.safe_r2[k][len] = safe_r2;
+                self.pedestrian[k][len] = i as u8;
+                len += 1;
+            }
+            self.len[k] = len as u8;
         }
     }
-}
 
-/// Feasibility only (`max_risk ≤ 0`), with early exit and the conservative distance screen of
-/// [`build_screen`]; gives the same answer as [`risk_summary`]`.max_risk <= 0`, faster.
-pub fn is_feasible<const K: usize, const P: usize>(
-    ctx: &RiskContext,
-    positions: &[Vec2; K],
-    predictions: &[[Moments; K]],
-    screen: &[[Screen; P]; K],
-) -> bool {
-    let n = predictions.len().min(P);
-    for (k, (p, row)) in positions.iter().zip(screen.iter()).enumerate() {
-        for (i, s) in row[..n].iter().enumerate() {
-            let (dx, dy) = (p.x - s.x, p.y - s.y);
-            if dx * dx + dy * dy >= s.safe_r2 {
+    /// How many pairs of step `k` the screen holds.
+    pub fn pairs(&self, k: usize) -> usize {
+        self.len.get(k).map_or(0, |&n| usize::from(n))
+    }
+
+    /// Feasibility only (`max_risk ≤ 0`) of positions `p[1..=K]` against the `predictions` the
+    /// screen was built from, with early exit: the same answer as
+    /// [`risk_summary`]`.max_risk <= 0`, faster.
+    pub fn is_feasible(
+        &mut self,
+        ctx: &RiskContext,
+        positions: &[Vec2; K],
+        predictions: &[[Moments; K]],
+    ) -> bool {
+        if let Some((k, slot)) = self.last
+            && !self.pair_feasible(ctx, positions, predictions, k, slot)
+        {
+            return false;
+        }
+        for (k, p) in positions.iter().enumerate() {
+            let n = usize::from(self.len[k]);
+            let (xs, ys, r2s) = (&self.x[k][..n], &self.y[k][..n], &self.safe_r2[k][..n]);
+            // Branch-free over the step's pairs (vectorises); the rare hits are decided below.
+            let mut hit = false;
+            for ((x, y), r2) in xs.iter().zip(ys).zip(r2s) {
+                let (dx, dy) = (p.x - x, p.y - y);
+                hit |= dx * dx + dy * dy < *r2;
+            }
+            if !hit {
                 continue;
             }
-            let m = &predictions[i][k];
-            let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
-            // Exact: the exact model's ceiling (Cantelli's value in f64) decides every pair it
-            // can (the exact value is their minimum); only the rest pay for the root solve, which
-            // stops once its bracket decides.
-            if ctx.model == RiskModel::Exact {
-                if risk::exact_ceiling(*p, m, rc, eps).value <= 0.0 {
-                    continue;
-                }
-                if !crate::exact::is_safe(m.cov, *p - m.mean, rc, eps) {
+            for slot in 0..n {
+                if !self.pair_feasible(ctx, positions, predictions, k, slot) {
+                    self.last = Some((k, slot));
                     return false;
                 }
-                continue;
-            }
-            if !(risk::evaluate(ctx.model, *p, m, rc, eps).value <= 0.0) {
-                return false;
             }
         }
+        true
     }
-    true
+
+    /// Whether screened pair `slot` of step `k` is feasible: beyond its safe distance, or
+    /// feasible by the risk model's value.
+    fn pair_feasible(
+        &self,
+        ctx: &RiskContext,
+        positions: &[Vec2; K],
+        predictions: &[[Moments; K]],
+        k: usize,
+        slot: usize,
+    ) -> bool {
+        let p = positions[k];
+        let (dx, dy) = (p.x - self.x[k][slot], p.y - self.y[k][slot]);
+        if dx * dx + dy * dy >= self.safe_r2[k][slot] {
+            return true;
+        }
+        let i = usize::from(self.pedestrian[k][slot]);
+        let Some(m) = predictions.get(i).map(|ped| &ped[k]) else {
+            return true;
+        };
+        let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
+        // Exact: the exact model's ceiling (Cantelli's value in f64) decides every pair it can
+        // (the exact value is their minimum); only the rest pay for the root solve, which stops
+        // once its bracket decides.
+        if ctx.model == RiskModel::Exact {
+            return risk::exact_ceiling(p, m, rc, eps).value <= 0.0
+                || crate::exact::is_safe(m.cov, p - m.mean, rc, eps);
+        }
+        risk::evaluate(ctx.model, p, m, rc, eps).value <= 0.0
+    }
+
+    /// The safe squared distance of screened pair `slot` of step `k` (for diagnostics).
+    pub fn safe_distance_squared(&self, k: usize, slot: usize) -> Option<f32> {
+        (slot < self.pairs(k)).then(|| self.safe_r2[k][slot])
+    }
 }
 
 /// The best `E` candidates seen so far by a key (lower is better), in fixed storage.
@@ -341,6 +490,15 @@ impl<const E: usize, const K: usize> EliteSet<E, K> {
 
     fn worse(ka: f32, ia: u32, kb: f32, ib: u32) -> bool {
         ka > kb || (ka == kb && ia > ib)
+    }
+
+    /// The key of the worst elite when the set is full (a candidate enters only below it).
+    pub fn worst_key(&self) -> Option<f32> {
+        if self.is_full() && E > 0 {
+            self.keys.get(self.worst).copied()
+        } else {
+            None
+        }
     }
 
     /// `true` if a candidate with this key would enter the set (NaN counts as `+∞`).

@@ -14,16 +14,25 @@
 //! | elite offers (each `O(E)`) | at most `I·N` |
 //! | refits | `I·E·K` |
 //!
-//! Early exits only lower the risk count: a candidate that cannot enter a full feasible elite
-//! set is not risk-checked, a feasibility check stops at the first violated pair, and pairs
+//! Early exits only lower the risk count, and none changes a plan: a candidate that cannot
+//! enter a full feasible elite set is not risk-checked; a feasibility check tests first the
+//! pair that made the last candidate infeasible and stops at the first violated pair; pairs
 //! beyond the conservative distance of [`crate::risk::safe_distance_squared`] cost one
-//! comparison. `tests/tests/work_bound.rs` counts rollouts and draws.
+//! comparison, and pairs that no reachable position comes within it of are not in the screen
+//! at all ([`cem::Screen`], [`cem::Reach`]); while no candidate is feasible, a candidate's risk
+//! evaluation stops once its score provably cannot get below the worst of a full elite set
+//! ([`cem::risk_summary_below`]). `tests/tests/work_bound.rs` counts rollouts and draws.
+//!
+//! Candidates are drawn, made admissible, rolled out and costed in blocks of eight on 64-bit
+//! targets (structure of arrays, so that square roots and divisions of different candidates
+//! run side by side) and then selected one by one in index order, which makes the plan
+//! independent of the block size (one candidate per block on 32-bit targets).
 
 use rand_core::Rng;
 
-use crate::cem::{self, CemConfig, EliteSet, Evaluation, PlanChoice, RiskContext};
+use crate::cem::{self, CemConfig, EliteSet, Evaluation, PlanChoice, Reach, RiskContext};
 use crate::cost::CostWeights;
-use crate::dynamics::{Plant, Pose};
+use crate::dynamics::{Dynamics, Plant, Pose};
 use crate::error::{InputError, MAX_MAGNITUDE, check_point};
 use crate::geom::Vec2;
 use crate::moments::Predictions;
@@ -226,7 +235,8 @@ pub struct Controller<const K: usize, const N: usize, const E: usize, const P: u
     /// The input applied before this step, `u[−1]` of the acceleration limit.
     previous: Vec2,
     elites: EliteSet<E, K>,
-    screen: [[cem::Screen; P]; K],
+    screen: cem::Screen<K, P>,
+    block: Block<K>,
     candidate: [Vec2; K],
     positions: [Vec2; K],
     plan: Plan<K>,
@@ -254,6 +264,9 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         if E == 0 {
             return Err(InputError::InvalidConfig { field: "E" });
         }
+        if P > 255 {
+            return Err(InputError::InvalidConfig { field: "P" });
+        }
         Ok(Self {
             config,
             normal: Normal::new(),
@@ -263,7 +276,8 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             elite_mean_ok: false,
             previous: Vec2::ZERO,
             elites: EliteSet::new(),
-            screen: [[cem::Screen::default(); P]; K],
+            screen: cem::Screen::new(),
+            block: Block::new(),
             candidate: [Vec2::ZERO; K],
             positions: [Vec2::ZERO; K],
             plan: Plan::EMPTY,
@@ -354,28 +368,35 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         for _ in 0..cfg.cem.iterations {
             self.elites.clear();
             let mut feasible_mode = false;
-            for c in 0..N {
-                self.draw_candidate(c, keep, rng);
-                cfg.plant
-                    .rollout(robot, &self.candidate, &mut self.positions);
-                let cost = cem::trajectory_cost(
-                    &cfg.cost,
-                    robot.position,
-                    goal,
-                    &self.candidate,
-                    &self.positions,
-                );
-                let index = c as u32;
-                if feasible_mode {
-                    if !self.elites.accepts(cost) {
+            let mut c0 = 0;
+            while c0 < N {
+                let len = LANES.min(N - c0);
+                self.draw_block(c0, len, keep, rng);
+                self.evaluate_block(robot, goal);
+                for j in 0..len {
+                    let cost = self.block.cost[j];
+                    let index = (c0 + j) as u32;
+                    if feasible_mode {
+                        if !self.elites.accepts(cost) {
+                            continue;
+                        }
+                        self.load_lane(j);
+                        if self.screen.is_feasible(&ctx, &self.positions, peds) {
+                            best.feasible_count = best.feasible_count.saturating_add(1);
+                            self.elites.offer(cost, index, &self.candidate);
+                        }
                         continue;
                     }
-                    if cem::is_feasible(&ctx, &self.positions, peds, &self.screen) {
-                        best.feasible_count = best.feasible_count.saturating_add(1);
-                        self.elites.offer(cost, index, &self.candidate);
-                    }
-                } else {
-                    let summary = cem::risk_summary(&ctx, &self.positions, peds);
+                    self.load_lane(j);
+                    // A full set of infeasible elites: a candidate whose score cannot get below
+                    // the worst one is dropped as soon as that is certain (it is infeasible,
+                    // so it could only have entered by score).
+                    let cutoff = self.elites.worst_key().unwrap_or(f32::INFINITY);
+                    let Some(summary) =
+                        cem::risk_summary_below(&ctx, &self.positions, peds, cutoff)
+                    else {
+                        continue;
+                    };
                     let ev = cem::Evaluation {
                         cost,
                         max_risk: summary.max_risk,
@@ -390,6 +411,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                         ev,
                     );
                 }
+                c0 += len;
             }
             self.end_iteration(feasible_mode, &mut best);
         }
@@ -431,9 +453,16 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         let keep = self.noise_keep();
         let mut best = Best::new();
         for _ in 0..cfg.cem.iterations {
-            for c in 0..N {
-                self.draw_candidate(c, keep, rng);
-                backend.push(c as u32, &self.candidate);
+            let mut c0 = 0;
+            while c0 < N {
+                let len = LANES.min(N - c0);
+                self.draw_block(c0, len, keep, rng);
+                self.evaluate_block(robot, goal);
+                for j in 0..len {
+                    self.load_lane(j);
+                    backend.push((c0 + j) as u32, &self.candidate);
+                }
+                c0 += len;
             }
             self.elites.clear();
             let mut feasible_mode = false;
@@ -462,7 +491,11 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         check_point(Vec2::new(robot.heading, 0.0), "robot.heading")?;
         check_point(goal, "goal")?;
         let ctx = self.risk_context(predictions.len());
-        cem::build_screen(&ctx, predictions.steps(), &mut self.screen);
+        let reach = Reach {
+            origin: robot.position,
+            step: self.config.plant.dt() * self.config.plant.speed_bound(),
+        };
+        self.screen.build(&ctx, predictions.steps(), Some(&reach));
         let s0 = self.config.plant.initial_std();
         let warm = self.config.cem.warm_start && self.has_plan;
         for k in 0..K {
@@ -481,36 +514,72 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// ([`CemConfig::noise_correlation`]).
     fn noise_keep(&self) -> f32 {
         let beta = self.config.cem.noise_correlation;
-        libm::sqrtf(1.0 - beta * beta)
+        crate::geom::sqrtf(1.0 - beta * beta)
     }
 
-    /// Draws candidate `c` into `self.candidate`: `limit(m)` for `c = 0`, else
-    /// `limit(m + s ⊙ ξ)` with `ξ` from two standard normals per step (`limit` from the
-    /// previous input, [`crate::dynamics::Dynamics::limit`]).
+    /// Draws candidates `c0..c0 + len` into the lanes of `self.block`: `m` for candidate 0,
+    /// else `m + s ⊙ ξ` with `ξ` from two standard normals per step, candidate after candidate
+    /// and step after step (one [`Normal::sample_pair`] each, so the generator's stream is
+    /// what it was before candidates were drawn in blocks, and does not depend on the block
+    /// size).
     ///
     /// With a noise correlation `β > 0` the normals are filtered,
     /// `ξ_k = β ξ_{k−1} + √(1−β²) η_k` ([`CemConfig::noise_correlation`]); the draws are the
-    /// same.
-    /// `keep` is [`Self::noise_keep`], computed once per step.
-    fn draw_candidate<G: Rng + ?Sized>(&mut self, c: usize, keep: f32, rng: &mut G) {
+    /// same. `keep` is [`Self::noise_keep`], computed once per step. [`Self::evaluate_block`]
+    /// then makes the inputs admissible.
+    fn draw_block<G: Rng + ?Sized>(&mut self, c0: usize, len: usize, keep: f32, rng: &mut G) {
         let beta = self.config.cem.noise_correlation;
-        let mut xi = Vec2::ZERO;
-        for k in 0..K {
-            let m = self.mean[k];
-            self.candidate[k] = if c == 0 {
-                m
-            } else {
-                let s = self.std[k];
-                let (eta_x, eta_y) = self.normal.sample_pair(rng);
-                xi = if beta == 0.0 || k == 0 {
-                    Vec2::new(eta_x, eta_y)
-                } else {
-                    Vec2::new(beta * xi.x + keep * eta_x, beta * xi.y + keep * eta_y)
-                };
-                Vec2::new(m.x + s.x * xi.x, m.y + s.y * xi.y)
-            };
+        let b = &mut self.block;
+        for j in 0..len.min(LANES) {
+            if c0 + j == 0 {
+                continue;
+            }
+            for k in 0..K {
+                (b.ux[k][j], b.uy[k][j]) = self.normal.sample_pair(rng);
+            }
         }
-        self.config.plant.limit(self.previous, &mut self.candidate);
+        // The normals η become inputs, lane by lane: ξ_k filtered, u_k = m_k + s_k ⊙ ξ_k.
+        let (mut xi_x, mut xi_y) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for k in 0..K {
+            let (m, s) = (self.mean[k], self.std[k]);
+            for j in 0..LANES {
+                let (eta_x, eta_y) = (b.ux[k][j], b.uy[k][j]);
+                if beta == 0.0 || k == 0 {
+                    (xi_x[j], xi_y[j]) = (eta_x, eta_y);
+                } else {
+                    xi_x[j] = beta * xi_x[j] + keep * eta_x;
+                    xi_y[j] = beta * xi_y[j] + keep * eta_y;
+                }
+                b.ux[k][j] = m.x + s.x * xi_x[j];
+                b.uy[k][j] = m.y + s.y * xi_y[j];
+            }
+        }
+        if c0 == 0 {
+            for k in 0..K {
+                b.ux[k][0] = self.mean[k].x;
+                b.uy[k][0] = self.mean[k].y;
+            }
+        }
+    }
+
+    /// Makes the block's inputs admissible ([`crate::dynamics::Dynamics::limit`] from the
+    /// previous input), rolls them out from `robot` and computes their cost (DESIGN §1.6), lane
+    /// by lane with the same operations as [`cem::trajectory_cost`] and [`Plant::rollout`].
+    fn evaluate_block(&mut self, robot: Pose, goal: Vec2) {
+        let (prev, cost) = (self.previous, self.config.cost);
+        match self.config.plant {
+            Plant::SingleIntegrator(p) => self.block.evaluate(&p, robot, prev, &cost, goal),
+            Plant::DiffDrive(p) => self.block.evaluate(&p, robot, prev, &cost, goal),
+        }
+    }
+
+    /// Copies lane `j` of the block into `self.candidate` and `self.positions`.
+    fn load_lane(&mut self, j: usize) {
+        let b = &self.block;
+        for k in 0..K {
+            self.candidate[k] = Vec2::new(b.ux[k][j], b.uy[k][j]);
+            self.positions[k] = Vec2::new(b.px[k][j], b.py[k][j]);
+        }
     }
 
     /// Keeps the iteration's best elite if it beats the best so far, then refits.
@@ -646,9 +715,81 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                 a * m.y + (1.0 - a) * me.y,
             ));
             self.std[k] = Vec2::new(
-                libm::fmaxf(cem_cfg.std_min, libm::sqrtf(vx)),
-                libm::fmaxf(cem_cfg.std_min, libm::sqrtf(vy)),
+                libm::fmaxf(cem_cfg.std_min, crate::geom::sqrtf(vx)),
+                libm::fmaxf(cem_cfg.std_min, crate::geom::sqrtf(vy)),
             );
+        }
+    }
+}
+
+/// Candidates per block on 64-bit targets, where evaluating several candidates side by side
+/// lets the processor overlap (and the compiler vectorise) their independent square roots and
+/// divisions; one on 32-bit microcontrollers, which gain nothing from it and keep the RAM.
+/// Plans do not depend on it: lanes never interact, and selection visits candidates in index
+/// order.
+const LANES: usize = if cfg!(target_pointer_width = "64") {
+    8
+} else {
+    1
+};
+
+/// A block of candidates in structure-of-arrays form: lane `j` is candidate `c0 + j`, with its
+/// inputs `u[k]` and positions `p[k+1]` at `[k][j]` and its cost.
+#[derive(Clone, Debug)]
+struct Block<const K: usize> {
+    ux: [[f32; LANES]; K],
+    uy: [[f32; LANES]; K],
+    px: [[f32; LANES]; K],
+    py: [[f32; LANES]; K],
+    cost: [f32; LANES],
+}
+
+impl<const K: usize> Block<K> {
+    const fn new() -> Self {
+        Self {
+            ux: [[0.0; LANES]; K],
+            uy: [[0.0; LANES]; K],
+            px: [[0.0; LANES]; K],
+            py: [[0.0; LANES]; K],
+            cost: [0.0; LANES],
+        }
+    }
+
+    /// Every lane: the inputs made admissible in place (`u[k] = limit_step(u[k−1], u[k])`,
+    /// `u[−1] = prev`, [`Dynamics::limit`]), rolled out from `start` (`x[k+1] = f(x[k], u[k])`,
+    /// [`crate::cem::rollout`]) and costed,
+    /// `J = Σ_{k=0}^{K−1} γ^k [q|p_k − g|² + r|u_k|²] + q_K|p_K − g|²` summed in `k` order with
+    /// [`CostWeights::stage`] and [`CostWeights::terminal`] (the operations of
+    /// [`cem::trajectory_cost`], so the same bits).
+    fn evaluate<D: Dynamics>(
+        &mut self,
+        plant: &D,
+        start: Pose,
+        prev: Vec2,
+        w: &CostWeights,
+        goal: Vec2,
+    ) {
+        let mut state = [plant.state(start); LANES];
+        let (mut last_x, mut last_y) = ([prev.x; LANES], [prev.y; LANES]);
+        let mut pos = [start.position; LANES];
+        let mut cost = [0.0f32; LANES];
+        let mut g = 1.0f32;
+        for k in 0..K {
+            plant.limit_lanes(&last_x, &last_y, &mut self.ux[k], &mut self.uy[k]);
+            (last_x, last_y) = (self.ux[k], self.uy[k]);
+            for j in 0..LANES {
+                let u = Vec2::new(self.ux[k][j], self.uy[k][j]);
+                cost[j] += g * w.stage(pos[j], u, goal);
+                state[j] = plant.step(state[j], u);
+                let p = plant.position(state[j]);
+                pos[j] = p;
+                self.px[k][j] = p.x;
+                self.py[k][j] = p.y;
+            }
+            g *= w.discount;
+        }
+        for j in 0..LANES {
+            self.cost[j] = cost[j] + w.terminal(pos[j], goal);
         }
     }
 }
@@ -789,7 +930,73 @@ impl<B: core::fmt::Debug + core::fmt::Display> core::error::Error for StepError<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cost::CostWeights;
     use crate::dynamics::{InputBound, SingleIntegrator};
+
+    /// The block's lanes against the scalar reference, bit for bit: `Plant::limit`, then
+    /// `Plant::rollout` and `cem::trajectory_cost` on each lane's inputs, for the paper's plant,
+    /// the acceleration-limited default, the box bound and the unicycle, with inputs inside
+    /// and outside the bounds.
+    #[test]
+    fn block_lanes_equal_the_scalar_rollout_and_cost() {
+        use crate::dynamics::DiffDrive;
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut uni = |lo: f32, hi: f32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed >> 40) as f32 / (1u64 << 24) as f32)
+        };
+        let mut boxed = SingleIntegrator::PAPER;
+        boxed.bound = InputBound::Box(1.5);
+        let plants = [
+            Plant::PAPER,
+            Plant::default(),
+            Plant::SingleIntegrator(boxed),
+            Plant::DiffDrive(DiffDrive::default()),
+        ];
+        let cost = CostWeights::PAPER;
+        for plant in plants {
+            for _ in 0..50 {
+                let start = Pose {
+                    position: Vec2::new(uni(-5.0, 5.0), uni(-5.0, 5.0)),
+                    heading: uni(-3.0, 3.0),
+                };
+                let goal = Vec2::new(uni(-5.0, 5.0), uni(-5.0, 5.0));
+                let prev = plant.project(Vec2::new(uni(-3.0, 3.0), uni(-3.0, 3.0)));
+                let mut block = Block::<12>::new();
+                for k in 0..12 {
+                    for j in 0..LANES {
+                        block.ux[k][j] = uni(-4.0, 4.0);
+                        block.uy[k][j] = uni(-4.0, 4.0);
+                    }
+                }
+                let drawn = block.clone();
+                match plant {
+                    Plant::SingleIntegrator(p) => block.evaluate(&p, start, prev, &cost, goal),
+                    Plant::DiffDrive(p) => block.evaluate(&p, start, prev, &cost, goal),
+                }
+                for j in 0..LANES {
+                    let mut inputs: [Vec2; 12] =
+                        core::array::from_fn(|k| Vec2::new(drawn.ux[k][j], drawn.uy[k][j]));
+                    plant.limit(prev, &mut inputs);
+                    let mut positions = [Vec2::ZERO; 12];
+                    plant.rollout(start, &inputs, &mut positions);
+                    let want =
+                        cem::trajectory_cost(&cost, start.position, goal, &inputs, &positions);
+                    for k in 0..12 {
+                        assert_eq!(inputs[k], Vec2::new(block.ux[k][j], block.uy[k][j]));
+                        assert_eq!(positions[k], Vec2::new(block.px[k][j], block.py[k][j]));
+                    }
+                    assert_eq!(
+                        want.to_bits(),
+                        block.cost[j].to_bits(),
+                        "{plant:?} lane {j}"
+                    );
+                }
+            }
+        }
+    }
 
     /// Fuzz regression (fuzz/regressions/controller_step): a bound so small that `u_max²` is
     /// subnormal cannot be projected exactly, so the configuration rejects it.

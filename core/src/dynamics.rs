@@ -8,7 +8,7 @@
 //! [`Dynamics::limit`] projects an input sequence so that every increment, the first one from
 //! the input applied before it, is within the limit, and the result is within the input bound.
 
-use crate::geom::Vec2;
+use crate::geom::{Vec2, sqrtf};
 
 /// How the control input of the single integrator is bounded.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,35 +31,89 @@ impl InputBound {
     /// Projects `u` onto the admissible set: radial scaling for [`InputBound::Norm`], clamping
     /// each axis for [`InputBound::Box`]. For finite `u` the result is finite and satisfies the
     /// bound exactly as evaluated in `f32` (`u.norm() <= u_max`, resp. `|u_x|, |u_y| <= u_max`).
+    #[inline]
     pub fn apply(self, u: Vec2) -> Vec2 {
         match self {
             Self::Norm(m) => shrink_to_norm(u, m),
             Self::Box(m) => Vec2::new(clamp(u.x, -m, m), clamp(u.y, -m, m)),
         }
     }
+
+    /// [`Self::apply`] to `L` inputs `(x[j], y[j])` in place, the same operations lane by lane.
+    #[inline]
+    pub fn apply_lanes<const L: usize>(self, x: &mut [f32; L], y: &mut [f32; L]) {
+        match self {
+            Self::Norm(m) => shrink_lanes(x, y, m),
+            Self::Box(m) => {
+                for j in 0..L {
+                    x[j] = clamp(x[j], -m, m);
+                    y[j] = clamp(y[j], -m, m);
+                }
+            }
+        }
+    }
 }
 
 /// `u` scaled radially onto the disc `|u| ≤ m` (the Euclidean projection onto it), with the
-/// result's norm `≤ m` as evaluated in `f32`.
-fn shrink_to_norm(u: Vec2, m: f32) -> Vec2 {
-    // `n2 ≤ fl(m²)` implies `sqrtf(n2) ≤ m` (sqrtf is correctly rounded and
-    // `sqrtf(fl(m²)) = m`), so this fast path is exact.
-    let n2 = u.norm_squared();
-    if n2 <= m * m {
-        return u;
+/// result's norm `≤ m` as evaluated in `f32`: [`shrink_lanes`] on one lane.
+#[inline]
+pub(crate) fn shrink_to_norm(u: Vec2, m: f32) -> Vec2 {
+    let (mut x, mut y) = ([u.x], [u.y]);
+    shrink_lanes(&mut x, &mut y, m);
+    Vec2::new(x[0], y[0])
+}
+
+/// [`shrink_to_norm`] of `L` vectors `(x[j], y[j])` in place: each lane is kept if
+/// `|u|² ≤ fl(m²)` (then `sqrtf(|u|²) ≤ m`, since [`sqrtf`] is correctly rounded and
+/// `sqrtf(fl(m²)) = m`, so keeping it is exact), else scaled to `u·(m/√|u|²)` and, where that
+/// rounds above the bound, shrunk by `1 − 2⁻²³` until `|u| ≤ m` holds in `f32` (at most four
+/// rounds, so a step never loops).
+///
+/// When a lane lies outside, the scaled vector is computed for every lane and selected: the
+/// sampled inputs lie outside the disc at random, so a branch per lane would be mispredicted
+/// often, while square roots and divisions side by side pipeline and vectorise. When every lane
+/// is inside (always so for a lane alone inside the disc) no square root is taken.
+#[inline(always)]
+pub(crate) fn shrink_lanes<const L: usize>(x: &mut [f32; L], y: &mut [f32; L], m: f32) {
+    let mm = m * m;
+    let mut n2 = [0.0f32; L];
+    let mut outside = false;
+    for j in 0..L {
+        n2[j] = x[j] * x[j] + y[j] * y[j];
+        outside |= !(n2[j] <= mm);
     }
-    // Radial scaling can round up by an ulp; shrink until `|u| ≤ m` holds in `f32` (at most a
-    // few rounds; bounded so a step never loops).
-    let mut s = u * (m / libm::sqrtf(n2));
+    if !outside {
+        return;
+    }
+    let mut again = false;
+    for j in 0..L {
+        // `u·1 = u` exactly, so selecting the factor is selecting the vector (in a form the
+        // compiler vectorises, which it does not for a select of the two vectors).
+        let f = if n2[j] <= mm { 1.0 } else { m / sqrtf(n2[j]) };
+        x[j] *= f;
+        y[j] *= f;
+        again |= !(x[j] * x[j] + y[j] * y[j] <= mm);
+    }
+    if !again {
+        return;
+    }
+    // Radial scaling often rounds up by an ulp: every lane takes up to four rounds of
+    // "keep if `|u|² ≤ fl(m²)` or `√|u|² ≤ m`, else shrink by `1 − 2⁻²³`", the rounds side by
+    // side (`u·1 = u`, so a lane that passed is not changed again).
     for _ in 0..4 {
-        // The squared test decides most cases without a square root (software on a
-        // Cortex-M4F) and implies the norm test, so the result is the same as with it alone.
-        if s.norm_squared() <= m * m || s.norm() <= m {
+        let mut any = false;
+        for j in 0..L {
+            let n = x[j] * x[j] + y[j] * y[j];
+            let ok = (n <= mm) | (sqrtf(n) <= m);
+            let f = if ok { 1.0 } else { 1.0 - f32::EPSILON };
+            x[j] *= f;
+            y[j] *= f;
+            any |= !ok;
+        }
+        if !any {
             break;
         }
-        s = s * (1.0 - f32::EPSILON);
     }
-    s
 }
 
 /// The robot's pose: position and heading. The single integrator ignores the heading.
@@ -103,6 +157,25 @@ pub trait Dynamics {
     fn initial_std(&self) -> Vec2;
     /// The world-frame velocity `ṗ` (m/s) that input `u` gives at `pose`.
     fn velocity(&self, pose: Pose, u: Vec2) -> Vec2;
+
+    /// [`Self::limit_step`] of `L` inputs at once, in place: lane `j` is the input
+    /// `(x[j], y[j])` limited from the previous input `(px[j], py[j])`. The default calls
+    /// [`Self::limit_step`] lane by lane; an override gives the same bits in a form the compiler
+    /// vectorises.
+    #[inline]
+    fn limit_lanes<const L: usize>(
+        &self,
+        px: &[f32; L],
+        py: &[f32; L],
+        x: &mut [f32; L],
+        y: &mut [f32; L],
+    ) {
+        for j in 0..L {
+            let u = self.limit_step(Vec2::new(px[j], py[j]), Vec2::new(x[j], y[j]));
+            x[j] = u.x;
+            y[j] = u.y;
+        }
+    }
 
     /// Makes `inputs` admissible in place: `u[0]` from `prev`, each `u[k]` from the projected
     /// `u[k−1]` ([`Self::limit_step`]), so every increment respects the acceleration limit.
@@ -159,6 +232,7 @@ impl Dynamics for SingleIntegrator {
         s
     }
     /// `p[k+1] = p[k] + u[k]·Δt`.
+    #[inline]
     fn step(&self, p: Vec2, u: Vec2) -> Vec2 {
         p + u * self.dt
     }
@@ -167,14 +241,36 @@ impl Dynamics for SingleIntegrator {
     }
     /// `bound(prev + clip(u − prev, a_max·Δt))`, `clip` the radial projection onto the disc.
     /// Both projections are Euclidean projections onto convex sets, so for an admissible `prev`
-    /// the result stays within `a_max·Δt` of it (up to `f32` rounding).
+    /// the result stays within `a_max·Δt` of it (up to `f32` rounding). [`Self::limit_lanes`]
+    /// on one lane.
+    #[inline]
     fn limit_step(&self, prev: Vec2, u: Vec2) -> Vec2 {
-        match self.accel_max {
-            None => self.bound.apply(u),
-            Some(a) => self
-                .bound
-                .apply(prev + shrink_to_norm(u - prev, a * self.dt)),
+        let (mut x, mut y) = ([u.x], [u.y]);
+        self.limit_lanes(&[prev.x], &[prev.y], &mut x, &mut y);
+        Vec2::new(x[0], y[0])
+    }
+    /// [`Self::limit_step`] lane by lane: `bound(prev + clip(u − prev, a_max·Δt))`.
+    #[inline]
+    fn limit_lanes<const L: usize>(
+        &self,
+        px: &[f32; L],
+        py: &[f32; L],
+        x: &mut [f32; L],
+        y: &mut [f32; L],
+    ) {
+        if let Some(a) = self.accel_max {
+            let (mut dx, mut dy) = ([0.0f32; L], [0.0f32; L]);
+            for j in 0..L {
+                dx[j] = x[j] - px[j];
+                dy[j] = y[j] - py[j];
+            }
+            shrink_lanes(&mut dx, &mut dy, a * self.dt);
+            for j in 0..L {
+                x[j] = px[j] + dx[j];
+                y[j] = py[j] + dy[j];
+            }
         }
+        self.bound.apply_lanes(x, y);
     }
     /// `u_max` on both axes.
     fn initial_std(&self) -> Vec2 {
@@ -339,6 +435,20 @@ impl Plant {
         match self {
             Self::SingleIntegrator(p) => p.limit(prev, inputs),
             Self::DiffDrive(p) => p.limit(prev, inputs),
+        }
+    }
+
+    /// A bound on the robot's speed for admissible inputs (m/s), so that
+    /// `|p[k+1] − p[k]| ≤ speed_bound·Δt` up to `f32` rounding: `u_max` for the single
+    /// integrator's norm bound, `√2·u_max` for its box bound, `max(v_max, −v_min)` for the
+    /// unicycle (its step moves `|v|·Δt` along the heading).
+    pub fn speed_bound(&self) -> f32 {
+        match self {
+            Self::SingleIntegrator(p) => match p.bound {
+                InputBound::Norm(m) => m,
+                InputBound::Box(m) => m * core::f32::consts::SQRT_2,
+            },
+            Self::DiffDrive(p) => libm::fmaxf(p.v_max, -p.v_min),
         }
     }
 

@@ -7,6 +7,24 @@
 
 use core::ops::{Add, AddAssign, Mul, Neg, Sub};
 
+/// The correctly rounded square root `√x` in `f32` (IEEE 754), the one every square root of
+/// the core goes through: with the feature `std`, the standard library's `f32::sqrt` (the
+/// compiler's intrinsic, which it vectorises across the lanes of a block of candidates);
+/// without it `libm::sqrtf` (on x86-64 the scalar `sqrtss`, hidden from the vectoriser in an
+/// `asm!` block; on a Cortex-M4F software). Correct rounding makes them the same bits
+/// (`tests/tests/determinism.rs` compares them).
+#[inline]
+pub fn sqrtf(x: f32) -> f32 {
+    #[cfg(feature = "std")]
+    {
+        x.sqrt()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::sqrtf(x)
+    }
+}
+
 /// A point or vector in the plane, in metres (positions) or metres per second (inputs).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Vec2 {
@@ -35,9 +53,9 @@ impl Vec2 {
         self.dot(self)
     }
 
-    /// Euclidean norm `|a|` (correctly rounded `libm::sqrtf`).
+    /// Euclidean norm `|a|` (correctly rounded, [`sqrtf`]).
     pub fn norm(self) -> f32 {
-        libm::sqrtf(self.norm_squared())
+        sqrtf(self.norm_squared())
     }
 
     /// The vector rotated by +90°: `(−a_y, a_x)`.
@@ -138,7 +156,7 @@ impl Sym2 {
     /// Largest eigenvalue `λ_max = (S₁₁+S₂₂)/2 + sqrt(((S₁₁−S₂₂)/2)² + S₁₂²)`.
     pub fn max_eigenvalue(self) -> f32 {
         let h = 0.5 * (self.xx - self.yy);
-        0.5 * (self.xx + self.yy) + libm::sqrtf(h * h + self.xy * self.xy)
+        0.5 * (self.xx + self.yy) + sqrtf(h * h + self.xy * self.xy)
     }
 
     /// Convex combination `(1 − w)·a + w·b`, entry by entry (PSD is preserved for `w ∈ [0,1]`).

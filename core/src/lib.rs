@@ -3,6 +3,9 @@
 #![deny(missing_docs)]
 #![doc = include_str!("../README.md")]
 
+#[cfg(feature = "std")]
+extern crate std;
+
 pub mod cem;
 pub mod controller;
 pub mod cost;

@@ -185,12 +185,11 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
     let (bound, value) = match model {
         RiskModel::Paper => {
             let tr = trace_sigma_e(m.cov, n, d);
-            (tr, -1.0 + tr / epsilon)
+            (tr, paper_value(tr, epsilon))
         }
         RiskModel::Tight => {
             let s2 = m.cov.quad(n);
-            let d2 = d * d;
-            (s2 / (s2 + d2), -1.0 + (1.0 - epsilon) * s2 / (epsilon * d2))
+            (s2 / (s2 + d * d), tight_value(s2, d, epsilon))
         }
         RiskModel::Exact => {
             // The exact bound is never above Cantelli's (the disk lies in the half-plane), but
@@ -208,7 +207,7 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
         RiskModel::Gaussian => {
             let s2 = m.cov.quad(n);
             let z = libm::fmaxf(normal_quantile(1.0 - epsilon), 0.0);
-            let sd = libm::sqrtf(s2);
+            let sd = crate::geom::sqrtf(s2);
             let tail = 0.5 * libm::erfcf(d / (sd * core::f32::consts::SQRT_2));
             (
                 if sd > 0.0 { tail } else { 0.0 },
@@ -228,6 +227,73 @@ pub fn evaluate(model: RiskModel, p: Vec2, m: &Moments, r_c: f32, epsilon: f32) 
         clearance: d,
         bound,
         value: libm::fminf(value, RISK_CAP),
+    }
+}
+
+/// The paper's constraint value `−1 + tr(ΣE)/ε` (Theorem 1), uncapped.
+#[inline]
+fn paper_value(tr: f32, epsilon: f32) -> f32 {
+    -1.0 + tr / epsilon
+}
+
+/// Cantelli's constraint value `−1 + (1−ε)σ²/(ε d²)` (DESIGN §1.4), uncapped.
+#[inline]
+fn tight_value(s2: f32, d: f32, epsilon: f32) -> f32 {
+    -1.0 + (1.0 - epsilon) * s2 / (epsilon * (d * d))
+}
+
+/// `max(floor, max_i value_i)` of [`evaluate`]`(model, p, m_i, r_c, ε).value` over the
+/// moments `m_i` that `moments` yields, in order, for the paper and tight models: the same
+/// operations as [`evaluate`] (so the same bits), arranged branch-free over blocks of eight
+/// pedestrians so that the compiler vectorises the square roots and divisions. `None` for the
+/// other models.
+pub fn max_value<'a>(
+    model: RiskModel,
+    p: Vec2,
+    mut moments: impl Iterator<Item = &'a Moments>,
+    r_c: f32,
+    epsilon: f32,
+    floor: f32,
+) -> Option<f32> {
+    const C: usize = 8;
+    if !matches!(model, RiskModel::Paper | RiskModel::Tight) {
+        return None;
+    }
+    let tight = model == RiskModel::Tight;
+    let mut max = floor;
+    loop {
+        // Unused lanes hold zeros; their values are computed and ignored.
+        let (mut rx, mut ry) = ([0.0f32; C], [0.0f32; C]);
+        let mut cov = [Sym2::new(0.0, 0.0, 0.0); C];
+        let mut n = 0;
+        for (j, m) in moments.by_ref().take(C).enumerate() {
+            let r = p - m.mean;
+            (rx[j], ry[j], cov[j]) = (r.x, r.y, m.cov);
+            n = j + 1;
+        }
+        let mut value = [0.0f32; C];
+        for j in 0..C {
+            let r = Vec2::new(rx[j], ry[j]);
+            let rho = r.norm();
+            let d = rho - r_c;
+            let u = r * (1.0 / rho);
+            let v = if tight {
+                tight_value(cov[j].quad(u), d, epsilon)
+            } else {
+                paper_value(trace_sigma_e(cov[j], u, d), epsilon)
+            };
+            value[j] = if d > 0.0 {
+                libm::fminf(v, RISK_CAP)
+            } else {
+                PENETRATION_RISK * (1.0 - d / r_c)
+            };
+        }
+        for v in &value[..n] {
+            max = libm::fmaxf(max, *v);
+        }
+        if n < C {
+            return Some(max);
+        }
     }
 }
 
@@ -262,7 +328,7 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
         RiskModel::ReferenceCompat => return f32::INFINITY,
     };
     // Relative as well as absolute margin: f32 rounding of `|p − μ|` grows with the distance.
-    let s = (r_c + 1.001 * libm::sqrtf(d2)) * (1.0 + 1.0e-5) + 1.0e-4;
+    let s = (r_c + 1.001 * crate::geom::sqrtf(d2)) * (1.0 + 1.0e-5) + 1.0e-4;
     s * s
 }
 
@@ -611,7 +677,7 @@ mod tests {
             ] {
                 let r2 = safe_distance_squared(model, cov, rc, eps);
                 let phi = core::f32::consts::TAU * next();
-                let rho = libm::sqrtf(r2) * (1.0 + 1e-3 * next());
+                let rho = crate::geom::sqrtf(r2) * (1.0 + 1e-3 * next());
                 let p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
                 let mm = Moments {
                     mean: Vec2::ZERO,

@@ -80,10 +80,10 @@ fuzz_target!(|data: &[u8]| {
         discount: 0.99,
     };
     let preds = [[Moments { mean, cov }; 1]; 1];
-    let mut screen = [[Screen::default(); 1]; 1];
-    cem::build_screen(&ctx, &preds, &mut screen);
+    let mut screen = Screen::<1, 1>::new();
+    screen.build(&ctx, &preds, None);
     let positions = [p];
-    let fast = cem::is_feasible(&ctx, &positions, &preds, &screen);
+    let fast = screen.is_feasible(&ctx, &positions, &preds);
     let summary = cem::risk_summary(&ctx, &positions, &preds);
     assert!(
         summary.max_risk.is_finite(),
@@ -95,6 +95,6 @@ fuzz_target!(|data: &[u8]| {
         summary.max_risk <= 0.0,
         "is_feasible disagrees with risk_summary: model={model:?} max_risk={} cov={cov:?} mean={mean:?} p={p:?} r_c={r_c} eps={eps} safe_r2={}",
         summary.max_risk,
-        screen[0][0].safe_r2
+        screen.safe_distance_squared(0, 0)
     );
 });

@@ -56,3 +56,37 @@ fn bit_identical_twice() {
     // And the seed matters (the comparison above is not vacuous).
     assert_ne!(a, episode(12));
 }
+
+/// The core's square root with the feature `std` (the standard library's `f32::sqrt`, which
+/// this crate enables) is `libm::sqrtf` (what the core uses without it, on the Cortex-M4F
+/// among others) bit for bit: every `f32` whose top 20 bits are any pattern, with random low
+/// bits, plus the special values (both are IEEE 754 correctly rounded square roots).
+#[test]
+fn std_square_root_is_libm_bit_for_bit() {
+    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+    let check = |x: f32| {
+        let (a, b) = (drcc_core::geom::sqrtf(x), libm::sqrtf(x));
+        assert!(
+            a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+            "sqrt({x:e}) = {a:e} (core) vs {b:e} (libm)"
+        );
+    };
+    for high in 0u32..1 << 20 {
+        seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        check(f32::from_bits(high << 12 | (seed >> 52) as u32));
+    }
+    for x in [
+        0.0,
+        -0.0,
+        f32::MIN_POSITIVE,
+        f32::from_bits(1),
+        f32::MAX,
+        f32::INFINITY,
+        -1.0,
+        f32::NAN,
+        4.0,
+        4.0f32.next_up(),
+    ] {
+        check(x);
+    }
+}

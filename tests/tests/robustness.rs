@@ -170,7 +170,9 @@ proptest! {
         eps in 0.001f32..0.5,
         rc in 0.1f32..1.0,
         path in proptest::collection::vec((-4.0f32..4.0, -4.0f32..4.0), 8),
-        peds in proptest::collection::vec(((-4.0f32..4.0, -4.0f32..4.0), (-4.0f32..0.5, 0.0f32..3.0, 0.0f32..3.2)), 0..5),
+        peds in proptest::collection::vec(((-4.0f32..4.0, -4.0f32..4.0), (-4.0f32..0.5, 0.0f32..3.0, 0.0f32..3.2)), 0..12),
+        origin in (-4.0f32..4.0, -4.0f32..4.0),
+        cutoff in prop_oneof![-8.0f32..8.0, 1.0e3f32..1.0e7],
     ) {
         let ctx = RiskContext { model, collision_radius: rc, epsilon: eps, discount: 0.99 };
         let mut pos = [Vec2::ZERO; 8];
@@ -187,9 +189,39 @@ proptest! {
             pr.push([m; 8]);
         }
         let full = cem::risk_summary(&ctx, &pos, &pr).max_risk <= 0.0;
-        let mut screen = [[cem::Screen::default(); 5]; 8];
-        cem::build_screen(&ctx, &pr, &mut screen);
-        prop_assert_eq!(cem::is_feasible(&ctx, &pos, &pr, &screen), full);
+        let mut screen = cem::Screen::<8, 12>::new();
+        screen.build(&ctx, &pr, None);
+        prop_assert_eq!(screen.is_feasible(&ctx, &pos, &pr), full);
+        // Asked twice, the second time testing first the pair that decided the first.
+        prop_assert_eq!(screen.is_feasible(&ctx, &pos, &pr), full);
+        // With the reach of a plant that covers at most `step` per step from `origin` (the
+        // largest step the path takes), the pairs it drops change nothing.
+        let origin = Vec2::new(origin.0, origin.1);
+        let mut step = 0.0f32;
+        let mut last = origin;
+        for p in &pos {
+            step = step.max((*p - last).norm());
+            last = *p;
+        }
+        let mut reached = cem::Screen::<8, 12>::new();
+        reached.build(&ctx, &pr, Some(&cem::Reach { origin, step }));
+        prop_assert_eq!(reached.is_feasible(&ctx, &pos, &pr), full);
+        // A step of 0.2 m drops pairs (when pedestrians are far) but may not cover the path;
+        // within its reach it still agrees.
+        let mut near = cem::Screen::<8, 12>::new();
+        let short = cem::Reach { origin, step: 0.2 };
+        near.build(&ctx, &pr, Some(&short));
+        let inside = pos.iter().enumerate().all(|(k, p)| (*p - origin).norm() <= (k + 1) as f32 * 0.2);
+        if inside {
+            prop_assert_eq!(near.is_feasible(&ctx, &pos, &pr), full);
+        }
+        // The early exit on score: `None` only for an infeasible plan scoring at least the
+        // cutoff, else the full summary, bit for bit.
+        let summary = cem::risk_summary(&ctx, &pos, &pr);
+        match cem::risk_summary_below(&ctx, &pos, &pr, cutoff) {
+            None => prop_assert!(summary.max_risk > 0.0 && summary.score >= cutoff, "{summary:?} below {cutoff}"),
+            Some(s) => prop_assert_eq!(s, summary),
+        }
         // The summary's screened maximum equals the brute-force maximum of every pair.
         let mut brute = -1.0f32;
         let mut score = 0.0f32;

@@ -137,7 +137,7 @@ fn risk_summary_pairs_each_position_with_its_step() {
 }
 
 /// `cem::is_feasible` (the streaming path's check, with its distance screen from
-/// `cem::build_screen`) agrees with the oracle's sign on every plan whose oracle maximum is not
+/// `cem::Screen::build`) agrees with the oracle's sign on every plan whose oracle maximum is not
 /// within 1e-4 of 0, and the plans include both answers.
 #[test]
 fn feasibility_screen_pairs_each_position_with_its_step() {
@@ -148,8 +148,8 @@ fn feasibility_screen_pairs_each_position_with_its_step() {
         for i in 0..1000 {
             let eps = [0.05, 0.1, 0.15][i % 3];
             let ctx = context(model, eps);
-            let mut screen = [[Screen::default(); 16]; 40];
-            cem::build_screen(&ctx, preds.steps(), &mut screen);
+            let mut screen = Screen::<40, 16>::new();
+            screen.build(&ctx, preds.steps(), None);
             let pos = random_positions(&mut rng);
             let Some((max, _)) = oracle(model, &preds, &pos, eps) else {
                 continue;
@@ -157,7 +157,7 @@ fn feasibility_screen_pairs_each_position_with_its_step() {
             if max.abs() <= 1e-4 {
                 continue;
             }
-            let got = cem::is_feasible(&ctx, &pos, preds.steps(), &screen);
+            let got = screen.is_feasible(&ctx, &pos, preds.steps());
             assert_eq!(
                 got,
                 max <= 0.0,
