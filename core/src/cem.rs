@@ -276,15 +276,17 @@ impl Reach {
     }
 }
 
-/// The feasibility screen of one control step: for each step `k`, the pedestrians that a
-/// candidate could come within their safe distance of, in structure-of-arrays form (means and
-/// safe squared distances contiguous, so the distance test of a position against all of them
-/// vectorises), and the pair that last made a candidate infeasible, tested first.
+/// The feasibility screen of one control step: for each step `k` the pedestrians' means and
+/// safe squared distances ([`risk::safe_distance_squared`]) in structure-of-arrays form
+/// (contiguous, so the distance test of a position against all of them vectorises), how many
+/// of them a candidate could come within the safe distance of, and the pair that last made a
+/// candidate infeasible, tested first.
 ///
-/// A pair is in the screen unless [`Reach`] proves that no position the plant can reach at that
-/// step is within the pair's safe distance ([`risk::safe_distance_squared`]); the test then
-/// skips, without a square root, every pair whose position lies beyond it. Neither changes a
-/// decision: a dropped or skipped pair is feasible, and feasibility is the conjunction over
+/// A pair that [`Reach`] proves out of reach (no position the plant can reach at that step is
+/// within its safe distance) gets the safe squared distance `−∞` and passes the test; the
+/// pedestrians after the last pair in reach are not tested at all. The test skips, without a
+/// square root, every pair whose position lies beyond the safe distance. None of this changes
+/// a decision: a dropped or skipped pair is feasible, and feasibility is the conjunction over
 /// pairs, whatever their order. At most 255 pedestrians (`P ≤ 255`, checked by
 /// [`crate::Controller::new`]).
 #[derive(Clone, Debug)]
@@ -292,7 +294,7 @@ pub struct Screen<const K: usize, const P: usize> {
     x: [[f32; P]; K],
     y: [[f32; P]; K],
     safe_r2: [[f32; P]; K],
-    pedestrian: [[u8; P]; K],
+    /// One past the last pedestrian of step `k` in reach.
     len: [u8; K],
     /// `(k, slot)` of the pair that last made a candidate infeasible.
     last: Option<(usize, usize)>,
@@ -311,7 +313,6 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             x: [[0.0; P]; K],
             y: [[0.0; P]; K],
             safe_r2: [[0.0; P]; K],
-            pedestrian: [[0; P]; K],
             len: [0; K],
             last: None,
         }
@@ -333,7 +334,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             let mut len = 0;
             for (i, ped) in predictions[..n].iter().enumerate() {
                 let m = &ped[k];
-                let safe_r2 = risk::safe_distance_squared(
+                let mut safe_r2 = risk::safe_distance_squared(
                     ctx.model,
                     m.cov,
                     ctx.collision_radius,
@@ -343,23 +344,23 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                     // Every reachable p has |p − μ| ≥ |μ − origin| − r; with the margins the
                     // f32 test `|p − μ|² ≥ safe_r2` then holds (its rounding is a few 1e-7).
                     let dist = (m.mean - origin).norm();
-                    if dist * (1.0 - 1.0e-5)
-                        >= r + crate::geom::sqrtf(safe_r2) * (1.0 + 1.0e-4) + 1.0e-4
-                    {
-                        continue;
+                    let safe = crate::geom::sqrtf(safe_r2);
+                    if dist * (1.0 - 1.0e-5) >= r + safe * (1.0 + 1.0e-4) + 1.0e-4 {
+                        safe_r2 = f32::NEG_INFINITY;
                     }
                 }
-                self.x[k][len] = m.mean.x;
-                self.y[k][len] = m.mean.y;
-                self.safe_r2[k][len] = safe_r2;
-                self.pedestrian[k][len] = i as u8;
-                len += 1;
+                self.x[k][i] = m.mean.x;
+                self.y[k][i] = m.mean.y;
+                self.safe_r2[k][i] = safe_r2;
+                if safe_r2 > f32::NEG_INFINITY {
+                    len = i + 1;
+                }
             }
             self.len[k] = len as u8;
         }
     }
 
-    /// How many pairs of step `k` the screen holds.
+    /// How many pedestrians of step `k` the test visits (one past the last in reach).
     pub fn pairs(&self, k: usize) -> usize {
         self.len.get(k).map_or(0, |&n| usize::from(n))
     }
@@ -400,7 +401,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         true
     }
 
-    /// Whether screened pair `slot` of step `k` is feasible: beyond its safe distance, or
+    /// Whether pedestrian `slot` at step `k` is feasible: beyond its safe distance, or
     /// feasible by the risk model's value.
     fn pair_feasible(
         &self,
@@ -415,8 +416,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         if dx * dx + dy * dy >= self.safe_r2[k][slot] {
             return true;
         }
-        let i = usize::from(self.pedestrian[k][slot]);
-        let Some(m) = predictions.get(i).map(|ped| &ped[k]) else {
+        let Some(m) = predictions.get(slot).map(|ped| &ped[k]) else {
             return true;
         };
         let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
@@ -430,7 +430,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         risk::evaluate(ctx.model, p, m, rc, eps).value <= 0.0
     }
 
-    /// The safe squared distance of screened pair `slot` of step `k` (for diagnostics).
+    /// The safe squared distance of pedestrian `slot` at step `k` (`−∞` if out of reach; for
+    /// diagnostics).
     pub fn safe_distance_squared(&self, k: usize, slot: usize) -> Option<f32> {
         (slot < self.pairs(k)).then(|| self.safe_r2[k][slot])
     }

@@ -236,9 +236,6 @@ pub struct Controller<const K: usize, const N: usize, const E: usize, const P: u
     previous: Vec2,
     elites: EliteSet<E, K>,
     screen: cem::Screen<K, P>,
-    block: Block<K>,
-    candidate: [Vec2; K],
-    positions: [Vec2; K],
     plan: Plan<K>,
     has_plan: bool,
 }
@@ -277,9 +274,6 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             previous: Vec2::ZERO,
             elites: EliteSet::new(),
             screen: cem::Screen::new(),
-            block: Block::new(),
-            candidate: [Vec2::ZERO; K],
-            positions: [Vec2::ZERO; K],
             plan: Plan::EMPTY,
             has_plan: false,
         })
@@ -365,35 +359,38 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         let peds = predictions.steps();
         let keep = self.noise_keep();
         let mut best = Best::new();
+        // The candidates' working storage lives on the stack for the step only (on a 32-bit
+        // MCU about `4·K·4` bytes for the block and as much for the lane), not in the
+        // controller, whose size is RAM for as long as it lives.
+        let mut w = Work::new();
         for _ in 0..cfg.cem.iterations {
             self.elites.clear();
             let mut feasible_mode = false;
             let mut c0 = 0;
             while c0 < N {
                 let len = LANES.min(N - c0);
-                self.draw_block(c0, len, keep, rng);
-                self.evaluate_block(robot, goal);
+                self.draw_block(&mut w.block, c0, len, keep, rng);
+                self.evaluate_block(&mut w.block, robot, goal);
                 for j in 0..len {
-                    let cost = self.block.cost[j];
+                    let cost = w.block.cost[j];
                     let index = (c0 + j) as u32;
                     if feasible_mode {
                         if !self.elites.accepts(cost) {
                             continue;
                         }
-                        self.load_lane(j);
-                        if self.screen.is_feasible(&ctx, &self.positions, peds) {
+                        w.load_lane(j);
+                        if self.screen.is_feasible(&ctx, &w.positions, peds) {
                             best.feasible_count = best.feasible_count.saturating_add(1);
-                            self.elites.offer(cost, index, &self.candidate);
+                            self.elites.offer(cost, index, &w.candidate);
                         }
                         continue;
                     }
-                    self.load_lane(j);
+                    w.load_lane(j);
                     // A full set of infeasible elites: a candidate whose score cannot get below
                     // the worst one is dropped as soon as that is certain (it is infeasible,
                     // so it could only have entered by score).
                     let cutoff = self.elites.worst_key().unwrap_or(f32::INFINITY);
-                    let Some(summary) =
-                        cem::risk_summary_below(&ctx, &self.positions, peds, cutoff)
+                    let Some(summary) = cem::risk_summary_below(&ctx, &w.positions, peds, cutoff)
                     else {
                         continue;
                     };
@@ -407,7 +404,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                         &mut feasible_mode,
                         &mut best,
                         index,
-                        &self.candidate,
+                        &w.candidate,
                         ev,
                     );
                 }
@@ -452,15 +449,16 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         backend.begin(&problem).map_err(StepError::Backend)?;
         let keep = self.noise_keep();
         let mut best = Best::new();
+        let mut w = Work::new();
         for _ in 0..cfg.cem.iterations {
             let mut c0 = 0;
             while c0 < N {
                 let len = LANES.min(N - c0);
-                self.draw_block(c0, len, keep, rng);
-                self.evaluate_block(robot, goal);
+                self.draw_block(&mut w.block, c0, len, keep, rng);
+                self.evaluate_block(&mut w.block, robot, goal);
                 for j in 0..len {
-                    self.load_lane(j);
-                    backend.push((c0 + j) as u32, &self.candidate);
+                    w.load_lane(j);
+                    backend.push((c0 + j) as u32, &w.candidate);
                 }
                 c0 += len;
             }
@@ -517,7 +515,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         crate::geom::sqrtf(1.0 - beta * beta)
     }
 
-    /// Draws candidates `c0..c0 + len` into the lanes of `self.block`: `m` for candidate 0,
+    /// Draws candidates `c0..c0 + len` into the lanes of `b`: `m` for candidate 0,
     /// else `m + s ⊙ ξ` with `ξ` from two standard normals per step, candidate after candidate
     /// and step after step (one [`Normal::sample_pair`] each, so the generator's stream is
     /// what it was before candidates were drawn in blocks, and does not depend on the block
@@ -527,9 +525,15 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// `ξ_k = β ξ_{k−1} + √(1−β²) η_k` ([`CemConfig::noise_correlation`]); the draws are the
     /// same. `keep` is [`Self::noise_keep`], computed once per step. [`Self::evaluate_block`]
     /// then makes the inputs admissible.
-    fn draw_block<G: Rng + ?Sized>(&mut self, c0: usize, len: usize, keep: f32, rng: &mut G) {
+    fn draw_block<G: Rng + ?Sized>(
+        &self,
+        b: &mut Block<K>,
+        c0: usize,
+        len: usize,
+        keep: f32,
+        rng: &mut G,
+    ) {
         let beta = self.config.cem.noise_correlation;
-        let b = &mut self.block;
         for j in 0..len.min(LANES) {
             if c0 + j == 0 {
                 continue;
@@ -565,20 +569,11 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     /// Makes the block's inputs admissible ([`crate::dynamics::Dynamics::limit`] from the
     /// previous input), rolls them out from `robot` and computes their cost (DESIGN §1.6), lane
     /// by lane with the same operations as [`cem::trajectory_cost`] and [`Plant::rollout`].
-    fn evaluate_block(&mut self, robot: Pose, goal: Vec2) {
+    fn evaluate_block(&self, b: &mut Block<K>, robot: Pose, goal: Vec2) {
         let (prev, cost) = (self.previous, self.config.cost);
         match self.config.plant {
-            Plant::SingleIntegrator(p) => self.block.evaluate(&p, robot, prev, &cost, goal),
-            Plant::DiffDrive(p) => self.block.evaluate(&p, robot, prev, &cost, goal),
-        }
-    }
-
-    /// Copies lane `j` of the block into `self.candidate` and `self.positions`.
-    fn load_lane(&mut self, j: usize) {
-        let b = &self.block;
-        for k in 0..K {
-            self.candidate[k] = Vec2::new(b.ux[k][j], b.uy[k][j]);
-            self.positions[k] = Vec2::new(b.px[k][j], b.py[k][j]);
+            Plant::SingleIntegrator(p) => b.evaluate(&p, robot, prev, &cost, goal),
+            Plant::DiffDrive(p) => b.evaluate(&p, robot, prev, &cost, goal),
         }
     }
 
@@ -619,34 +614,36 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             PlanChoice::Mean => Some(self.mean),
             PlanChoice::EliteMean => self.elite_mean_ok.then_some(self.elite_mean),
         };
+        let mut positions = [Vec2::ZERO; K];
         if let Some(mut inputs) = mean {
             cfg.plant.limit(self.previous, &mut inputs);
-            cfg.plant.rollout(robot, &inputs, &mut self.positions);
-            let summary = cem::risk_summary(ctx, &self.positions, peds);
+            cfg.plant.rollout(robot, &inputs, &mut positions);
+            let summary = cem::risk_summary(ctx, &positions, peds);
             let feasible = summary.max_risk <= 0.0;
             if feasible || (!best.feasible && summary.score <= best.key) {
-                return self.store(robot, goal, &inputs, feasible, summary, best.feasible_count);
+                let count = best.feasible_count;
+                return self.store(robot, goal, (&inputs, &positions), feasible, summary, count);
             }
         }
-        cfg.plant.rollout(robot, &best.inputs, &mut self.positions);
-        let summary = cem::risk_summary(ctx, &self.positions, peds);
+        cfg.plant.rollout(robot, &best.inputs, &mut positions);
+        let summary = cem::risk_summary(ctx, &positions, peds);
         let inputs = best.inputs;
         self.store(
             robot,
             goal,
-            &inputs,
+            (&inputs, &positions),
             best.feasible,
             summary,
             best.feasible_count,
         )
     }
 
-    /// Stores the plan `inputs` (whose positions are in `self.positions`) as the step's result.
+    /// Stores the plan `inputs`, with its `positions`, as the step's result.
     fn store(
         &mut self,
         robot: Pose,
         goal: Vec2,
-        inputs: &[Vec2; K],
+        (inputs, positions): (&[Vec2; K], &[Vec2; K]),
         feasible: bool,
         summary: cem::RiskSummary,
         feasible_count: u32,
@@ -655,13 +652,13 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         self.plan = Plan {
             control: inputs[0],
             inputs: *inputs,
-            positions: self.positions,
+            positions: *positions,
             status: if feasible {
                 Status::Feasible
             } else {
                 Status::NoFeasibleSample
             },
-            cost: cem::trajectory_cost(&cfg.cost, robot.position, goal, inputs, &self.positions),
+            cost: cem::trajectory_cost(&cfg.cost, robot.position, goal, inputs, positions),
             max_risk: summary.max_risk,
             risk_score: summary.score,
             feasible_candidates: feasible_count,
@@ -790,6 +787,33 @@ impl<const K: usize> Block<K> {
         }
         for j in 0..LANES {
             self.cost[j] = cost[j] + w.terminal(pos[j], goal);
+        }
+    }
+}
+
+/// A step's working storage for its candidates: the block, and one lane of it as the
+/// `[Vec2; K]` arrays that selection, the risk checks and the elite set take.
+struct Work<const K: usize> {
+    block: Block<K>,
+    candidate: [Vec2; K],
+    positions: [Vec2; K],
+}
+
+impl<const K: usize> Work<K> {
+    fn new() -> Self {
+        Self {
+            block: Block::new(),
+            candidate: [Vec2::ZERO; K],
+            positions: [Vec2::ZERO; K],
+        }
+    }
+
+    /// Copies lane `j` of the block into `candidate` and `positions`.
+    fn load_lane(&mut self, j: usize) {
+        let b = &self.block;
+        for k in 0..K {
+            self.candidate[k] = Vec2::new(b.ux[k][j], b.uy[k][j]);
+            self.positions[k] = Vec2::new(b.px[k][j], b.py[k][j]);
         }
     }
 }

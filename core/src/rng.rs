@@ -139,6 +139,7 @@ impl Normal {
 
     /// Two independent samples of `N(0, 1)` from one 64-bit draw (more draws only on the rare
     /// rejection path).
+    #[inline]
     pub fn sample_pair<G: Rng + ?Sized>(&self, rng: &mut G) -> (f32, f32) {
         let bits = rng.next_u64();
         let a = self.sample_with(bits as u32, rng);
@@ -146,7 +147,24 @@ impl Normal {
         (a, b)
     }
 
+    /// The sample whose first 32 bits are `first`: the fast path (one strip look-up, one
+    /// comparison, one multiplication) inline, the rare rest ([`Self::sample_slow`]) out of line,
+    /// so that a step's 160 000 samples do not pay a call each.
+    #[inline(always)]
     fn sample_with<G: Rng + ?Sized>(&self, first: u32, rng: &mut G) -> f32 {
+        let iz = (first as usize) & (STRIPS - 1);
+        let hz = (first as i32) >> 7;
+        if hz.unsigned_abs() < self.kn[iz] {
+            return hz as f32 * self.wn[iz];
+        }
+        self.sample_slow(first, rng)
+    }
+
+    /// Marsaglia & Tsang's `RNOR` from the 32 bits `first` on: the fast test (again: it
+    /// rejected), then the tail or wedge test and fresh bits until a sample is accepted.
+    #[cold]
+    #[inline(never)]
+    fn sample_slow<G: Rng + ?Sized>(&self, first: u32, rng: &mut G) -> f32 {
         let mut bits = first;
         let mut x = 0.0f32;
         for _ in 0..MAX_TRIES {

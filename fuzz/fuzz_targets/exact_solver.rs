@@ -93,7 +93,7 @@ fuzz_target!(|data: &[u8]| {
     assert_eq!(
         fast,
         summary.max_risk <= 0.0,
-        "is_feasible disagrees with risk_summary: model={model:?} max_risk={} cov={cov:?} mean={mean:?} p={p:?} r_c={r_c} eps={eps} safe_r2={}",
+        "is_feasible disagrees with risk_summary: model={model:?} max_risk={} cov={cov:?} mean={mean:?} p={p:?} r_c={r_c} eps={eps} safe_r2={:?}",
         summary.max_risk,
         screen.safe_distance_squared(0, 0)
     );
