@@ -3,6 +3,8 @@
 #   paper  Controller<40, 400, 40, 16> (the default; firmware linked for a 128 KiB-RAM MCU)
 #   small  Controller<20, 100, 10, 8>  (feature `small`; firmware linked for a 64 KiB-RAM MCU)
 #   diff-drive  the paper's capacity with the differential-drive plant (feature `diff-drive`)
+#   paper-cem   the paper's capacity with the paper's controller, ControllerConfig::PAPER
+#               (feature `paper-cem`)
 # For each:
 #   1. builds and runs firmware/nostd-host: one control step in a #![no_std] #![no_main] x86_64
 #      Linux binary (no std, no libc, raw syscalls);
@@ -17,7 +19,7 @@
 #
 # Idempotent; meant for CI on Debian 12 as root (uses sudo for apt-get otherwise). Installs the
 # Rust target and, only if missing, qemu-system-arm and binutils-arm-none-eabi.
-# Usage: scripts/check-nostd.sh [paper|small|diff-drive]...   (default: all three; QEMU_TIMEOUT=seconds, default 60)
+# Usage: scripts/check-nostd.sh [paper|small|diff-drive|paper-cem]...   (default: all four; QEMU_TIMEOUT=seconds, default 60)
 # Outputs: firmware/target/check-nostd/<config>/{host,cortex-m}.txt and drcc-cortex-m.elf
 set -euo pipefail
 
@@ -32,7 +34,7 @@ ELF="$FW_TARGET/$TARGET/release/drcc-cortex-m"
 # The bits that must be identical on every target (see firmware/scenario).
 COMPARE='^(control_bits|scalar_bits|plan_hash) = '
 CONFIGS=("$@")
-((${#CONFIGS[@]} > 0)) || CONFIGS=(paper small diff-drive)
+((${#CONFIGS[@]} > 0)) || CONFIGS=(paper small diff-drive paper-cem)
 
 log() { printf '==> %s\n' "$*"; }
 die() { printf 'check-nostd: FAIL: %s\n' "$*" >&2; exit 1; }
@@ -73,7 +75,8 @@ run_config() {
         paper) ;;
         small) features=(--features small) ;;
         diff-drive) features=(--features diff-drive) ;;
-        *) die "unknown configuration $cfg (paper, small, diff-drive)" ;;
+        paper-cem) features=(--features paper-cem) ;;
+        *) die "unknown configuration $cfg (paper, small, diff-drive, paper-cem)" ;;
     esac
     mkdir -p "$dir"
 
@@ -108,6 +111,15 @@ run_config() {
     grep -qx 'result = PASS' "$dir/cortex-m.txt" || die "[$cfg] firmware did not report PASS"
     grep -qx "config = $cfg .*" "$dir/cortex-m.txt" || die "[$cfg] firmware ran another configuration"
 
+    log "[$cfg] firmware/cortex-m with feature phases: the step's parts run apart"
+    (cd "$FW/cortex-m" && cargo build --release --locked --target-dir "$FW_TARGET" "${features[@]}" --features phases)
+    rc=0
+    timeout "$QEMU_TIMEOUT" qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
+        -semihosting-config enable=on,target=native -icount shift=0 -kernel "$ELF" \
+        </dev/null >"$dir/cortex-m-phases.txt" 2>&1 || rc=$?
+    ((rc == 0)) || die "[$cfg] firmware (phases) exited with status $rc"
+    grep '^phases ' "$dir/cortex-m-phases.txt" || die "[$cfg] firmware (phases) printed no phases"
+
     log "[$cfg] compare plan bits (x86-64 vs Cortex-M4F)"
     grep -E "$COMPARE" "$dir/host.txt" >"$dir/host.bits" || die "[$cfg] no bits in host output"
     grep -E "$COMPARE" "$dir/cortex-m.txt" >"$dir/cortex-m.bits" || die "[$cfg] no bits in firmware output"
@@ -137,6 +149,8 @@ run_config() {
   control_bits: $(field control_bits "$dir/host.txt")  plan_hash: $(field plan_hash "$dir/host.txt")  -> identical on x86-64 and Cortex-M4F
   status: $(field status "$dir/host.txt")   cost = $(field cost "$dir/host.txt")
   instructions per control step (Cortex-M4, QEMU -icount): ${step_insn:-n/a}
+  $(sed -n 's/^phases (instructions, -icount): /phases, run apart (instructions): /p' "$dir/cortex-m-phases.txt")
+  $(sed -n 's/^core sqrtf instructions per call/square root: instructions per call/p' "$dir/cortex-m.txt")
 EOF
     )
     if [[ -n "${step_insn:-}" ]]; then

@@ -8,21 +8,72 @@
 use core::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// The correctly rounded square root `√x` in `f32` (IEEE 754), the one every square root of
-/// the core goes through: with the feature `std`, the standard library's `f32::sqrt` (the
-/// compiler's intrinsic, which it vectorises across the lanes of a block of candidates);
-/// without it `libm::sqrtf` (on x86-64 the scalar `sqrtss`, hidden from the vectoriser in an
-/// `asm!` block; on a Cortex-M4F software). Correct rounding makes them the same bits
-/// (`tests/tests/determinism.rs` compares them).
+/// the core goes through:
+///
+/// - with the feature `std`, the standard library's `f32::sqrt` (the compiler's intrinsic,
+///   which it vectorises across the lanes of a block of candidates);
+/// - on ARM with a hardware floating-point unit (`target_abi = "eabihf"`, e.g. the Cortex-M4F),
+///   the instruction `vsqrt.f32` ([`vsqrt`]; `libm::sqrtf` is software there, about 50
+///   instructions a call);
+/// - elsewhere `libm::sqrtf` (on x86-64 the scalar `sqrtss`).
+///
+/// All are correctly rounded square roots, so they give the same bits
+/// (`tests/tests/determinism.rs` compares std's with `libm`'s; the Cortex-M4F firmware compares
+/// `vsqrt.f32` with `libm`'s on every run, `scripts/check-nostd.sh`).
 #[inline]
 pub fn sqrtf(x: f32) -> f32 {
     #[cfg(feature = "std")]
     {
         x.sqrt()
     }
-    #[cfg(not(feature = "std"))]
+    #[cfg(all(not(feature = "std"), target_arch = "arm", target_abi = "eabihf"))]
+    {
+        vsqrt(x)
+    }
+    #[cfg(all(
+        not(feature = "std"),
+        not(all(target_arch = "arm", target_abi = "eabihf"))
+    ))]
     {
         libm::sqrtf(x)
     }
+}
+
+/// `vsqrt.f32`, the FPU's square root (correctly rounded, IEEE 754; 14 cycles on a Cortex-M4F).
+///
+/// The core's only `unsafe` block, and the only way to it: stable Rust without `std` offers no
+/// square root but `libm`'s software one (the intrinsic behind `f32::sqrt` is unstable in
+/// `core`), and on the Cortex-M4F the square roots of the input projection and of the risk
+/// evaluations are a large part of a step's instructions (`docs/performance.md`). The
+/// instruction reads and writes one single-precision register and nothing else: no memory, no
+/// stack, no condition flags (it may set the FPSCR's sticky exception bits, as every
+/// floating-point instruction of the core does). With the FPSCR in its reset state
+/// (round to nearest, no flush-to-zero, as cortex-m-rt leaves it) its result equals
+/// `libm::sqrtf`'s for every input, which the firmware checks on each run.
+#[cfg(all(not(feature = "std"), target_arch = "arm", target_abi = "eabihf"))]
+#[allow(unsafe_code)]
+#[inline]
+pub fn vsqrt(x: f32) -> f32 {
+    let out: u32;
+    // SAFETY: `vsqrt.f32` and `vmov` between core and single-precision registers are part of
+    // every VFP unit an `eabihf` ARM target has. The block goes through `s0` (rustc offers the
+    // single-precision register class only with its `vfp2` feature, which these targets do not
+    // declare), saving and restoring it in a general register, so no register but the two
+    // declared ones changes; it touches no memory, no stack and no condition flags (`nomem`,
+    // `nostack`, `preserves_flags`), and has no other effect than the FPSCR's sticky flags.
+    unsafe {
+        core::arch::asm!(
+            "vmov {saved}, s0",
+            "vmov s0, {x}",
+            "vsqrt.f32 s0, s0",
+            "vmov {x}, s0",
+            "vmov s0, {saved}",
+            x = inout(reg) x.to_bits() => out,
+            saved = out(reg) _,
+            options(pure, nomem, nostack, preserves_flags)
+        );
+    }
+    f32::from_bits(out)
 }
 
 /// A point or vector in the plane, in metres (positions) or metres per second (inputs).

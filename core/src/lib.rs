@@ -1,5 +1,6 @@
 #![no_std]
-#![forbid(unsafe_code)]
+// One `unsafe` block, the Cortex-M4F's square root instruction: see `geom::vsqrt`.
+#![deny(unsafe_code)]
 #![deny(missing_docs)]
 #![doc = include_str!("../README.md")]
 

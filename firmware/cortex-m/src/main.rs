@@ -126,6 +126,85 @@ fn micro(f: fn(f32) -> f32) -> u64 {
     t
 }
 
+/// Values the square-root check compares: `SQRT_CHECKS` bit patterns spread over every
+/// exponent and sign, plus the special values.
+const SQRT_CHECKS: u32 = 65_536;
+
+/// The core's square root (`vsqrt.f32` on this target, `drcc_core::geom::vsqrt`) against
+/// `libm::sqrtf` (software, correctly rounded) bit for bit (NaN as NaN): the number of values
+/// that differ. Not inlined, so its frame is not part of `main`'s.
+#[inline(never)]
+fn sqrt_mismatches() -> u32 {
+    let mut bad = 0;
+    let mut seed = 0x9E37_79B9u32;
+    let mut check = |x: f32| {
+        let (a, b) = (drcc_core::geom::sqrtf(black_box(x)), libm::sqrtf(x));
+        if a.to_bits() != b.to_bits() && !(a.is_nan() && b.is_nan()) {
+            bad += 1;
+        }
+    };
+    for high in 0..SQRT_CHECKS {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        check(f32::from_bits(high << 16 | (seed & 0xFFFF)));
+    }
+    for x in [0.0, -0.0, f32::from_bits(1), f32::MIN_POSITIVE, f32::MAX, f32::INFINITY, -1.0, f32::NAN, 4.0] {
+        check(x);
+    }
+    bad
+}
+
+/// Instructions of the step's parts, each run on its own with the step's counts (`I`
+/// iterations of `N` candidates of `K` steps): the sampler (`I·(N−1)·K` pairs of normals from
+/// the scenario's generator) and the rollout with its cost (`I·N` times: the inputs made
+/// admissible, rolled out and costed, through the scalar reference path that the step's
+/// one-lane blocks run). What the step takes beyond them is risk evaluation, selection and
+/// refit. Returns ticks `(sampler, rollout_and_cost)`. Only with feature `phases` (its arrays
+/// would otherwise enlarge the stack figures of the deployable build).
+#[cfg(feature = "phases")]
+#[inline(never)]
+fn phase_ticks() -> (u64, u64) {
+    use drcc_core::Vec2;
+    use drcc_core::cem::trajectory_cost;
+    use drcc_core::rng::{Normal, SplitMix64};
+    const K: usize = drcc_scenario::K;
+    let config = drcc_scenario::config();
+    let iterations = config.cem.iterations;
+    let normal = Normal::new();
+    let mut rng = SplitMix64::new(drcc_scenario::SEED);
+    let ((), sampler) = time(|| {
+        let mut acc = 0.0f32;
+        for _ in 0..iterations * (drcc_scenario::N - 1) * K {
+            let (a, b) = normal.sample_pair(&mut rng);
+            acc += a + b;
+        }
+        black_box(acc);
+    });
+    // Inputs as the first iteration draws them: zero mean, standard deviation u_max.
+    let s0 = config.plant.initial_std();
+    let mut drawn = [[Vec2::ZERO; K]; 8];
+    for seq in drawn.iter_mut() {
+        for u in seq.iter_mut() {
+            let (a, b) = normal.sample_pair(&mut rng);
+            *u = Vec2::new(a * s0.x, b * s0.y);
+        }
+    }
+    let start = drcc_scenario::ROBOT;
+    let ((), rollout) = time(|| {
+        let mut acc = 0.0f32;
+        let mut positions = [Vec2::ZERO; K];
+        for c in 0..iterations * drcc_scenario::N {
+            let mut inputs = drawn[c % 8];
+            config.plant.limit(Vec2::ZERO, &mut inputs);
+            config.plant.rollout(start.into(), &inputs, &mut positions);
+            acc += trajectory_cost(&config.cost, start, drcc_scenario::GOAL, &inputs, &positions);
+        }
+        black_box(acc);
+    });
+    (sampler, rollout)
+}
+
 /// Executed just before and just after the step, so that an execution trace
 /// (`qemu -d exec,nochain`) can attribute instructions to the step alone.
 #[inline(never)]
@@ -187,6 +266,10 @@ fn main() -> ! {
     let headroom = low - heap_start;
     let ram_ok = headroom >= STACK_MARGIN;
 
+    let sqrt_bad = sqrt_mismatches();
+    #[cfg(feature = "phases")]
+    let (sampler_ticks, rollout_ticks) = phase_ticks();
+    let core_sqrt_t = micro(drcc_core::geom::sqrtf);
     let sqrt_t = micro(libm::sqrtf);
     let exp_t = micro(|x| libm::expf(-x));
     let ln_t = micro(libm::logf);
@@ -219,6 +302,24 @@ fn main() -> ! {
                 );
                 let _ = writeln!(
                     out,
+                    "core sqrtf instructions per call (-icount): {:.1}; equal to libm::sqrtf on {} values: {}",
+                    per_call(core_sqrt_t),
+                    SQRT_CHECKS + 9,
+                    if sqrt_bad == 0 { "yes" } else { "NO" }
+                );
+                #[cfg(feature = "phases")]
+                {
+                    let (sampler, rollout) = (instr(sampler_ticks), instr(rollout_ticks));
+                    let _ = writeln!(
+                        out,
+                        "phases (instructions, -icount): sampler = {} rollout_and_cost = {} risk_selection_refit = {}",
+                        sampler,
+                        rollout,
+                        instr(step_ticks).saturating_sub(sampler + rollout)
+                    );
+                }
+                let _ = writeln!(
+                    out,
                     "peak_stack = {} bytes (construction and predictions {}, step {})",
                     stack_top - low,
                     stack_top - low_setup,
@@ -235,7 +336,7 @@ fn main() -> ! {
                     if ram_ok { "ok" } else { "OVERFLOW" }
                 );
             }
-            outcome.pass && ram_ok
+            outcome.pass && ram_ok && sqrt_bad == 0
         }
         Err(e) => {
             hprintln!("error = {:?}", e);

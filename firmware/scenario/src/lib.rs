@@ -17,7 +17,9 @@
 //! samples and elites, half the pedestrians. The feature `diff-drive` (name `diff-drive`) runs the
 //! paper's capacity with the differential-drive plant ([`drcc_core::dynamics::DiffDrive`], the
 //! robot facing the goal), so that the unicycle's rollout (`libm` `cosf`/`sinf`) is checked bit
-//! for bit too.
+//! for bit too. The feature `paper-cem` (name `paper-cem`) runs the paper's controller,
+//! [`ControllerConfig::PAPER`] (no acceleration limit, the best sample applied), in the paper's
+//! capacity.
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -30,7 +32,13 @@ pub use drcc_core::{Controller, ControllerConfig, InputError, Moments, Plan, Pre
 #[cfg(not(feature = "small"))]
 mod capacity {
     /// Name of the configuration.
-    pub const NAME: &str = if cfg!(feature = "diff-drive") { "diff-drive" } else { "paper" };
+    pub const NAME: &str = if cfg!(feature = "diff-drive") {
+        "diff-drive"
+    } else if cfg!(feature = "paper-cem") {
+        "paper-cem"
+    } else {
+        "paper"
+    };
     /// Horizon `K` (steps of 0.1 s).
     pub const K: usize = 40;
     /// Samples per iteration `N`.
@@ -197,7 +205,9 @@ impl Outcome {
 
 /// The scenario's control step on `controller` against `preds` (filled by
 /// [`fill_predictions`]): resets the controller (no warm start) and draws from a fresh
-/// [`SplitMix64`] seeded with [`SEED`].
+/// [`SplitMix64`] seeded with [`SEED`]. Not inlined, so that the step's working storage is on
+/// the stack only while it runs, not in the caller's frame for the whole program.
+#[inline(never)]
 pub fn step(controller: &mut ScenarioController, preds: &ScenarioPredictions) -> Result<Outcome, InputError> {
     let mut rng = SplitMix64::new(SEED);
     controller.reset();
@@ -212,7 +222,7 @@ pub fn run(controller: &mut ScenarioController, preds: &mut ScenarioPredictions)
 }
 
 /// The scenario's configuration: the default, with the differential-drive plant under the
-/// feature `diff-drive`.
+/// feature `diff-drive`, [`ControllerConfig::PAPER`] under the feature `paper-cem`.
 pub fn config() -> ControllerConfig {
     #[cfg(feature = "diff-drive")]
     {
@@ -221,7 +231,11 @@ pub fn config() -> ControllerConfig {
             ..ControllerConfig::default()
         }
     }
-    #[cfg(not(feature = "diff-drive"))]
+    #[cfg(all(feature = "paper-cem", not(feature = "diff-drive")))]
+    {
+        ControllerConfig::PAPER
+    }
+    #[cfg(not(any(feature = "diff-drive", feature = "paper-cem")))]
     {
         ControllerConfig::default()
     }
