@@ -368,9 +368,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             let mut feasible_mode = false;
             let mut c0 = 0;
             while c0 < N {
-                let len = LANES.min(N - c0);
-                self.draw_block(&mut w.block, c0, len, keep, rng);
-                self.evaluate_block(&mut w.block, robot, goal);
+                let len = self.next_block(&mut w.block, c0, keep, rng, robot, goal);
                 for j in 0..len {
                     let cost = w.block.cost[j];
                     let index = (c0 + j) as u32;
@@ -453,9 +451,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         for _ in 0..cfg.cem.iterations {
             let mut c0 = 0;
             while c0 < N {
-                let len = LANES.min(N - c0);
-                self.draw_block(&mut w.block, c0, len, keep, rng);
-                self.evaluate_block(&mut w.block, robot, goal);
+                let len = self.next_block(&mut w.block, c0, keep, rng, robot, goal);
                 for j in 0..len {
                     w.load_lane(j);
                     backend.push((c0 + j) as u32, &w.candidate);
@@ -564,6 +560,23 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                 b.uy[k][0] = self.mean[k].y;
             }
         }
+    }
+
+    /// Draws ([`Self::draw_block`]) and evaluates ([`Self::evaluate_block`]) the block of
+    /// candidates from `c0` on; returns how many lanes it holds (`LANES`, fewer at the end).
+    fn next_block<G: Rng + ?Sized>(
+        &self,
+        b: &mut Block<K>,
+        c0: usize,
+        keep: f32,
+        rng: &mut G,
+        robot: Pose,
+        goal: Vec2,
+    ) -> usize {
+        let len = LANES.min(N.saturating_sub(c0));
+        self.draw_block(b, c0, len, keep, rng);
+        self.evaluate_block(b, robot, goal);
+        len
     }
 
     /// Makes the block's inputs admissible ([`crate::dynamics::Dynamics::limit`] from the

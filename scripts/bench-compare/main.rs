@@ -21,6 +21,10 @@ use std::time::Instant;
 
 /// `count` pedestrians crossing the robot's path in two columns of eight, walking at 1 m/s in
 /// alternate directions; covariance growing linearly with time. Panics if `count > P`.
+///
+/// A copy of `drcc_tests::bench_crowd` (and [`constant_velocity`] of `drcc_tests`), kept here on
+/// purpose: this bench builds against drcc-core alone at the base revision too, where the
+/// tests crate's API differs, and both builds must run the same crowd.
 pub fn bench_crowd<const P: usize, const K: usize>(count: usize) -> Predictions<P, K> {
     let mut preds = Predictions::new();
     for i in 0..count {
