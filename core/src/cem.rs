@@ -367,7 +367,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
 
     /// Feasibility only (`max_risk ≤ 0`) of positions `p[1..=K]` against the `predictions` the
     /// screen was built from, with early exit: the same answer as
-    /// [`risk_summary`]`.max_risk <= 0`, faster.
+    /// [`risk_summary`]`.max_risk <= 0`, faster, for positions within the [`Reach`] the screen
+    /// was built with (any positions without one).
     pub fn is_feasible(
         &mut self,
         ctx: &RiskContext,

@@ -248,7 +248,8 @@ pub type PaperController = Controller<40, 400, 40, 16>;
 pub type PaperPredictions = Predictions<16, 40>;
 
 impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<K, N, E, P> {
-    /// A controller with a validated configuration. `K`, `N` and `E` must be at least 1 and
+    /// A controller with a validated configuration. `K`, `N` and `E` must be at least 1, `P` at
+    /// most 255 (the feasibility screen counts a step's pedestrians in a byte), and
     /// `N`, `E` fit in `u32`.
     pub fn new(config: ControllerConfig) -> Result<Self, InputError> {
         config.validate()?;
