@@ -13,7 +13,7 @@ use core::ops::{Add, AddAssign, Mul, Neg, Sub};
 /// - with the feature `std`, the standard library's `f32::sqrt` (the compiler's intrinsic,
 ///   which it vectorises across the lanes of a block of candidates);
 /// - on ARM with a hardware floating-point unit (`target_abi = "eabihf"`, e.g. the Cortex-M4F),
-///   the instruction `vsqrt.f32` ([`vsqrt`]; `libm::sqrtf` is software there, about 50
+///   the instruction `vsqrt.f32` (`vsqrt`; `libm::sqrtf` is software there, about 50
 ///   instructions a call);
 /// - elsewhere `libm::sqrtf` (on x86-64 the scalar `sqrtss`).
 ///
