@@ -285,7 +285,7 @@ pub fn max_value<'a>(
             value[j] = if d > 0.0 {
                 libm::fminf(v, RISK_CAP)
             } else {
-                PENETRATION_RISK * (1.0 - d / r_c)
+                penetration(d, r_c).value
             };
         }
         for v in &value[..n] {
