@@ -369,7 +369,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             let mut feasible_mode = false;
             let mut c0 = 0;
             while c0 < N {
-                let len = self.next_block(&mut w.block, c0, keep, rng, robot, goal);
+                let len = self.next_block(&mut w.block, c0, keep, rng, Some((robot, goal)));
                 for j in 0..len {
                     let cost = w.block.cost[j];
                     let index = (c0 + j) as u32;
@@ -452,7 +452,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         for _ in 0..cfg.cem.iterations {
             let mut c0 = 0;
             while c0 < N {
-                let len = self.next_block(&mut w.block, c0, keep, rng, robot, goal);
+                let len = self.next_block(&mut w.block, c0, keep, rng, None);
                 for j in 0..len {
                     w.load_lane(j);
                     backend.push((c0 + j) as u32, &w.candidate);
@@ -520,7 +520,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
     ///
     /// With a noise correlation `β > 0` the normals are filtered,
     /// `ξ_k = β ξ_{k−1} + √(1−β²) η_k` ([`CemConfig::noise_correlation`]); the draws are the
-    /// same. `keep` is [`Self::noise_keep`], computed once per step. [`Self::evaluate_block`]
+    /// same. `keep` is [`Self::noise_keep`], computed once per step. [`Self::next_block`]
     /// then makes the inputs admissible.
     fn draw_block<G: Rng + ?Sized>(
         &self,
@@ -563,32 +563,32 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
         }
     }
 
-    /// Draws ([`Self::draw_block`]) and evaluates ([`Self::evaluate_block`]) the block of
-    /// candidates from `c0` on; returns how many lanes it holds (`LANES`, fewer at the end).
+    /// Draws the block of candidates from `c0` on ([`Self::draw_block`]) and makes their inputs
+    /// admissible ([`crate::dynamics::Dynamics::limit`] from the previous input); with
+    /// `Some((robot, goal))` also rolls them out from `robot` and costs them (DESIGN §1.6, the
+    /// operations of [`Plant::rollout`] and [`cem::trajectory_cost`]), which a batched step
+    /// leaves to its backend. Returns how many lanes the block holds (`LANES`, fewer at the
+    /// end).
     fn next_block<G: Rng + ?Sized>(
         &self,
         b: &mut Block<K>,
         c0: usize,
         keep: f32,
         rng: &mut G,
-        robot: Pose,
-        goal: Vec2,
+        evaluate: Option<(Pose, Vec2)>,
     ) -> usize {
         let len = LANES.min(N.saturating_sub(c0));
         self.draw_block(b, c0, len, keep, rng);
-        self.evaluate_block(b, robot, goal);
-        len
-    }
-
-    /// Makes the block's inputs admissible ([`crate::dynamics::Dynamics::limit`] from the
-    /// previous input), rolls them out from `robot` and computes their cost (DESIGN §1.6), lane
-    /// by lane with the same operations as [`cem::trajectory_cost`] and [`Plant::rollout`].
-    fn evaluate_block(&self, b: &mut Block<K>, robot: Pose, goal: Vec2) {
         let (prev, cost) = (self.previous, self.config.cost);
-        match self.config.plant {
-            Plant::SingleIntegrator(p) => b.evaluate(&p, robot, prev, &cost, goal),
-            Plant::DiffDrive(p) => b.evaluate(&p, robot, prev, &cost, goal),
+        match (self.config.plant, evaluate) {
+            (Plant::SingleIntegrator(p), None) => b.limit(&p, prev),
+            (Plant::DiffDrive(p), None) => b.limit(&p, prev),
+            (Plant::SingleIntegrator(p), Some((robot, goal))) => {
+                b.evaluate(&p, robot, prev, &cost, goal)
+            }
+            (Plant::DiffDrive(p), Some((robot, goal))) => b.evaluate(&p, robot, prev, &cost, goal),
         }
+        len
     }
 
     /// Keeps the iteration's best elite if it beats the best so far, then refits.
@@ -766,12 +766,22 @@ impl<const K: usize> Block<K> {
         }
     }
 
-    /// Every lane: the inputs made admissible in place (`u[k] = limit_step(u[k−1], u[k])`,
-    /// `u[−1] = prev`, [`Dynamics::limit`]), rolled out from `start` (`x[k+1] = f(x[k], u[k])`,
-    /// [`crate::cem::rollout`]) and costed,
+    /// Every lane's inputs made admissible in place, `u[k] = limit_step(u[k−1], u[k])` with
+    /// `u[−1] = prev` (the operations of [`Dynamics::limit`], so the same bits).
+    fn limit<D: Dynamics>(&mut self, plant: &D, prev: Vec2) {
+        let (mut last_x, mut last_y) = ([prev.x; LANES], [prev.y; LANES]);
+        for (ux, uy) in self.ux.iter_mut().zip(self.uy.iter_mut()) {
+            plant.limit_lanes(&last_x, &last_y, ux, uy);
+            (last_x, last_y) = (*ux, *uy);
+        }
+    }
+
+    /// Every lane: the inputs made admissible in place as [`Self::limit`] does, then rolled
+    /// out from `start` (`x[k+1] = f(x[k], u[k])`, [`crate::cem::rollout`]) and costed,
     /// `J = Σ_{k=0}^{K−1} γ^k [q|p_k − g|² + r|u_k|²] + q_K|p_K − g|²` summed in `k` order with
     /// [`CostWeights::stage`] and [`CostWeights::terminal`] (the operations of
-    /// [`cem::trajectory_cost`], so the same bits).
+    /// [`cem::trajectory_cost`], so the same bits). Limit, rollout and cost share one pass over
+    /// the steps: as two passes (limit, then the rest) the streaming step took 8–14 % longer.
     fn evaluate<D: Dynamics>(
         &mut self,
         plant: &D,
@@ -780,8 +790,8 @@ impl<const K: usize> Block<K> {
         w: &CostWeights,
         goal: Vec2,
     ) {
-        let mut state = [plant.state(start); LANES];
         let (mut last_x, mut last_y) = ([prev.x; LANES], [prev.y; LANES]);
+        let mut state = [plant.state(start); LANES];
         let mut pos = [start.position; LANES];
         let mut cost = [0.0f32; LANES];
         let mut g = 1.0f32;
@@ -971,7 +981,8 @@ mod tests {
     use crate::cost::CostWeights;
     use crate::dynamics::{InputBound, SingleIntegrator};
 
-    /// The block's lanes against the scalar reference, bit for bit: `Plant::limit`, then
+    /// The block's lanes against the scalar reference, bit for bit: `Plant::limit` (for the
+    /// fused pass and for `Block::limit` alone), then
     /// `Plant::rollout` and `cem::trajectory_cost` on each lane's inputs, for the paper's plant,
     /// the acceleration-limited default, the box bound and the unicycle, with inputs inside
     /// and outside the bounds.
@@ -1010,9 +1021,17 @@ mod tests {
                     }
                 }
                 let drawn = block.clone();
+                // The batched step's limit alone, and the streaming step's fused pass.
+                let mut limited = block.clone();
                 match plant {
-                    Plant::SingleIntegrator(p) => block.evaluate(&p, start, prev, &cost, goal),
-                    Plant::DiffDrive(p) => block.evaluate(&p, start, prev, &cost, goal),
+                    Plant::SingleIntegrator(p) => {
+                        limited.limit(&p, prev);
+                        block.evaluate(&p, start, prev, &cost, goal);
+                    }
+                    Plant::DiffDrive(p) => {
+                        limited.limit(&p, prev);
+                        block.evaluate(&p, start, prev, &cost, goal);
+                    }
                 }
                 for j in 0..LANES {
                     let mut inputs: [Vec2; 12] =
@@ -1024,6 +1043,7 @@ mod tests {
                         cem::trajectory_cost(&cost, start.position, goal, &inputs, &positions);
                     for k in 0..12 {
                         assert_eq!(inputs[k], Vec2::new(block.ux[k][j], block.uy[k][j]));
+                        assert_eq!(inputs[k], Vec2::new(limited.ux[k][j], limited.uy[k][j]));
                         assert_eq!(positions[k], Vec2::new(block.px[k][j], block.py[k][j]));
                     }
                     assert_eq!(

@@ -57,7 +57,7 @@ impl InputBound {
 /// `u` scaled radially onto the disc `|u| ≤ m` (the Euclidean projection onto it), with the
 /// result's norm `≤ m` as evaluated in `f32`: [`shrink_lanes`] on one lane.
 #[inline]
-pub(crate) fn shrink_to_norm(u: Vec2, m: f32) -> Vec2 {
+fn shrink_to_norm(u: Vec2, m: f32) -> Vec2 {
     let (mut x, mut y) = ([u.x], [u.y]);
     shrink_lanes(&mut x, &mut y, m);
     Vec2::new(x[0], y[0])
@@ -74,7 +74,7 @@ pub(crate) fn shrink_to_norm(u: Vec2, m: f32) -> Vec2 {
 /// often, while square roots and divisions side by side pipeline and vectorise. When every lane
 /// is inside (always so for a lane alone inside the disc) no square root is taken.
 #[inline(always)]
-pub(crate) fn shrink_lanes<const L: usize>(x: &mut [f32; L], y: &mut [f32; L], m: f32) {
+fn shrink_lanes<const L: usize>(x: &mut [f32; L], y: &mut [f32; L], m: f32) {
     let mm = m * m;
     let mut n2 = [0.0f32; L];
     let mut outside = false;
