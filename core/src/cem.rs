@@ -146,6 +146,7 @@ pub fn risk_summary<const K: usize>(
 ) -> RiskSummary {
     match risk_summary_below(ctx, positions, predictions, f32::INFINITY) {
         Some(s) => s,
+        // Not reached: with an infinite cutoff the evaluation never stops early.
         None => RiskSummary {
             max_risk: f32::INFINITY,
             score: f32::INFINITY,
