@@ -6,7 +6,8 @@
 //! 1. **Utilities** — [`output`] (atomic files, progress bar), [`seeds`] (run seeds, hashes),
 //!    [`stats`] (means, timing summaries, clustered SE, McNemar), [`scoring`] (the forecast
 //!    scoring rules and the closed loop's forecast-check sums), [`kdtree`], [`motion`] (a
-//!    run's motion and social-navigation metrics).
+//!    run's motion and social-navigation metrics), [`nn`] (the deep-learning toolkit on
+//!    `burn` that SARL uses).
 //! 2. **Data and replay** — [`data`] (the Trajectron++ split files and BIWI `obsmat.txt`, with
 //!    located errors), [`replay`] (non-reactive replay of recorded pedestrians), [`scene`] (the
 //!    evaluation's scenes loaded and centred, the synthetic crowd), [`crowd`] (reactive
@@ -37,6 +38,7 @@ pub mod forecasters;
 pub mod kdtree;
 pub mod learned;
 pub mod motion;
+pub mod nn;
 pub mod output;
 pub mod paper;
 pub mod planners;

@@ -24,12 +24,15 @@
 
 use std::path::{Path, PathBuf};
 
-use burn::module::{Module, Param};
+use burn::module::Module;
 use burn::nn::Linear;
-use burn::tensor::activation::{relu, softmax};
+use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
+
+pub use crate::nn::LayerWeights;
+use crate::nn::{Reader, linear, mlp, read_linear};
 
 /// Length of the robot part of the joint state (`cadrl.py`, `self_state_dim = 6`).
 pub const SELF_STATE_DIM: usize = 6;
@@ -146,20 +149,6 @@ pub fn layer_shapes() -> Vec<(usize, usize)> {
 /// Number of layers in each of mlp1, mlp2, attention, mlp3.
 const GROUPS: [usize; 4] = [MLP1.len(), MLP2.len(), ATTENTION.len(), MLP3.len()];
 
-/// One layer's parameters: `weight[i·fan_out + o]` (input-major, burn's `[d_input, d_output]`)
-/// and `bias[o]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LayerWeights {
-    /// Inputs.
-    pub fan_in: usize,
-    /// Outputs.
-    pub fan_out: usize,
-    /// `fan_in × fan_out`, input-major.
-    pub weight: Vec<f32>,
-    /// `fan_out`.
-    pub bias: Vec<f32>,
-}
-
 /// Every layer's parameters, in [`layer_shapes`] order: what the model file holds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Weights {
@@ -174,76 +163,15 @@ impl Weights {
         let mut rng = Pcg64Mcg::seed_from_u64(seed);
         let layers = layer_shapes()
             .into_iter()
-            .map(|(fan_in, fan_out)| {
-                let k = 1.0 / (fan_in as f64).sqrt();
-                let mut draw = || ((2.0 * drcc_core::rng::uniform(&mut rng) - 1.0) * k) as f32;
-                let weight = (0..fan_in * fan_out).map(|_| draw()).collect();
-                let bias = (0..fan_out).map(|_| draw()).collect();
-                LayerWeights {
-                    fan_in,
-                    fan_out,
-                    weight,
-                    bias,
-                }
-            })
+            .map(|(fan_in, fan_out)| LayerWeights::init(fan_in, fan_out, &mut rng))
             .collect();
         Self { layers }
     }
 
     /// Number of parameters.
     pub fn parameter_count(&self) -> usize {
-        self.layers
-            .iter()
-            .map(|l| l.weight.len() + l.bias.len())
-            .sum()
+        self.layers.iter().map(LayerWeights::parameter_count).sum()
     }
-}
-
-fn linear(l: &LayerWeights, device: &Device) -> Linear {
-    let weight = Tensor::<2>::from_data(
-        TensorData::new(l.weight.clone(), [l.fan_in, l.fan_out]),
-        device,
-    );
-    let bias = Tensor::<1>::from_data(TensorData::new(l.bias.clone(), [l.fan_out]), device);
-    Linear {
-        weight: Param::from_tensor(weight),
-        bias: Some(Param::from_tensor(bias)),
-    }
-}
-
-fn read_linear(l: &Linear) -> LayerWeights {
-    let w = l.weight.val();
-    let [fan_in, fan_out] = w.dims();
-    let weight = w.into_data().try_into_vec::<f32>().unwrap_or_default();
-    let bias = l
-        .bias
-        .as_ref()
-        .map(|b| {
-            b.val()
-                .into_data()
-                .try_into_vec::<f32>()
-                .unwrap_or_default()
-        })
-        .unwrap_or_else(|| vec![0.0; fan_out]);
-    LayerWeights {
-        fan_in,
-        fan_out,
-        weight,
-        bias,
-    }
-}
-
-/// `x` through `layers`, ReLU between them (and after the last if `last_relu`):
-/// `cadrl.py`, `mlp`.
-fn mlp(layers: &[Linear], mut x: Tensor<2>, last_relu: bool) -> Tensor<2> {
-    let n = layers.len();
-    for (i, l) in layers.iter().enumerate() {
-        x = l.forward(x);
-        if i + 1 < n || last_relu {
-            x = relu(x);
-        }
-    }
-    x
 }
 
 impl ValueNetwork {
@@ -399,7 +327,7 @@ impl ModelFile {
         }
         let (body, tail) = bytes.split_at(bytes.len() - 8);
         let stored = u64::from_le_bytes(tail.try_into().unwrap_or_default());
-        let mut r = Reader { bytes: body, at: 8 };
+        let mut r = Reader::new(body, 8);
         let version = r.u32();
         if version != FORMAT_VERSION {
             return Err(err(format!(
@@ -483,34 +411,5 @@ impl ModelFile {
             ),
         })?;
         Self::from_bytes(&bytes, path)
-    }
-}
-
-/// Little-endian reads from a buffer whose length was checked before.
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
-}
-
-impl Reader<'_> {
-    fn take<const N: usize>(&mut self) -> [u8; N] {
-        let mut out = [0u8; N];
-        if let Some(s) = self.bytes.get(self.at..self.at + N) {
-            out.copy_from_slice(s);
-        }
-        self.at += N;
-        out
-    }
-    fn u32(&mut self) -> u32 {
-        u32::from_le_bytes(self.take())
-    }
-    fn u64(&mut self) -> u64 {
-        u64::from_le_bytes(self.take())
-    }
-    fn left(&self) -> usize {
-        self.bytes.len().saturating_sub(self.at)
-    }
-    fn f32s(&mut self, n: usize) -> Vec<f32> {
-        (0..n).map(|_| f32::from_le_bytes(self.take())).collect()
     }
 }
