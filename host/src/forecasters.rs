@@ -34,6 +34,9 @@ pub enum ForecasterError {
     /// A forecast failed.
     #[error(transparent)]
     Predict(#[from] PredictError),
+    /// A neural model file could not be read.
+    #[error(transparent)]
+    NeuralModel(#[from] crate::neural::ModelFileError),
     /// A model file fitted on the recording the run replays.
     #[error(
         "{}: fitted on {}, from the {scene} recording this run replays, so it would forecast \
@@ -43,6 +46,23 @@ pub enum ForecasterError {
         sources.join(", ")
     )]
     SeenScene {
+        /// The model file.
+        path: PathBuf,
+        /// Its training files from the replayed scene.
+        sources: Vec<String>,
+        /// The replayed scene.
+        scene: SceneName,
+    },
+    /// A neural model trained on the recording the run replays.
+    #[error(
+        "{}: trained on {}, from the {scene} recording this run replays, so it would forecast \
+         futures it was trained on; use the shipped model (--forecaster neural) or train one \
+         without it: drcc fit-forecaster --kind neural --scene {scene} --out DIR, then \
+         --forecaster neural:DIR/forecaster-{scene}.dnf",
+        path.display(),
+        sources.join(", ")
+    )]
+    SeenSceneNeural {
         /// The model file.
         path: PathBuf,
         /// Its training files from the replayed scene.
@@ -114,6 +134,9 @@ pub enum PredictorChoice {
     /// The learned forecaster ([`crate::learned`]): fitted on the scene's leave-one-out train
     /// split at start-up (`None`), or read from a model file (`{scene}` replaced).
     Learned(Option<String>),
+    /// The neural forecaster ([`crate::neural`]) read from a model file (`{scene}` replaced);
+    /// `None`: the shipped model of the scene ([`crate::neural::default_models`]).
+    Neural(Option<String>),
     /// A forecaster supplied by the library's caller ([`CustomPredictor`]); no command-line
     /// value names it. It forecasts recordings and reactive crowds alike.
     Custom(CustomPredictor),
@@ -128,6 +151,8 @@ impl PredictorChoice {
             Self::File(p) => format!("file:{p}"),
             Self::Learned(None) => "learned".into(),
             Self::Learned(Some(p)) => format!("learned:{p}"),
+            Self::Neural(None) => "neural".into(),
+            Self::Neural(Some(p)) => format!("neural:{p}"),
             Self::Custom(c) => c.name(),
         }
     }
@@ -193,6 +218,22 @@ pub fn build_predictor(
             };
             Box::new(learned::Learned::new(model, label)?)
         }
+        PredictorChoice::Neural(pattern) => {
+            let pattern = pattern
+                .clone()
+                .unwrap_or_else(crate::neural::default_models);
+            let path = PathBuf::from(pattern.replace("{scene}", scene.name.as_str()));
+            let neural = crate::neural::Neural::load(&path)?;
+            let own = neural.file.sources_from(scene.name);
+            if !own.is_empty() {
+                return Err(ForecasterError::SeenSceneNeural {
+                    sources: own.iter().map(|s| s.to_string()).collect(),
+                    path,
+                    scene: scene.name,
+                });
+            }
+            Box::new(neural.with_label(choice.label()))
+        }
         PredictorChoice::Custom(c) => Box::new(c.clone()),
     })
 }
@@ -224,6 +265,16 @@ pub fn build_layout_predictor(
                 model,
                 format!("learned:{}", path.display()),
             )?)
+        }
+        PredictorChoice::Neural(p) => {
+            // No scene is held out: the model trained without ETH (the largest training set
+            // of the five) unless a file is named.
+            let path = PathBuf::from(
+                p.clone()
+                    .unwrap_or_else(crate::neural::default_models)
+                    .replace("{scene}", "eth"),
+            );
+            Box::new(crate::neural::Neural::load(&path)?)
         }
         PredictorChoice::Custom(c) => Box::new(c.clone()),
         PredictorChoice::Oracle | PredictorChoice::File(_) => {

@@ -7,7 +7,7 @@
 //!    [`stats`] (means, timing summaries, clustered SE, McNemar), [`scoring`] (the forecast
 //!    scoring rules and the closed loop's forecast-check sums), [`kdtree`], [`motion`] (a
 //!    run's motion and social-navigation metrics), [`nn`] (the deep-learning toolkit on
-//!    `burn` that SARL uses).
+//!    `burn` that SARL and the neural forecaster share).
 //! 2. **Data and replay** — [`data`] (the Trajectron++ split files and BIWI `obsmat.txt`, with
 //!    located errors), [`replay`] (non-reactive replay of recorded pedestrians), [`scene`] (the
 //!    evaluation's scenes loaded and centred, the synthetic crowd), [`crowd`] (reactive
@@ -15,7 +15,8 @@
 //!    [`paper`] (the paper's Table I, read from its CSV).
 //! 3. **Forecasters** — [`predict`] (the [`predict::Predictor`] trait: calibrated constant
 //!    velocity, oracle, file), [`learned`] (the learned multimodal forecaster and its model
-//!    file), [`forecasters`] (which forecaster a run uses, built for a scene).
+//!    file), [`neural`] (the neural forecaster, its training and model file), [`forecasters`]
+//!    (which forecaster a run uses, built for a scene).
 //! 4. **Planners** — [`planners`]: DRCC-MPC and the comparison's baselines (exhaustive search,
 //!    BIC, RSSAC, entropic-risk search) behind one [`planners::Planner`] interface.
 //! 5. **Closed loop** — [`sim`]: crowd, forecaster, planner, robot, and the DESIGN §4 metrics.
@@ -38,6 +39,7 @@ pub mod forecasters;
 pub mod kdtree;
 pub mod learned;
 pub mod motion;
+pub mod neural;
 pub mod nn;
 pub mod output;
 pub mod paper;

@@ -190,12 +190,53 @@ pub struct FitArgs {
     /// Held-out scene: the model is fitted on the other scenes' train parts.
     #[arg(long, default_value = "eth")]
     pub scene: String,
-    /// Output folder: writes the model file forecaster-SCENE.dfm there.
+    /// Output folder: writes the model file forecaster-SCENE.dfm there (neural:
+    /// forecaster-SCENE.dnf, with its training log and loss curve).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
+    /// learned (motion retrieval, fitted in a second) | neural (the network, trained for up to
+    /// --max-minutes).
+    #[arg(long, default_value = "learned")]
+    pub kind: String,
     /// The learned forecaster's hyperparameters.
     #[command(flatten)]
     pub learned: LearnedArgs,
+    /// The neural forecaster's training settings.
+    #[command(flatten)]
+    pub neural: NeuralArgs,
+}
+
+/// The neural forecaster's training settings (`fit-forecaster --kind neural`; the seed is
+/// `--seed`).
+#[derive(Args, Clone)]
+pub struct NeuralArgs {
+    /// Largest number of epochs.
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().epochs)]
+    pub epochs: usize,
+    /// Windows per mini-batch.
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().batch)]
+    pub batch: usize,
+    /// Latent draws per window in the energy-score loss.
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().samples)]
+    pub train_samples: usize,
+    /// Adam's initial learning rate.
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().learning_rate)]
+    pub learning_rate: f64,
+    /// Epochs without a better validation score before stopping.
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().patience)]
+    pub patience: usize,
+    /// Wall-clock budget (minutes): no epoch starts after it.
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().max_minutes)]
+    pub max_minutes: f64,
+    /// Speed augmentation: windows rescaled by a factor in [1/A, A] (1: off).
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().speed_augment)]
+    pub speed_augment: f64,
+    /// Weight of the variety term (best-of-M ADE) added to the energy score (0: off).
+    #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().variety)]
+    pub variety: f64,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `drcc forecast-eval`.
@@ -222,6 +263,10 @@ pub struct ForecastEvalArgs {
     /// Worker threads for the accuracy part (timing is always one thread).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// The neural forecaster's model files, `{scene}` replaced by the scene (default: the
+    /// shipped models, host/models/neural/forecaster-{scene}.dnf); `none` leaves it out.
+    #[arg(long)]
+    pub neural: Option<String>,
     /// Output folder.
     #[arg(long, default_value = "out/forecast")]
     pub out: PathBuf,

@@ -616,6 +616,18 @@ fn cmd_risk(a: &RiskArgs) -> Result<(), CliError> {
 fn cmd_fit(a: &FitArgs) -> Result<(), CliError> {
     let data = locate(a.data.as_deref())?;
     let scene = super::parse_scene("scene", &a.scene)?;
+    match a.kind.as_str() {
+        "learned" => {}
+        "neural" => return super::neural::cmd_fit_neural(a, &data, scene),
+        k => {
+            return Err(ValueError {
+                flag: "kind",
+                value: k.to_string(),
+                expected: "learned or neural".into(),
+            }
+            .into());
+        }
+    }
     let config = a.learned.config()?;
     prepare_dir(&a.out)?;
     let out = a.out.join(format!("forecaster-{}.dfm", scene.as_str()));
@@ -656,6 +668,11 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), CliError> {
         seed: a.learned.seed,
         split: super::parse_split(&a.split)?,
         progress: !a.quiet,
+        neural: match a.neural.as_deref() {
+            Some("none") => None,
+            Some(p) => Some(p.to_string()),
+            None => Some(crate::neural::default_models()),
+        },
     };
     prepare_dir(&a.out)?;
     let t0 = Instant::now();

@@ -7,6 +7,7 @@
 pub mod args;
 pub mod commands;
 pub mod crowdnav;
+pub mod neural;
 
 use std::path::PathBuf;
 
@@ -135,15 +136,20 @@ pub enum CliError {
     },
 }
 
-/// `--forecaster`: `cv`, `oracle`, `learned`, `learned:MODEL` or `file:PATH`.
+/// `--forecaster`: `cv`, `oracle`, `learned`, `learned:MODEL`, `neural`, `neural:MODEL` or
+/// `file:PATH`.
 pub fn parse_forecaster(s: &str) -> Result<PredictorChoice, ValueError> {
     match s {
         "cv" => Ok(PredictorChoice::Cv),
         "oracle" => Ok(PredictorChoice::Oracle),
         "learned" => Ok(PredictorChoice::Learned(None)),
+        "neural" => Ok(PredictorChoice::Neural(None)),
         _ => {
             if let Some(p) = s.strip_prefix("learned:").filter(|p| !p.is_empty()) {
                 return Ok(PredictorChoice::Learned(Some(p.to_string())));
+            }
+            if let Some(p) = s.strip_prefix("neural:").filter(|p| !p.is_empty()) {
+                return Ok(PredictorChoice::Neural(Some(p.to_string())));
             }
             s.strip_prefix("file:")
                 .filter(|p| !p.is_empty())
@@ -152,7 +158,7 @@ pub fn parse_forecaster(s: &str) -> Result<PredictorChoice, ValueError> {
                     ValueError::new(
                         "forecaster",
                         s,
-                        "a forecaster (cv, oracle, learned, learned:MODEL, file:PATH)",
+                        "a forecaster (cv, oracle, learned, learned:MODEL, neural, neural:MODEL, file:PATH)",
                     )
                 })
         }

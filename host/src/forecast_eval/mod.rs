@@ -64,6 +64,22 @@ pub enum ForecastEvalError {
         /// The forecaster's name.
         forecaster: String,
     },
+    /// A neural model file could not be read.
+    #[error(transparent)]
+    NeuralModel(#[from] crate::neural::ModelFileError),
+    /// A neural model trained on the recording it would be tested on.
+    #[error(
+        "{path}: trained on {sources}, from the {scene} recording it would be tested on; \
+         train one without it: drcc fit-forecaster --kind neural --scene {scene}"
+    )]
+    NeuralSeen {
+        /// The model file.
+        path: String,
+        /// Its training files from the scene.
+        sources: String,
+        /// The scene.
+        scene: SceneName,
+    },
     /// A scene without a single test window.
     #[error("{scene}: no test window")]
     NoWindow {
@@ -170,6 +186,9 @@ pub struct ForecastEvalOptions {
     pub split: Split,
     /// Show progress on stderr.
     pub progress: bool,
+    /// The neural forecaster's model files (`{scene}` replaced by the scene), or `None` to
+    /// leave it out.
+    pub neural: Option<String>,
 }
 
 impl Default for ForecastEvalOptions {
@@ -182,6 +201,7 @@ impl Default for ForecastEvalOptions {
             seed: 1,
             split: Split::Test,
             progress: true,
+            neural: None,
         }
     }
 }
@@ -314,6 +334,33 @@ pub struct SceneResult {
     pub crowded_frame_ms_learned: TimeStats,
     /// Pedestrians just seen, by number of observations `L = 1 … 7`.
     pub young: Vec<YoungResult>,
+    /// The neural forecaster, when evaluated.
+    pub neural: Option<NeuralResult>,
+}
+
+/// The neural forecaster's results on one scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct NeuralResult {
+    /// The model file.
+    pub model: String,
+    /// Its training windows.
+    pub train_windows: usize,
+    /// The epoch whose weights it holds, and the epochs run.
+    pub epochs: (u32, usize),
+    /// Accuracy on the scene's windows.
+    pub accuracy: Accuracy,
+    /// Neural − learned on the same windows.
+    pub minus_learned: PairedDiff,
+    /// Neural − CV on the same windows.
+    pub minus_cv: PairedDiff,
+    /// Time to forecast all pedestrians of a frame (ms).
+    pub frame_ms: TimeStats,
+    /// The same, frames with ≥ 20 pedestrians.
+    pub crowded_frame_ms: TimeStats,
+    /// The same, frames with 20 to 30 pedestrians (the issue's budget is for 30).
+    pub frame_ms_20_to_30: TimeStats,
+    /// Pedestrians just seen: `(L, windows, accuracy)`, `L = 1 … 7`.
+    pub young: Vec<(usize, usize, Accuracy)>,
 }
 
 #[derive(Default)]
@@ -548,6 +595,75 @@ fn frame_times(
     Ok((times, counts))
 }
 
+/// The neural forecaster of `pattern` (`{scene}` replaced) scored on `wins` as [`run`] scores
+/// the others, against the learned forecaster's and CV's per-window scores `each`, with its
+/// frame timings and its scores on the young windows of `test`.
+#[allow(clippy::too_many_arguments)]
+fn score_neural(
+    pattern: &str,
+    scene: SceneName,
+    opts: &ForecastEvalOptions,
+    wins: &[Window],
+    seed: u64,
+    each: (&[[f64; 3]], &[[f64; 3]]),
+    test: &[(String, Vec<Track>)],
+    test_states: &[FrameStates],
+) -> Result<NeuralResult, ForecastEvalError> {
+    let path = std::path::PathBuf::from(pattern.replace("{scene}", scene.as_str()));
+    let neural = crate::neural::Neural::load(&path)?;
+    let own = neural.file.sources_from(scene);
+    if opts.split == Split::Test && !own.is_empty() {
+        return Err(ForecastEvalError::NeuralSeen {
+            path: path.display().to_string(),
+            sources: own.join(", "),
+            scene,
+        });
+    }
+    let (accuracy, mine) = score_windows(&neural, wins, seed, opts)?;
+    let mut young = Vec::new();
+    for len in 1..HISTORY {
+        let yw: Vec<Window> = test
+            .iter()
+            .zip(test_states)
+            .flat_map(|((_, t), st)| young_windows(t, st, len))
+            .collect();
+        if !yw.is_empty() {
+            let s = combine(seed, len as u64);
+            young.push((len, yw.len(), score(&neural, &yw, s, opts)?));
+        }
+    }
+    let (mut times, mut counts) = (Vec::new(), Vec::new());
+    for (_, t) in test {
+        let (a, c) = frame_times(&neural, t, opts.samples)?;
+        times.extend(a);
+        counts.extend(c);
+    }
+    let crowded: Vec<f64> = times
+        .iter()
+        .zip(&counts)
+        .filter(|(_, c)| **c >= 20)
+        .map(|(t, _)| *t)
+        .collect();
+    let upto30: Vec<f64> = times
+        .iter()
+        .zip(&counts)
+        .filter(|(_, c)| (20..=30).contains(*c))
+        .map(|(t, _)| *t)
+        .collect();
+    Ok(NeuralResult {
+        model: path.display().to_string(),
+        frame_ms_20_to_30: TimeStats::of(&upto30),
+        train_windows: neural.file.windows as usize,
+        epochs: (neural.file.best_epoch, neural.file.log.len()),
+        accuracy,
+        minus_learned: PairedDiff::of(&mine, each.0, wins),
+        minus_cv: PairedDiff::of(&mine, each.1, wins),
+        frame_ms: TimeStats::of(&times),
+        crowded_frame_ms: TimeStats::of(&crowded),
+        young,
+    })
+}
+
 /// Runs the benchmark.
 pub fn run(
     data: &DataDir,
@@ -636,6 +752,26 @@ pub fn run(
             .filter(|(_, c)| **c >= 20)
             .map(|(t, _)| *t)
             .collect();
+        let neural = match &opts.neural {
+            None => None,
+            Some(pattern) => {
+                pb.set_message(format!(
+                    "{}: {} windows, neural",
+                    scene.as_str(),
+                    wins.len()
+                ));
+                Some(score_neural(
+                    pattern,
+                    scene,
+                    opts,
+                    &wins,
+                    seed,
+                    (&learned_each, &cv_each),
+                    &test,
+                    &test_states,
+                )?)
+            }
+        };
         pb.inc(1);
         out.push(SceneResult {
             scene: scene.as_str().to_string(),
@@ -649,6 +785,7 @@ pub fn run(
             max_frame_pedestrians: counts.iter().copied().max().unwrap_or(0),
             crowded_frame_ms_learned: TimeStats::of(&crowded),
             young,
+            neural,
         });
     }
     pb.finish_and_clear();

@@ -138,6 +138,7 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
          'fixed' column. Social-GAN — Gupta et al., CVPR 2018 (arXiv:1803.10892), Table 1, \
          SGAN-20VP-20. 'CV (mean only)' is the mean of the CV samples, a single forecast. Bold: the lower of CV and learned on both ADE and FDE (neither when each wins one).\n\n",
     );
+    neural_section(&mut s, results, opts);
     s.push_str(&format!(
         "## Learned − CV on the same windows, best-of-{} (m), 12 steps\n\nMean difference ± standard error, clustered by pedestrian (a pedestrian's windows overlap, so they are not independent); negative: learned better. Two standard errors either way is a difference unlikely to be chance. The energy score (of the {}-sample forecasts' 10-step paths, Gneiting & Raftery 2007) is a proper score: unlike best-of-N, it does not reward spread for its own sake.\n\n| scene | windows | pedestrians | ADE, learned − CV | FDE, learned − CV | energy score (10 steps), learned − CV |\n|---|---:|---:|---:|---:|---:|\n",
         opts.best_of,
@@ -272,6 +273,140 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
     s
 }
 
+/// The neural forecaster's section (when it was evaluated): best-of-N ADE/FDE beside the
+/// others with the issue's targets, its paired differences to the learned forecaster, its
+/// calibration by the proper score, the pedestrians just seen and its frame times.
+fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOptions) {
+    let rows: Vec<(&SceneResult, &super::NeuralResult)> = results
+        .iter()
+        .filter_map(|r| r.neural.as_ref().map(|n| (r, n)))
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    s.push_str(&format!(
+        "## Neural forecaster: best-of-{} ADE/FDE (m), 12 steps\n\nThe network of `drcc fit-forecaster --kind neural` (host/src/neural), one model per held-out scene, trained on the other scenes' train parts (model files below). Bold: lower than the learned (retrieval) forecaster on both ADE and FDE.\n\n| scene | neural | learned | CV | Trajectron++ (published) | Trajectron++ (fixed, #53) | neural energy score (10 steps) | learned energy score | neural best spread factor |\n|---|---|---|---|---|---|---:|---:|---:|\n",
+        opts.best_of
+    ));
+    let mut avg = [0.0f64; 6];
+    for (r, n) in &rows {
+        let a = &n.accuracy;
+        let (_, cell) = cv_and_learned((r.learned.ade12, r.learned.fde12), (a.ade12, a.fde12));
+        let idx = scene_index(&r.scene);
+        let pubcell = |p: &Published| {
+            idx.map(|i| pair(p.scores[i].0, p.scores[i].1))
+                .unwrap_or_else(|| "n/a".into())
+        };
+        s.push_str(&format!(
+            "| {} | {cell} | {} | {} | {} | {} | {:.3} | {:.3} | {} |\n",
+            r.scene,
+            pair(r.learned.ade12, r.learned.fde12),
+            pair(r.cv.ade12, r.cv.fde12),
+            pubcell(&TRAJECTRON_PP),
+            pubcell(&TRAJECTRON_PP_FIXED),
+            a.energy10,
+            r.learned.energy10,
+            spread_factor_cell(a),
+        ));
+        for (k, v) in [
+            a.ade12,
+            a.fde12,
+            r.learned.ade12,
+            r.learned.fde12,
+            r.cv.ade12,
+            r.cv.fde12,
+        ]
+        .iter()
+        .enumerate()
+        {
+            avg[k] += v;
+        }
+    }
+    let n = rows.len() as f64;
+    s.push_str(&format!(
+        "| **average** | {} | {} | {} | | | | | |\n\nTo four places, neural average ADE/FDE {:.4}/{:.4} (target ≤ 0.22/0.42, issue 24).\n\n",
+        pair(avg[0] / n, avg[1] / n),
+        pair(avg[2] / n, avg[3] / n),
+        pair(avg[4] / n, avg[5] / n),
+        avg[0] / n,
+        avg[1] / n,
+    ));
+    s.push_str("Neural − learned on the same windows (mean ± standard error clustered by pedestrian; negative: neural better):\n\n| scene | ADE | FDE | energy score (10 steps) | model | epochs (kept / run) |\n|---|---:|---:|---:|---|---|\n");
+    for (r, n) in &rows {
+        let d = &n.minus_learned;
+        s.push_str(&format!(
+            "| {} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | `{}` | {} / {} |\n",
+            r.scene,
+            d.ade12.0,
+            d.ade12.1,
+            d.fde12.0,
+            d.fde12.1,
+            d.energy10.0,
+            d.energy10.1,
+            n.model.rsplit(['/', '\\']).next().unwrap_or(&n.model),
+            n.epochs.0,
+            n.epochs.1,
+        ));
+    }
+    s.push_str("\nPedestrians just seen, pooled over the scenes (best-of-N ADE/FDE; energy score):\n\n| observations | windows | neural | learned | neural energy score | learned energy score |\n|---:|---:|---|---|---:|---:|\n");
+    for len in 1..HISTORY {
+        let (mut w, mut na, mut nf, mut ne, mut la, mut lf, mut le) =
+            (0usize, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for (r, n) in &rows {
+            let (Some(y), Some(l)) = (
+                n.young.iter().find(|y| y.0 == len),
+                r.young.iter().find(|y| y.observations == len),
+            ) else {
+                continue;
+            };
+            let k = y.1 as f64;
+            w += y.1;
+            na += y.2.ade12 * k;
+            nf += y.2.fde12 * k;
+            ne += y.2.energy10 * k;
+            la += l.learned.ade12 * k;
+            lf += l.learned.fde12 * k;
+            le += l.learned.energy10 * k;
+        }
+        if w > 0 {
+            let k = w as f64;
+            s.push_str(&format!(
+                "| {len} | {w} | {} | {} | {:.3} | {:.3} |\n",
+                pair(na / k, nf / k),
+                pair(la / k, lf / k),
+                ne / k,
+                le / k
+            ));
+        }
+    }
+    s.push_str(&format!(
+        "\nTime to forecast every pedestrian of a frame, neural ({} samples × 10 steps, one thread, median of 3 repetitions; target ≤ 5 ms for 30 pedestrians):\n\n| scene | frames | max pedestrians | median / p99 / max (ms) | frames ≥ 20 pedestrians: median / max (ms) | frames of 20–30 pedestrians: median / max (ms) |\n|---|---:|---:|---|---|---|\n",
+        opts.samples
+    ));
+    for (r, n) in &rows {
+        let (t, c) = (&n.frame_ms, &n.crowded_frame_ms);
+        let cell = |c: &crate::stats::TimeStats| {
+            if c.n > 0 {
+                format!("{:.3} / {:.3} ({} frames)", c.median, c.max, c.n)
+            } else {
+                "—".into()
+            }
+        };
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.3} / {:.3} / {:.3} | {} | {} |\n",
+            r.scene,
+            t.n,
+            r.max_frame_pedestrians,
+            t.median,
+            t.p99,
+            t.max,
+            cell(c),
+            cell(&n.frame_ms_20_to_30),
+        ));
+    }
+    s.push('\n');
+}
+
 /// The calibration figure lines: the mean over scenes (each scene weighted equally, like the
 /// benchmark's average).
 pub fn coverage_lines(results: &[SceneResult]) -> Vec<CoverageLine> {
@@ -338,10 +473,17 @@ pub fn spread_panels(results: &[SceneResult]) -> Vec<(String, Vec<CoverageLine>)
             })
             .collect()
     };
-    vec![
+    let mut panels = vec![
         ("constant velocity".into(), lines(|r| &r.cv)),
         ("learned".into(), lines(|r| &r.learned)),
-    ]
+    ];
+    if results.iter().all(|r| r.neural.is_some()) && !results.is_empty() {
+        panels.push((
+            "neural".into(),
+            lines(|r| r.neural.as_ref().map_or(&r.learned, |n| &n.accuracy)),
+        ));
+    }
+    panels
 }
 
 #[cfg(test)]

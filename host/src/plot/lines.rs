@@ -505,3 +505,60 @@ pub fn training_svg(
     }
     Ok(svg)
 }
+
+/// The training curves of the neural forecaster (`drcc fit-forecaster --kind neural`): the
+/// energy score (m) of the training mini-batches and of the validation windows against the
+/// epoch, with the epoch whose weights were kept marked.
+pub fn loss_curve_svg(
+    title: &str,
+    lines: &[CoverageLine],
+    best: Option<(f64, f64)>,
+) -> PlotResult<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (760, 460)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let pts: Vec<(f64, f64)> = lines
+            .iter()
+            .flat_map(|l| l.points.iter().copied())
+            .collect();
+        let x1 = pts.iter().map(|p| p.0).fold(1.0f64, f64::max);
+        let (lo, hi) = pts
+            .iter()
+            .filter(|p| p.1.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+        let (lo, hi) = if lo.is_finite() && hi > lo {
+            (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+        } else {
+            (0.0, 1.0)
+        };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.5..x1 + 0.5, lo..hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("epoch")
+            .y_desc("energy score (m), lower is better")
+            .draw()
+            .map_err(err)?;
+        for l in lines {
+            draw_line(&mut chart, l)?;
+        }
+        if let Some(b) = best {
+            chart
+                .draw_series(std::iter::once(Circle::new(b, 6, BLACK.stroke_width(2))))
+                .map_err(err)?
+                .label("kept (best validation score)")
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
+        }
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}

@@ -12,7 +12,7 @@ use plotters::prelude::*;
 pub use demo::{DemoFigure, covariance_ellipse, demo_svg};
 pub use lines::{
     CoverageLine, FrontierLine, FrontierPoint, SweepLine, calibration_svg, frontier_svg,
-    spread_score_svg, sweep_svg, training_svg,
+    loss_curve_svg, spread_score_svg, sweep_svg, training_svg,
 };
 pub use table1::{Table1Row, table1_svg};
 
