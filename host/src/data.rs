@@ -535,6 +535,24 @@ impl SceneName {
         }
     }
 
+    /// The entries of a model's training files `sources` (names or paths) that come from this
+    /// scene's test recordings (`biwi_eth_train`, `…/students001.txt`): a model trained on
+    /// them would forecast futures it has seen. The learned and neural forecasters refuse such
+    /// a model.
+    pub fn own_sources(self, sources: &[String]) -> Vec<&str> {
+        sources
+            .iter()
+            .map(String::as_str)
+            .filter(|s| {
+                let name = s.rsplit(['/', '\\']).next().unwrap_or(s);
+                self.test_sequences().iter().any(|seq| {
+                    name.strip_prefix(seq)
+                        .is_some_and(|rest| rest.is_empty() || rest.starts_with(['_', '.']))
+                })
+            })
+            .collect()
+    }
+
     /// The sequences whose `_train` parts form the scene's (leave-one-out) train split.
     pub fn train_sequences(self) -> Vec<&'static str> {
         let test = self.test_sequences();

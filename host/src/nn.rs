@@ -96,6 +96,25 @@ pub fn mlp(layers: &[Linear], mut x: Tensor<2>, last_relu: bool) -> Tensor<2> {
     x
 }
 
+/// The bytes of the model file at `path`: a regular file of at most `max` bytes. The error is
+/// the problem in words, for the caller to put behind the file's name: `not a {what} (…)` for
+/// something else, `cannot read the {what}: … ({hint})` for a file that cannot be read.
+pub fn read_model_file(
+    path: &std::path::Path,
+    what: &str,
+    hint: &str,
+    max: u64,
+) -> Result<Vec<u8>, String> {
+    if let Ok(meta) = std::fs::metadata(path)
+        && (!meta.is_file() || meta.len() > max)
+    {
+        return Err(format!(
+            "not a {what} (not a regular file of at most {max} bytes)"
+        ));
+    }
+    std::fs::read(path).map_err(|e| format!("cannot read the {what}: {e} ({hint})"))
+}
+
 /// Little-endian reads from a model file's bytes whose length was checked before (a read past
 /// the end gives zeros).
 pub struct Reader<'a> {

@@ -140,17 +140,7 @@ impl Model {
     /// e.g. `biwi_hotel_train.txt` for Hotel). A closed loop on `scene` with such a model
     /// forecasts pedestrians whose recorded futures it holds: not leave-one-scene-out.
     pub fn sources_from(&self, scene: SceneName) -> Vec<&str> {
-        self.sources
-            .iter()
-            .map(String::as_str)
-            .filter(|s| {
-                let name = s.rsplit(['/', '\\']).next().unwrap_or(s);
-                scene.test_sequences().iter().any(|seq| {
-                    name.strip_prefix(seq)
-                        .is_some_and(|rest| rest.is_empty() || rest.starts_with(['_', '.']))
-                })
-            })
-            .collect()
+        scene.own_sources(&self.sources)
     }
 
     /// Number of windows.

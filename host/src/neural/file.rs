@@ -94,17 +94,7 @@ impl ModelFile {
     /// The training files that come from `scene`'s test recordings (the learned forecaster's
     /// rule, [`crate::learned::Model::sources_from`]).
     pub fn sources_from(&self, scene: SceneName) -> Vec<&str> {
-        self.sources
-            .iter()
-            .map(String::as_str)
-            .filter(|s| {
-                let name = s.rsplit(['/', '\\']).next().unwrap_or(s);
-                scene.test_sequences().iter().any(|seq| {
-                    name.strip_prefix(seq)
-                        .is_some_and(|rest| rest.is_empty() || rest.starts_with(['_', '.']))
-                })
-            })
-            .collect()
+        scene.own_sources(&self.sources)
     }
 
     /// The file's bytes ([module docs](self)).
@@ -272,22 +262,15 @@ impl ModelFile {
 
     /// Reads the model file at `path` (a regular file of at most [`MAX_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ModelFileError> {
-        if let Ok(meta) = std::fs::metadata(path)
-            && (!meta.is_file() || meta.len() > MAX_FILE_BYTES)
-        {
-            return Err(ModelFileError {
-                path: path.to_path_buf(),
-                problem: format!(
-                    "not a neural forecaster model (not a regular file of at most {MAX_FILE_BYTES} bytes)"
-                ),
-            });
-        }
-        let bytes = std::fs::read(path).map_err(|e| ModelFileError {
+        let bytes = crate::nn::read_model_file(
+            path,
+            "neural forecaster model",
+            "train one with `drcc fit-forecaster --kind neural --scene SCENE`",
+            MAX_FILE_BYTES,
+        )
+        .map_err(|problem| ModelFileError {
             path: path.to_path_buf(),
-            problem: format!(
-                "cannot read the neural forecaster model: {e} (train one with `drcc \
-                 fit-forecaster --kind neural --scene SCENE`)"
-            ),
+            problem,
         })?;
         Self::from_bytes(&bytes, path)
     }

@@ -394,21 +394,15 @@ impl ModelFile {
 
     /// Reads the model file at `path` (a regular file of at most [`MAX_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ModelFileError> {
-        if let Ok(meta) = std::fs::metadata(path)
-            && (!meta.is_file() || meta.len() > MAX_FILE_BYTES)
-        {
-            return Err(ModelFileError {
-                path: path.to_path_buf(),
-                problem: format!(
-                    "not a SARL model file (not a regular file of at most {MAX_FILE_BYTES} bytes)"
-                ),
-            });
-        }
-        let bytes = std::fs::read(path).map_err(|e| ModelFileError {
+        let bytes = crate::nn::read_model_file(
+            path,
+            "SARL model file",
+            "train one with `drcc train-crowdnav`",
+            MAX_FILE_BYTES,
+        )
+        .map_err(|problem| ModelFileError {
             path: path.to_path_buf(),
-            problem: format!(
-                "cannot read the SARL model: {e} (train one with `drcc train-crowdnav`)"
-            ),
+            problem,
         })?;
         Self::from_bytes(&bytes, path)
     }
