@@ -24,14 +24,16 @@
 //!
 //! `x̂ₖ` is the position at `k·0.4 s` in the local frame: the samples are decoded on the
 //! controller's 0.4 s grid, as residuals to constant velocity (the last layer starts at a tenth
-//! of PyTorch's initialisation, so an untrained network forecasts constant velocity). Each draw
+//! of PyTorch's initialisation, so an untrained network forecasts close to constant velocity,
+//! and a zero last layer exactly that). Each draw
 //! of `z` is one sample; the latent is continuous, and its modes come from the decoder.
 //!
 //! # Training (eqs. N7, N8)
 //! The network is fitted by the energy score of `M` samples per window (a strictly proper
-//! score, [`crate::scoring::energy_score`]; the "engression" of Shen & Meinshausen, JRSS-B
-//! 2024) over the whole 24-coordinate path in metres, plus `λ` times the best of the `M`
-//! samples' ADE (the "variety loss" of Social-GAN, Gupta et al. 2018, eq. 8):
+//! score, [`crate::scoring::energy_score`]; training a sampler by it is the "engression" of
+//! Shen & Meinshausen, "Engression: extrapolation through the lens of distributional
+//! regression") over the whole 24-coordinate path in metres, plus `λ` times the best of the
+//! `M` samples' ADE (the "variety loss" of Social-GAN, Gupta et al., CVPR 2018):
 //!
 //! ```text
 //! ES   = (1/M) Σₘ ‖x̂ₘ − y‖ − 1/(2M(M−1)) Σ_{m≠m'} ‖x̂ₘ − x̂ₘ'‖                       (N7)
@@ -43,13 +45,13 @@
 //! likelihood (Trajectron++ fits a conditional VAE by the evidence lower bound instead) and
 //! trains a sampler directly. The variety term pulls the nearest sample onto the truth, which
 //! spreads the samples over the modes; on the validation split (`λ` = 0, 1, 3, 10) it lowers
-//! the best-of-20 ADE by 5 % at `λ` = 3 for a 0.4 % worse energy score (40-epoch runs), and the spread the
-//! energy score asks for stays within one step of 1 (docs/forecasters.md, "Neural
-//! forecaster"). [`train`] says how the training runs.
+//! the best-of-20 ADE by 5 % at `λ` = 3 for a 0.4 % worse energy score (40-epoch runs), and
+//! the spread the energy score asks for stays within one grid step of 1 (docs/forecasters.md,
+//! "The neural forecaster"). [`train`] says how the training runs.
 //!
 //! # Files
 //! [`features`] builds the inputs and training windows, [`network`] the `burn` network and the
-//! loss, [`train`] the training, [`file`] the model file (`.dnf`).
+//! loss, [`train`] the training, [`mod@file`] the model file (`.dnf`).
 
 pub mod features;
 pub mod file;
@@ -70,8 +72,9 @@ pub use network::Network;
 
 /// Past positions the history encoder reads (`p₋₁ … p₋₇`).
 pub const PAST: usize = HISTORY - 1;
-/// Future positions a forecast holds: 12 (4.8 s), the benchmark's horizon.
-pub const HORIZON: usize = 12;
+/// Future positions a forecast holds: 12 (4.8 s), the benchmark's horizon (the learned
+/// forecaster's windows hold as many).
+pub const HORIZON: usize = crate::learned::HORIZON;
 /// Eq. N1: the length of `ego`.
 pub const EGO: usize = 3 * PAST;
 /// Eq. N2: the features of one neighbour slot.
@@ -176,6 +179,9 @@ impl Predictor for Neural {
             )));
         }
         let steps = spec.steps.min(HORIZON);
+        if spec.samples == 0 {
+            return Ok(Vec::new());
+        }
         let u = (query.history.len() == 1).then(|| {
             let a = uniform(rng) * std::f64::consts::TAU;
             [a.cos(), a.sin()]
