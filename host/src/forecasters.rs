@@ -72,7 +72,7 @@ pub enum ForecasterError {
     },
     /// A forecaster that reads a recording, asked for a scenario that has none.
     #[error(
-        "--forecaster {0}: CrowdNav's scenarios have no recording to read forecasts or a recorded          future from; use cv or learned"
+        "--forecaster {0}: CrowdNav's scenarios have no recording to read forecasts or a recorded future from; use cv, learned or neural"
     )]
     NoRecording(String),
     /// A forecast of the export failed.

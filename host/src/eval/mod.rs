@@ -147,7 +147,7 @@ impl CrowdOptions {
                     return Err(CrowdError::new(
                         "--forecaster",
                         format!(
-                            "oracle: the recorded future does not exist for a reactive crowd (--crowd {}); use cv or learned",
+                            "oracle: the recorded future does not exist for a reactive crowd (--crowd {}); use cv, learned or neural",
                             self.kind.name()
                         ),
                     ));
@@ -156,7 +156,7 @@ impl CrowdOptions {
                     return Err(CrowdError::new(
                         "--forecaster",
                         format!(
-                            "file:{p}: a forecast file holds forecasts of the recording, not of a reactive crowd (--crowd {}); use cv or learned",
+                            "file:{p}: a forecast file holds forecasts of the recording, not of a reactive crowd (--crowd {}); use cv, learned or neural",
                             self.kind.name()
                         ),
                     ));
