@@ -115,6 +115,52 @@ pub fn read_model_file(
     std::fs::read(path).map_err(|e| format!("cannot read the {what}: {e} ({hint})"))
 }
 
+/// The layers at the end of a model file, read by `r`: `u32` count, then per layer `u32 fan_in,
+/// u32 fan_out`, then per layer `f32 weight[fan_in·fan_out]` (input-major) and `f32
+/// bias[fan_out]`, up to the last byte `r` holds. The count and every shape must be
+/// `expected`'s, and every number finite; the error is the problem in words, naming
+/// `network` (e.g. "SARL's network").
+pub fn read_layers(
+    r: &mut Reader<'_>,
+    expected: &[(usize, usize)],
+    network: &str,
+) -> Result<Vec<LayerWeights>, String> {
+    let n = r.u32() as usize;
+    if n != expected.len() {
+        return Err(format!("{n} layers; {network} has {}", expected.len()));
+    }
+    for (i, &(ei, eo)) in expected.iter().enumerate() {
+        let (fi, fo) = (r.u32() as usize, r.u32() as usize);
+        if (fi, fo) != (ei, eo) {
+            return Err(format!(
+                "layer {i} is {fi} × {fo}; in {network} it is {ei} × {eo}"
+            ));
+        }
+    }
+    let need: usize = expected.iter().map(|(i, o)| 4 * (i * o + o)).sum();
+    if r.left() != need {
+        return Err(format!(
+            "{} bytes of weights; the layers need {need}",
+            r.left()
+        ));
+    }
+    let mut layers = Vec::with_capacity(n);
+    for (i, &(fan_in, fan_out)) in expected.iter().enumerate() {
+        let weight = r.f32s(fan_in * fan_out);
+        let bias = r.f32s(fan_out);
+        if let Some(v) = weight.iter().chain(&bias).find(|v| !v.is_finite()) {
+            return Err(format!("layer {i} holds a non-finite weight ({v})"));
+        }
+        layers.push(LayerWeights {
+            fan_in,
+            fan_out,
+            weight,
+            bias,
+        });
+    }
+    Ok(layers)
+}
+
 /// Little-endian reads from a model file's bytes whose length was checked before (a read past
 /// the end gives zeros).
 pub struct Reader<'a> {

@@ -24,7 +24,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::data::SceneName;
-use crate::nn::{LayerWeights, Reader};
+use crate::nn::Reader;
 
 use super::network::{Weights, layer_shapes};
 use super::train::EpochLog;
@@ -213,43 +213,8 @@ impl ModelFile {
                  FLOOR_SPEED); this build's are {CONSTANTS:?} ({retrain})"
             )));
         }
-        let expected = layer_shapes();
-        let count = r.u32() as usize;
-        if count != expected.len() {
-            return Err(err(format!(
-                "{count} layers; the network has {}",
-                expected.len()
-            )));
-        }
-        for (i, &(ei, eo)) in expected.iter().enumerate() {
-            let (fi, fo) = (r.u32() as usize, r.u32() as usize);
-            if (fi, fo) != (ei, eo) {
-                return Err(err(format!(
-                    "layer {i} is {fi} × {fo}; the network's is {ei} × {eo}"
-                )));
-            }
-        }
-        let need: usize = expected.iter().map(|(i, o)| 4 * (i * o + o)).sum();
-        if r.left() != need {
-            return Err(err(format!(
-                "{} bytes of weights; the layers need {need}",
-                r.left()
-            )));
-        }
-        let mut layers = Vec::with_capacity(count);
-        for (i, (fan_in, fan_out)) in expected.into_iter().enumerate() {
-            let weight = r.f32s(fan_in * fan_out);
-            let bias = r.f32s(fan_out);
-            if let Some(v) = weight.iter().chain(&bias).find(|v| !v.is_finite()) {
-                return Err(err(format!("layer {i} holds a non-finite weight ({v})")));
-            }
-            layers.push(LayerWeights {
-                fan_in,
-                fan_out,
-                weight,
-                bias,
-            });
-        }
+        let layers =
+            crate::nn::read_layers(&mut r, &layer_shapes(), "this build's network").map_err(err)?;
         Ok(Self {
             weights: Weights { layers },
             seed,

@@ -345,45 +345,9 @@ impl ModelFile {
         let seed = r.u64();
         let il_episodes = r.u32();
         let rl_episodes = r.u32();
-        let n = r.u32() as usize;
-        let expected = layer_shapes();
-        if n != expected.len() {
-            return Err(err(format!(
-                "{n} layers; SARL's network has {}",
-                expected.len()
-            )));
-        }
-        let mut shapes = Vec::with_capacity(n);
-        for (i, &(ei, eo)) in expected.iter().enumerate() {
-            let (fi, fo) = (r.u32() as usize, r.u32() as usize);
-            if (fi, fo) != (ei, eo) {
-                return Err(err(format!(
-                    "layer {i} is {fi} × {fo}; SARL's is {ei} × {eo} (policy.config)"
-                )));
-            }
-            shapes.push((fi, fo));
-        }
-        let need: usize = shapes.iter().map(|(i, o)| 4 * (i * o + o)).sum();
-        if r.left() != need {
-            return Err(err(format!(
-                "{} bytes of weights; the layers need {need}",
-                r.left()
-            )));
-        }
-        let mut layers = Vec::with_capacity(n);
-        for (i, (fan_in, fan_out)) in shapes.into_iter().enumerate() {
-            let weight = r.f32s(fan_in * fan_out);
-            let bias = r.f32s(fan_out);
-            if let Some(v) = weight.iter().chain(&bias).find(|v| !v.is_finite()) {
-                return Err(err(format!("layer {i} holds a non-finite weight ({v})")));
-            }
-            layers.push(LayerWeights {
-                fan_in,
-                fan_out,
-                weight,
-                bias,
-            });
-        }
+        let layers =
+            crate::nn::read_layers(&mut r, &layer_shapes(), "SARL's network (policy.config)")
+                .map_err(err)?;
         Ok(Self {
             weights: Weights { layers },
             seed,
