@@ -115,6 +115,24 @@ pub fn read_model_file(
     std::fs::read(path).map_err(|e| format!("cannot read the {what}: {e} ({hint})"))
 }
 
+/// Appends `layers` to a model file's bytes in the form [`read_layers`] reads (`u32` count, the
+/// shapes, the weights and biases), then the FNV-1a-64 checksum ([`crate::seeds::fnv1a`]) of
+/// every byte of `out`: the end of every model file the project writes.
+pub fn write_layers_and_checksum(out: &mut Vec<u8>, layers: &[LayerWeights]) {
+    out.extend_from_slice(&(layers.len() as u32).to_le_bytes());
+    for l in layers {
+        out.extend_from_slice(&(l.fan_in as u32).to_le_bytes());
+        out.extend_from_slice(&(l.fan_out as u32).to_le_bytes());
+    }
+    for l in layers {
+        for v in l.weight.iter().chain(&l.bias) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let sum = crate::seeds::fnv1a(out);
+    out.extend_from_slice(&sum.to_le_bytes());
+}
+
 /// The layers at the end of a model file, read by `r`: `u32` count, then per layer `u32 fan_in,
 /// u32 fan_out`, then per layer `f32 weight[fan_in·fan_out]` (input-major) and `f32
 /// bias[fan_out]`, up to the last byte `r` holds. The count and every shape must be

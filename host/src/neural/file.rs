@@ -124,18 +124,7 @@ impl ModelFile {
         for v in CONSTANTS {
             out.extend_from_slice(&v.to_le_bytes());
         }
-        u32s(&mut out, self.weights.layers.len() as u32);
-        for l in &self.weights.layers {
-            u32s(&mut out, l.fan_in as u32);
-            u32s(&mut out, l.fan_out as u32);
-        }
-        for l in &self.weights.layers {
-            for v in l.weight.iter().chain(&l.bias) {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-        }
-        let sum = crate::seeds::fnv1a(&out);
-        out.extend_from_slice(&sum.to_le_bytes());
+        crate::nn::write_layers_and_checksum(&mut out, &self.weights.layers);
         out
     }
 

@@ -296,18 +296,7 @@ impl ModelFile {
         out.extend_from_slice(&self.seed.to_le_bytes());
         out.extend_from_slice(&self.il_episodes.to_le_bytes());
         out.extend_from_slice(&self.rl_episodes.to_le_bytes());
-        out.extend_from_slice(&(self.weights.layers.len() as u32).to_le_bytes());
-        for l in &self.weights.layers {
-            out.extend_from_slice(&(l.fan_in as u32).to_le_bytes());
-            out.extend_from_slice(&(l.fan_out as u32).to_le_bytes());
-        }
-        for l in &self.weights.layers {
-            for v in l.weight.iter().chain(&l.bias) {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-        }
-        let sum = crate::seeds::fnv1a(&out);
-        out.extend_from_slice(&sum.to_le_bytes());
+        crate::nn::write_layers_and_checksum(&mut out, &self.weights.layers);
         out
     }
 
