@@ -15,6 +15,15 @@ fn scene_index(name: &str) -> Option<usize> {
     SCENES.iter().position(|s| s.as_str() == name)
 }
 
+/// The timing cell of a subset of frames: "median / max (n frames)", or "—" for none.
+fn frames_cell(c: &crate::stats::TimeStats) -> String {
+    if c.n > 0 {
+        format!("{:.3} / {:.3} ({} frames)", c.median, c.max, c.n)
+    } else {
+        "—".into()
+    }
+}
+
 fn pair(a: f64, b: f64) -> String {
     format!("{a:.2}/{b:.2}")
 }
@@ -261,11 +270,7 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
             t.median,
             t.p99,
             t.max,
-            if c.n > 0 {
-                format!("{:.3} / {:.3} ({} frames)", c.median, c.max, c.n)
-            } else {
-                "—".into()
-            },
+            frames_cell(c),
             r.frame_ms_cv.median,
             r.frame_ms_cv.p99,
         ));
@@ -385,13 +390,6 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
     ));
     for (r, n) in &rows {
         let (t, c) = (&n.frame_ms, &n.crowded_frame_ms);
-        let cell = |c: &crate::stats::TimeStats| {
-            if c.n > 0 {
-                format!("{:.3} / {:.3} ({} frames)", c.median, c.max, c.n)
-            } else {
-                "—".into()
-            }
-        };
         s.push_str(&format!(
             "| {} | {} | {} | {:.3} / {:.3} / {:.3} | {} | {} |\n",
             r.scene,
@@ -400,8 +398,8 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
             t.median,
             t.p99,
             t.max,
-            cell(c),
-            cell(&n.frame_ms_20_to_30),
+            frames_cell(c),
+            frames_cell(&n.frame_ms_20_to_30),
         ));
     }
     s.push('\n');
