@@ -9,6 +9,7 @@ use std::path::Path;
 use burn::tensor::{Device, Tensor, TensorData};
 use drcc_host::data::SceneName;
 use drcc_host::neural::features::{self, MASKED, Windows, input, rescale};
+use drcc_host::neural::file::Member;
 use drcc_host::neural::network::{Weights, energy_loss, layer_shapes};
 use drcc_host::neural::train::{self, TrainConfig};
 use drcc_host::neural::{
@@ -220,14 +221,30 @@ fn energy_loss_matches_the_f64_energy_score() {
     assert!((ade - want_ade).abs() < 1e-4, "{ade} vs {want_ade}");
 }
 
-fn model(weights: Weights) -> ModelFile {
-    ModelFile {
+fn member(weights: Weights, seed: u64) -> Member {
+    Member {
         weights,
-        seed: 1,
+        seed,
         best_epoch: 1,
+        log: vec![train::EpochLog {
+            epoch: 1,
+            train_energy: 1.5,
+            val_energy: 1.25,
+            val_best_ade: 0.5,
+            seconds: 2.0,
+        }],
+    }
+}
+
+fn model(weights: Weights) -> ModelFile {
+    ensemble(vec![member(weights, 1)])
+}
+
+fn ensemble(members: Vec<Member>) -> ModelFile {
+    ModelFile {
+        members,
         windows: 0,
         sources: vec!["biwi_hotel_train".into()],
-        log: Vec::new(),
     }
 }
 
@@ -307,9 +324,13 @@ fn the_model_file_round_trips_and_names_what_is_wrong() {
         "{}",
         try_bytes(&damaged)
     );
-    let mut v2 = bytes.clone();
-    v2[8] = 2;
-    assert!(try_bytes(&v2).contains("format version 2"));
+    let mut v3 = bytes.clone();
+    v3[8] = 3;
+    assert!(
+        try_bytes(&v3).contains("format version 3"),
+        "{}",
+        try_bytes(&v3)
+    );
     assert!(try_bytes(&bytes[..bytes.len() - 100]).contains("checksum"));
     assert!(try_bytes(b"DRCCSARL\x01\0\0\0").contains("not a neural forecaster model"));
     let missing = ModelFile::load(&dir.path().join("none.dnf"))
@@ -321,14 +342,146 @@ fn the_model_file_round_trips_and_names_what_is_wrong() {
     );
     // A model of another shape (re-checksummed, so only the shape is wrong).
     let mut other = f.clone();
-    other.weights.layers[0].fan_out += 1;
+    other.members[0].weights.layers[0].fan_out += 1;
     let mut b = other.to_bytes();
     let n = b.len() - 8;
     let sum = drcc_host::seeds::fnv1a(&b[..n]);
     b[n..].copy_from_slice(&sum.to_le_bytes());
     let e = try_bytes(&b);
     assert!(e.contains("layer 0 is"), "{e}");
-    assert_eq!(layer_shapes().len(), f.weights.layers.len());
+    assert_eq!(layer_shapes().len(), f.members[0].weights.layers.len());
+}
+
+/// Version 1 bytes of a one-network model, written here from the layout in
+/// host/src/neural/file.rs's docs (not by the code under test).
+fn version1_bytes(m: &Member, windows: u32, sources: &[&str]) -> Vec<u8> {
+    let mut b = b"DRCCNFM1".to_vec();
+    let u = |b: &mut Vec<u8>, v: u32| b.extend_from_slice(&v.to_le_bytes());
+    u(&mut b, 1);
+    b.extend_from_slice(&m.seed.to_le_bytes());
+    u(&mut b, m.best_epoch);
+    u(&mut b, windows);
+    u(&mut b, sources.len() as u32);
+    for s in sources {
+        u(&mut b, s.len() as u32);
+        b.extend_from_slice(s.as_bytes());
+    }
+    u(&mut b, m.log.len() as u32);
+    for e in &m.log {
+        u(&mut b, e.epoch);
+        for v in [e.train_energy, e.val_energy, e.val_best_ade, e.seconds] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for v in [EGO, NB_FEAT, SLOTS, 128, 64, 32, 16, HORIZON] {
+        u(&mut b, v as u32);
+    }
+    for v in [0.16f32, 4.0, 2.0, 0.3] {
+        b.extend_from_slice(&v.to_le_bytes());
+    }
+    u(&mut b, m.weights.layers.len() as u32);
+    for l in &m.weights.layers {
+        u(&mut b, l.fan_in as u32);
+        u(&mut b, l.fan_out as u32);
+    }
+    for l in &m.weights.layers {
+        for v in l.weight.iter().chain(&l.bias) {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    let sum = drcc_host::seeds::fnv1a(&b);
+    b.extend_from_slice(&sum.to_le_bytes());
+    b
+}
+
+#[test]
+fn ensembles_round_trip_join_and_read_version_1() {
+    let (a, b, c) = (
+        member(Weights::init(1), 1),
+        member(Weights::init(2), 2),
+        member(Weights::init(3), 3),
+    );
+    // Two members round-trip, in order.
+    let two = ensemble(vec![a.clone(), b.clone()]);
+    let got = ModelFile::from_bytes(&two.to_bytes(), Path::new("two.dnf")).unwrap();
+    assert_eq!(got, two);
+    // A version-1 file is one member.
+    let v1 = version1_bytes(&c, 17, &["biwi_hotel_train", "crowds_zara01_train"]);
+    let got = ModelFile::from_bytes(&v1, Path::new("v1.dnf")).unwrap();
+    assert_eq!(got.members, vec![c.clone()]);
+    assert_eq!(got.windows, 17);
+    assert_eq!(got.sources, ["biwi_hotel_train", "crowds_zara01_train"]);
+    // A flipped weight in the second member is caught by the checksum.
+    let mut bytes = two.to_bytes();
+    let at = bytes.len() - 100;
+    bytes[at] ^= 0x10;
+    let e = ModelFile::from_bytes(&bytes, Path::new("two.dnf")).unwrap_err();
+    assert!(e.to_string().contains("checksum mismatch"), "{e}");
+    // Joining: the members in order; other training files, or a repeated seed, are refused.
+    let joined = ModelFile::join(vec![two.clone(), model(c.weights.clone())]);
+    assert!(joined.is_err(), "seed 1 twice");
+    let mut third = ensemble(vec![c.clone()]);
+    let joined = ModelFile::join(vec![two.clone(), third.clone()]).unwrap();
+    assert_eq!(joined.members, vec![a, b, c]);
+    third.sources = vec!["crowds_zara01_train".into()];
+    let e = ModelFile::join(vec![two, third]).unwrap_err();
+    assert!(e.contains("model 2 was trained on other files"), "{e}");
+}
+
+/// The weights of a network that forecasts constant velocity shifted sideways by `dy` metres
+/// times σ at every step (a zero last layer but for the bias of the y outputs).
+fn shifted(seed: u64, dy: f32) -> Weights {
+    let mut w = Weights::init(seed);
+    let last = w.layers.len() - 1;
+    w.layers[last].weight.fill(0.0);
+    for (k, b) in w.layers[last].bias.iter_mut().enumerate() {
+        *b = if k % 2 == 1 { dy } else { 0.0 };
+    }
+    w
+}
+
+#[test]
+fn an_ensemble_mixes_its_members_samples_in_equal_shares() {
+    // Member 1 forecasts to the left of constant velocity, member 2 to the right: each
+    // sample's side says which member drew it.
+    let nf = Neural::new(
+        ensemble(vec![
+            member(shifted(1, 1.0), 1),
+            member(shifted(2, -1.0), 2),
+            member(shifted(3, -1.0), 3),
+        ]),
+        "three",
+    );
+    let hist: Vec<[f64; 2]> = (0..8).rev().map(|k| [0.5 * k as f64, 0.0]).collect();
+    let mut rng = Pcg64Mcg::seed_from_u64(5);
+    let left = |s: &Vec<Vec<[f64; 2]>>| s.iter().filter(|p| p[0][1] > 0.0).count();
+    // 30 samples of 3 members: exactly 10 from each, every time, and every sample lies on one
+    // of the two paths (σ = 0.5 m here: 0.5 m strides).
+    for _ in 0..20 {
+        let s = nf
+            .predict(&Query::untimed(0, &hist, &[]), &spec(30), &mut rng)
+            .unwrap();
+        assert_eq!(left(&s), 10);
+        for p in &s {
+            assert!((p[0][1].abs() - 0.5).abs() < 1e-4, "{:?}", p[0]);
+        }
+    }
+    // One sample at a time: from member 1 a third of the time (binomial, n = 3000: 4.3
+    // standard errors of 0.0086 either way).
+    let n = 3000;
+    let ones: usize = (0..n)
+        .map(|_| {
+            let s = nf
+                .predict(&Query::untimed(0, &hist, &[]), &spec(1), &mut rng)
+                .unwrap();
+            left(&s)
+        })
+        .sum();
+    let share = ones as f64 / n as f64;
+    assert!(
+        (share - 1.0 / 3.0).abs() < 0.037,
+        "member 1's share {share}"
+    );
 }
 
 /// Walkers along x at 1.2 m/s who, after the forecast time, veer 45° left or right with equal
@@ -448,7 +601,10 @@ fn shipped_models_are_valid_and_held_out() {
         let path = default_models().replace("{scene}", scene.as_str());
         let m = ModelFile::load(Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
         assert!(m.sources_from(scene).is_empty(), "{path} saw {scene:?}");
-        assert!(!m.sources.is_empty() && m.log.len() >= m.best_epoch as usize);
+        assert!(!m.sources.is_empty() && !m.members.is_empty());
+        for mb in &m.members {
+            assert!(mb.log.len() >= mb.best_epoch as usize && mb.best_epoch >= 1);
+        }
         // A straight walker: the sample mean stays within 1 m of constant velocity at 4.8 s.
         let nf = Neural::new(m, "shipped");
         let hist: Vec<[f64; 2]> = (0..8).rev().map(|k| [0.5 * k as f64, 1.0]).collect();
@@ -484,6 +640,8 @@ fn the_commands_train_run_and_refuse_wrong_models() {
             "univ",
             "--epochs",
             "1",
+            "--members",
+            "2",
             "--quiet",
         ],
         Some(&out),
@@ -492,14 +650,87 @@ fn the_commands_train_run_and_refuse_wrong_models() {
     assert!(e.contains("training windows") && e.contains("wrote"), "{e}");
     let model = out.join("forecaster-univ.dnf");
     let m = ModelFile::load(&model).unwrap();
-    assert_eq!(m.log.len(), 1);
+    assert_eq!(m.members.len(), 2);
+    assert!(m.members.iter().all(|mb| mb.log.len() == 1));
+    assert_eq!([m.members[0].seed, m.members[1].seed], [1, 2]);
+    // The members trained side by side are those trained alone (seed 2 on its own).
+    let alone = dir.path().join("alone");
+    let args = |seed: &'static str| {
+        [
+            "fit-forecaster",
+            "--kind",
+            "neural",
+            "--scene",
+            "univ",
+            "--epochs",
+            "1",
+            "--members",
+            "1",
+            "--seed",
+            seed,
+            "--quiet",
+        ]
+    };
+    common::drcc_ok(&args("2"), Some(&alone));
+    let two = ModelFile::load(&alone.join("forecaster-univ.dnf")).unwrap();
+    let (a, b) = (&two.members[0], &m.members[1]);
+    assert!(
+        a.weights == b.weights && a.seed == b.seed && a.best_epoch == b.best_epoch,
+        "seed 2 trained beside seed 1 differs from seed 2 trained alone"
+    );
+    let energies = |m: &Member| -> Vec<[f32; 3]> {
+        m.log
+            .iter()
+            .map(|l| [l.train_energy, l.val_energy, l.val_best_ade])
+            .collect()
+    };
+    assert_eq!(energies(a), energies(b));
+    // --join: seed 2 twice is refused; the univ model as eth's held-out model too.
+    let joined = dir.path().join("joined");
+    let j = format!(
+        "{},{}",
+        model.display(),
+        alone.join("forecaster-univ.dnf").display()
+    );
+    let o = common::drcc(
+        &[
+            "fit-forecaster",
+            "--kind",
+            "neural",
+            "--scene",
+            "univ",
+            "--join",
+            &j,
+            "--quiet",
+        ],
+        Some(&joined),
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("seed 2"), "{e}");
+    let j = alone.join("forecaster-univ.dnf").display().to_string();
+    let o = common::drcc(
+        &[
+            "fit-forecaster",
+            "--kind",
+            "neural",
+            "--scene",
+            "eth",
+            "--join",
+            &j,
+            "--quiet",
+        ],
+        Some(&joined),
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("biwi_eth"), "{e}");
     assert!(m.sources_from(SceneName::Univ).is_empty() && !m.sources.is_empty());
     let svg = std::fs::read_to_string(out.join("forecaster-univ-loss.svg")).unwrap();
     assert!(svg.contains("energy score by epoch"));
     let log: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("forecaster-univ-training.json")).unwrap())
             .unwrap();
-    assert_eq!(log["log"].as_array().map(Vec::len), Some(1));
+    assert_eq!(log["members"][1]["seed"], 2);
+    assert_eq!(log["members"][1]["log"].as_array().map(Vec::len), Some(1));
 
     let bad = common::drcc(&["fit-forecaster", "--kind", "deep", "--quiet"], Some(&out));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("learned or neural"));

@@ -207,7 +207,7 @@ pub struct FitArgs {
 }
 
 /// The neural forecaster's training settings (`fit-forecaster --kind neural`; the seed is
-/// `--seed`).
+/// `--seed`, the first member's).
 #[derive(Args, Clone)]
 pub struct NeuralArgs {
     /// Largest number of epochs.
@@ -234,6 +234,13 @@ pub struct NeuralArgs {
     /// Weight of the variety term (best-of-M ADE) added to the energy score (0: off).
     #[arg(long, default_value_t = crate::neural::train::TrainConfig::default().variety)]
     pub variety: f64,
+    /// Networks in the ensemble, seeds --seed, --seed + 1, …, trained side by side.
+    #[arg(long, default_value_t = crate::neural::MEMBERS)]
+    pub members: usize,
+    /// Instead of training, join these model files (members trained apart, e.g. one --seed
+    /// each, on the same scene's split) into one ensemble.
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    pub join: Vec<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,

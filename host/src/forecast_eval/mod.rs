@@ -345,8 +345,8 @@ pub struct NeuralResult {
     pub model: String,
     /// Its training windows.
     pub train_windows: usize,
-    /// The epoch whose weights it holds, and the epochs run.
-    pub epochs: (u32, usize),
+    /// Per member: the epoch whose weights it holds, and the epochs run.
+    pub epochs: Vec<(u32, usize)>,
     /// Accuracy on the scene's windows.
     pub accuracy: Accuracy,
     /// Neural − learned on the same windows.
@@ -654,7 +654,12 @@ fn score_neural(
         model: path.display().to_string(),
         frame_ms_20_to_30: TimeStats::of(&upto30),
         train_windows: neural.file.windows as usize,
-        epochs: (neural.file.best_epoch, neural.file.log.len()),
+        epochs: neural
+            .file
+            .members
+            .iter()
+            .map(|m| (m.best_epoch, m.log.len()))
+            .collect(),
         accuracy,
         minus_learned: PairedDiff::of(&mine, each.0, wins),
         minus_cv: PairedDiff::of(&mine, each.1, wins),

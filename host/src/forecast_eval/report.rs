@@ -336,11 +336,11 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
         avg[0] / n,
         avg[1] / n,
     ));
-    s.push_str("Neural − learned on the same windows (mean ± standard error clustered by pedestrian; negative: neural better):\n\n| scene | ADE | FDE | energy score (10 steps) | model | epochs (kept / run) |\n|---|---:|---:|---:|---|---|\n");
+    s.push_str("Neural − learned on the same windows (mean ± standard error clustered by pedestrian; negative: neural better):\n\n| scene | ADE | FDE | energy score (10 steps) | model | epochs per member (kept / run) |\n|---|---:|---:|---:|---|---|\n");
     for (r, n) in &rows {
         let d = &n.minus_learned;
         s.push_str(&format!(
-            "| {} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | `{}` | {} / {} |\n",
+            "| {} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | {:+.4} ± {:.4} | `{}` | {} |\n",
             r.scene,
             d.ade12.0,
             d.ade12.1,
@@ -349,8 +349,11 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
             d.energy10.0,
             d.energy10.1,
             n.model.rsplit(['/', '\\']).next().unwrap_or(&n.model),
-            n.epochs.0,
-            n.epochs.1,
+            n.epochs
+                .iter()
+                .map(|(k, r)| format!("{k} / {r}"))
+                .collect::<Vec<_>>()
+                .join(", "),
         ));
     }
     s.push_str("\nPedestrians just seen, pooled over the scenes (best-of-N ADE/FDE; energy score):\n\n| observations | windows | neural | learned | neural energy score | learned energy score |\n|---:|---:|---|---|---:|---:|\n");

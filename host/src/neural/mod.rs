@@ -49,6 +49,21 @@
 //! the spread the energy score asks for stays within one grid step of 1 (docs/forecasters.md,
 //! "The neural forecaster"). [`train`] says how the training runs.
 //!
+//! # Ensemble (eq. N9)
+//! A model holds `M` members ([`MEMBERS`] = 3 in the shipped models): the network trained with
+//! seeds `s, s + 1, …, s + M − 1` on the same windows. Seeds change the initial weights, the
+//! order of the mini-batches, the mirroring and the latent draws, and on this data they change
+//! the forecast as much as the settings do (docs/forecasters.md). A forecast mixes the members
+//! in equal shares:
+//!
+//! ```text
+//! sample j ~ member (o + j) mod M,   o ~ U{0, …, M − 1} per forecast               (N9)
+//! ```
+//!
+//! so the samples come from the equal-weight mixture of the members' forecast distributions
+//! (stratified: any `M` consecutive samples hold one of each). The mixture is itself a forecast
+//! distribution, scored by the same proper scores.
+//!
 //! # Files
 //! [`features`] builds the inputs and training windows, [`network`] the `burn` network and the
 //! loss, [`train`] the training, [`mod@file`] the model file (`.dnf`).
@@ -63,6 +78,7 @@ use std::sync::Arc;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use drcc_core::rng::{Normal, uniform};
+use rand_core::Rng;
 use rand_pcg::Pcg64Mcg;
 
 use crate::predict::{ForecastSpec, HISTORY, PredictError, Predictor, Query, Samples};
@@ -99,11 +115,18 @@ pub const NB_HIDDEN: usize = 64;
 pub const ATT: usize = 32;
 /// Dimension of the latent `z` (eq. N5).
 pub const LATENT: usize = 16;
+/// Members of a trained ensemble (`fit-forecaster --members`; the shipped models' count).
+pub const MEMBERS: usize = 3;
 
-/// The neural forecaster: a trained [`Network`] on the CPU.
+/// The neural forecaster: the trained [`Network`]s of a model file's members, on the CPU.
+///
+/// With `M` members, sample `j` of a forecast comes from member `(o + j) mod M`, `o` drawn
+/// uniformly per forecast: the samples are an equal-weight mixture of the members' forecasts
+/// (stratified, so 20 samples of 5 members are 4 from each), and a forecast of fewer samples
+/// than members still draws from every member with equal odds.
 #[derive(Clone, Debug)]
 pub struct Neural {
-    network: Arc<Network>,
+    networks: Arc<Vec<Network>>,
     device: Device,
     normal: Normal,
     /// The model file it was built from.
@@ -115,9 +138,13 @@ impl Neural {
     /// The forecaster of a model file.
     pub fn new(file: ModelFile, label: impl Into<String>) -> Self {
         let device = Device::flex();
-        let network = Network::from_weights(&file.weights, &device);
+        let networks = file
+            .members
+            .iter()
+            .map(|m| Network::from_weights(&m.weights, &device))
+            .collect();
         Self {
-            network: Arc::new(network),
+            networks: Arc::new(networks),
             device,
             normal: Normal::new(),
             file: Arc::new(file),
@@ -137,8 +164,19 @@ impl Neural {
         self
     }
 
-    /// `samples` local paths of [`HORIZON`] steps (m) for `input`, with latent draws from `rng`.
+    /// `samples` local paths of [`HORIZON`] steps (m) for `input`, flat, sample by sample:
+    /// sample `j` from member `(o + j) mod M` ([`Neural`]), with `o` and the latent draws from
+    /// `rng`.
     fn sample(&self, input: &features::Input, samples: usize, rng: &mut Pcg64Mcg) -> Vec<f32> {
+        let m = self.networks.len();
+        if m == 0 {
+            return Vec::new();
+        }
+        let offset = if m == 1 {
+            0
+        } else {
+            (rng.next_u64() % m as u64) as usize
+        };
         let x = network::Batch::new(
             input.ego.to_vec(),
             input.nb.iter().flatten().copied().collect(),
@@ -147,15 +185,33 @@ impl Neural {
             vec![input.frame.stride as f32],
             &self.device,
         );
-        let z: Vec<f32> = (0..samples * LATENT)
-            .map(|_| self.normal.sample(rng))
-            .collect();
-        let z = Tensor::<3>::from_data(TensorData::new(z, [1, samples, LATENT]), &self.device);
-        self.network
-            .forward(&x, z)
-            .into_data()
-            .try_into_vec::<f32>()
-            .unwrap_or_default()
+        let width = 2 * HORIZON;
+        let mut out = vec![0f32; samples * width];
+        for (k, net) in self.networks.iter().enumerate() {
+            // This member's samples: j = (k − o) mod M, then every M-th.
+            let first = (k + m - offset) % m;
+            let mine: Vec<usize> = (first..samples).step_by(m).collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let z: Vec<f32> = (0..mine.len() * LATENT)
+                .map(|_| self.normal.sample(rng))
+                .collect();
+            let z =
+                Tensor::<3>::from_data(TensorData::new(z, [1, mine.len(), LATENT]), &self.device);
+            let y = net
+                .forward(&x, z)
+                .into_data()
+                .try_into_vec::<f32>()
+                .unwrap_or_default();
+            if y.len() != mine.len() * width {
+                return Vec::new();
+            }
+            for (path, &j) in y.chunks_exact(width).zip(&mine) {
+                out[j * width..][..width].copy_from_slice(path);
+            }
+        }
+        out
     }
 }
 

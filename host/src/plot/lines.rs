@@ -508,11 +508,11 @@ pub fn training_svg(
 
 /// The training curves of the neural forecaster (`drcc fit-forecaster --kind neural`): the
 /// energy score (m) of the training mini-batches and of the validation windows against the
-/// epoch, with the epoch whose weights were kept marked.
+/// epoch, with the epochs whose weights were kept marked (one per member of an ensemble).
 pub fn loss_curve_svg(
     title: &str,
     lines: &[CoverageLine],
-    best: Option<(f64, f64)>,
+    best: &[(f64, f64)],
 ) -> PlotResult<String> {
     let mut svg = String::new();
     {
@@ -550,9 +550,12 @@ pub fn loss_curve_svg(
         for l in lines {
             draw_line(&mut chart, l)?;
         }
-        if let Some(b) = best {
+        if !best.is_empty() {
             chart
-                .draw_series(std::iter::once(Circle::new(b, 6, BLACK.stroke_width(2))))
+                .draw_series(
+                    best.iter()
+                        .map(|&b| Circle::new(b, 6, BLACK.stroke_width(2))),
+                )
                 .map_err(err)?
                 .label("kept (best validation score)")
                 .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
