@@ -96,7 +96,8 @@ pub enum DataErrorKind {
     },
 }
 
-/// A load error with its location: `path:line:column: message`.
+/// A load error with its location: `path:line:column: message` (`path: message` for an error
+/// of the whole file, such as I/O).
 #[derive(Clone, Debug, PartialEq)]
 pub struct DataError {
     /// The file.
@@ -111,7 +112,12 @@ pub struct DataError {
 
 impl fmt::Display for DataError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: ", self.path.display(), self.line, self.column)?;
+        // `path:line:column:`, shortened where the error has no line (I/O) or no column.
+        match (self.line, self.column) {
+            (0, _) => write!(f, "{}: ", self.path.display())?,
+            (line, 0) => write!(f, "{}:{line}: ", self.path.display())?,
+            (line, column) => write!(f, "{}:{line}:{column}: ", self.path.display())?,
+        }
         match &self.kind {
             DataErrorKind::Io(e) => write!(f, "cannot read file: {e}"),
             DataErrorKind::Empty => write!(f, "file holds no data rows"),

@@ -172,7 +172,16 @@ fn malformed_trajectron_files_name_file_line_column() {
 
     let e = data::load_trajectron(&dir.path().join("missing.txt")).unwrap_err();
     assert!(matches!(e.kind, DataErrorKind::Io(_)));
-    assert!(e.to_string().contains("missing.txt"));
+    // A whole-file error names the file alone, with no made-up line or column.
+    let missing = dir.path().join("missing.txt");
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "{}: cannot read file: {}",
+            missing.display(),
+            std::fs::read(&missing).unwrap_err()
+        )
+    );
 }
 
 #[test]

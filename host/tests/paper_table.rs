@@ -260,7 +260,7 @@ fn malformed_tables_are_located_errors() {
     let e = paper::load(&dir.path().join("none.csv"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("none.csv:0:0: cannot read file"), "{e}");
+    assert!(e.contains("none.csv: cannot read file"), "{e}");
     std::fs::write(&p, good.replacen("scene,method", "scene;method", 1)).unwrap();
     let e = paper::load(&p).unwrap_err().to_string();
     assert!(e.contains("table1.csv:1:1: expected the header"), "{e}");
