@@ -50,19 +50,22 @@
 //! "The neural forecaster"). [`train`] says how the training runs.
 //!
 //! # Ensemble (eq. N9)
-//! A model holds `M` members ([`MEMBERS`] = 3 in the shipped models): the network trained with
-//! seeds `s, s + 1, …, s + M − 1` on the same windows. Seeds change the initial weights, the
-//! order of the mini-batches, the mirroring and the latent draws, and on this data they change
-//! the forecast as much as the settings do (docs/forecasters.md). A forecast mixes the members
-//! in equal shares:
+//! A model holds `M` members: the network trained with seeds `s, s + 1, …, s + M − 1` on the
+//! same windows (`fit-forecaster --members M`; the shipped models have one). Seeds change the
+//! initial weights, the order of the mini-batches, the mirroring and the latent draws, and on
+//! this data they change the forecast as much as the settings do (docs/forecasters.md). A
+//! forecast mixes the members in equal shares:
 //!
 //! ```text
 //! sample j ~ member (o + j) mod M,   o ~ U{0, …, M − 1} per forecast               (N9)
 //! ```
 //!
 //! so the samples come from the equal-weight mixture of the members' forecast distributions
-//! (stratified: any `M` consecutive samples hold one of each). The mixture is itself a forecast
-//! distribution, scored by the same proper scores.
+//! (stratified: any `M` consecutive samples hold one of each), itself a forecast distribution
+//! scored by the same proper scores. A one-member model draws no `o`, so it forecasts exactly as
+//! a model of the format before ensembles did. Three members forecast better on the benchmark
+//! but the controller collided more often with them at small ε, so one ships
+//! (docs/forecasters.md, "An ensemble of networks").
 //!
 //! # Files
 //! [`features`] builds the inputs and training windows, [`network`] the `burn` network and the
@@ -115,8 +118,9 @@ pub const NB_HIDDEN: usize = 64;
 pub const ATT: usize = 32;
 /// Dimension of the latent `z` (eq. N5).
 pub const LATENT: usize = 16;
-/// Members of a trained ensemble (`fit-forecaster --members`; the shipped models' count).
-pub const MEMBERS: usize = 3;
+/// Members of a trained model by default (`fit-forecaster --members`): one, as shipped
+/// ([module docs](self), eq. N9).
+pub const MEMBERS: usize = 1;
 
 /// The neural forecaster: the trained [`Network`]s of a model file's members, on the CPU.
 ///
