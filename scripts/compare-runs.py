@@ -7,7 +7,7 @@ n is kept) is dropped; everything else must be equal exactly (floats by their JS
 names keys a change added on purpose: found only in the new files they are not differences (a key
 found only in the old files always is)."""
 import json, sys, os
-TIMED = {"comp", "frame_ms_learned", "frame_ms_cv", "crowded_frame_ms_learned"}
+TIMED = {"comp", "frame_ms_learned", "frame_ms_cv", "crowded_frame_ms_learned", "frame_ms", "crowded_frame_ms", "frame_ms_20_to_30"}
 DROP = {"comp_ms", "wall_s", "threads"}
 NEW_KEYS = {k for k in os.environ.get("NEW_KEYS", "").split(",") if k}
 def strip(v, key=None):
