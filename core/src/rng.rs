@@ -11,7 +11,8 @@
 //! samples. (The original shares the low 7 bits between strip and value.)
 //!
 //! Also [`SplitMix64`], a tiny deterministic generator for fixed scenarios and fuzzing, and its
-//! output function [`splitmix64_mix`], a bijective 64-bit mix for deriving seeds.
+//! output function [`splitmix64_mix`], a bijective 64-bit mix for deriving seeds; and
+//! [`Xoshiro128PlusPlus`], the generator for 32-bit MCUs (the firmware's and the C API's).
 
 use core::convert::Infallible;
 
@@ -79,6 +80,21 @@ impl TryRng for SplitMix64 {
         Ok(())
     }
 }
+
+/// xoshiro128++ (Blackman & Vigna, "Scrambled Linear Pseudorandom Number Generators", ACM
+/// TOMS 47(4), 2021; Vigna's `xoshiro128plusplus.c`), from the `rand_xoshiro` crate: 128 bits
+/// of state and a period of `2¹²⁸ − 1`; each 32-bit output is
+/// `rotl(s₀ + s₃, 7) + s₀`, then the state is stepped by shifts, rotations and xors. It has no
+/// multiplication, so a 32-bit MCU draws a 32-bit word in about ten instructions, where
+/// [`SplitMix64`]'s two 64-bit multiplications per 64-bit word (one pair of normals) take about
+/// 45 on a Cortex-M4F (docs/embedded.md). The generator of the firmware scenario and of the C
+/// API (`drcc_seed`).
+///
+/// Seed it with [`SeedableRng::seed_from_u64`](rand_core::SeedableRng::seed_from_u64): the
+/// state is the first two outputs of [`SplitMix64::new(seed)`](SplitMix64::new), each split
+/// into its low and high words, in that order. [`next_u64`](rand_core::Rng::next_u64) is two
+/// outputs, the first in the low half.
+pub use rand_xoshiro::Xoshiro128PlusPlus;
 
 const STRIPS: usize = 128;
 /// Right edge of the base strip, `r` (Marsaglia & Tsang, 128 strips).
@@ -366,6 +382,43 @@ mod tests {
         }
         outs.sort_unstable();
         assert!(outs.windows(2).all(|w| w[0] != w[1]));
+    }
+
+    /// Vigna's `xoshiro128plusplus.c` from the state (1, 2, 3, 4), and from `seed_from_u64`
+    /// (the state from SplitMix64, as documented), both recomputed here in Python with explicit
+    /// 32- and 64-bit masking.
+    #[test]
+    fn xoshiro128plusplus_matches_the_reference_outputs() {
+        let mut state = [0u8; 16];
+        for (i, w) in state.chunks_mut(4).enumerate() {
+            w.copy_from_slice(&(i as u32 + 1).to_le_bytes());
+        }
+        let mut g = Xoshiro128PlusPlus::from_seed(state);
+        for want in [641u32, 1_573_767, 3_222_811_527, 3_517_856_514, 836_907_274] {
+            assert_eq!(g.next_u32(), want);
+        }
+        let mut g = Xoshiro128PlusPlus::seed_from_u64(1_234_567);
+        let mut h = g.clone();
+        for want in [
+            3_112_141_080u32,
+            2_216_804_113,
+            2_436_364_983,
+            2_063_402_737,
+        ] {
+            assert_eq!(g.next_u32(), want);
+        }
+        // The seed's state is SplitMix64's first two outputs, low words first.
+        let mut sm = SplitMix64::new(1_234_567);
+        let (a, b) = (sm.next_u64(), sm.next_u64());
+        let mut words = [0u8; 16];
+        words[..8].copy_from_slice(&a.to_le_bytes());
+        words[8..].copy_from_slice(&b.to_le_bytes());
+        assert_eq!(Xoshiro128PlusPlus::from_seed(words), h.clone());
+        // A 64-bit draw is two outputs, the first in the low half.
+        assert_eq!(
+            h.next_u64(),
+            u64::from(3_112_141_080u32) | u64::from(2_216_804_113u32) << 32
+        );
     }
 
     /// A generator stuck at one value must not hang the sampler.
