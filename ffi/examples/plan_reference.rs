@@ -4,8 +4,9 @@
 //!
 //! `cargo run -p drcc-ffi --example plan_reference`
 
-use drcc_core::rng::SplitMix64;
+use drcc_core::rng::Xoshiro128PlusPlus;
 use drcc_core::{Controller, ControllerConfig, Moments, Predictions, Status, Sym2, Vec2};
+use rand_core::SeedableRng;
 
 const CROWD: [(Vec2, Vec2); 3] = [
     (Vec2::new(0.0, 0.05), Vec2::new(0.0, 0.0)),
@@ -36,7 +37,7 @@ fn run<const K: usize, const N: usize, const E: usize, const P: usize>(name: &st
         }
         preds.push(i as u32, &steps).expect("moments");
     }
-    let mut rng = SplitMix64::new(42);
+    let mut rng = Xoshiro128PlusPlus::seed_from_u64(42);
     controller.reset();
     let plan = controller
         .step(Vec2::new(-4.0, 0.0), Vec2::new(4.0, 0.0), &preds, &mut rng)

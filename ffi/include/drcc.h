@@ -13,13 +13,13 @@
 // Storage size (bytes) for `drcc_paper_init`: the size of the paper configuration's storage on
 // the 64-bit targets, which is also enough on 32-bit ones (checked at compile time on every
 // target).
-#define DRCC_PAPER_STORAGE_SIZE 37192
+#define DRCC_PAPER_STORAGE_SIZE 37200
 
 // Storage alignment (bytes) for `drcc_paper_init`.
 #define DRCC_PAPER_STORAGE_ALIGN 8
 
 // Storage size (bytes) for `drcc_small_init` (see `DRCC_PAPER_STORAGE_SIZE`).
-#define DRCC_SMALL_STORAGE_SIZE 9544
+#define DRCC_SMALL_STORAGE_SIZE 9552
 
 // Storage alignment (bytes) for `drcc_small_init`.
 #define DRCC_SMALL_STORAGE_ALIGN 8
@@ -347,8 +347,9 @@ DrccStatus drcc_capacity(struct DrccController *ctrl, struct DrccCapacity *out);
 // `ctrl` NULL or a handle from an `*_init` function.
 size_t drcc_horizon(struct DrccController *ctrl);
 
-// Seeds the controller's SplitMix64 generator (`drcc_core::rng::SplitMix64::new(seed)`), from
-// which every step draws its randomness.
+// Seeds the controller's xoshiro128++ generator
+// (`drcc_core::rng::Xoshiro128PlusPlus::seed_from_u64(seed)`: its state is the first two
+// outputs of SplitMix64 seeded with `seed`), from which every step draws its randomness.
 //
 // # Safety
 // `ctrl` NULL or a handle from an `*_init` function.

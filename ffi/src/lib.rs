@@ -9,7 +9,7 @@
 //! | `drcc_small_init` | `<20, 100, 10, 8>` (firmware/scenario's `small`) | [`DRCC_SMALL_STORAGE_SIZE`], [`DRCC_SMALL_STORAGE_ALIGN`] |
 //!
 //! Every other function works on both (the storage's kind word says which). The storage holds
-//! the controller, its pedestrians' predictions, a SplitMix64 generator (`drcc_seed`), the
+//! the controller, its pedestrians' predictions, a xoshiro128++ generator (`drcc_seed`), the
 //! status and message of the last call, and a magic word and end marker that detect storage
 //! that was never initialised, was released or was overwritten. The header `include/drcc.h` is
 //! generated from this crate by cbindgen (tests/header.rs checks that it is current);
@@ -46,10 +46,11 @@ use core::ffi::{CStr, c_char, c_void};
 
 use drcc_core::dynamics::Pose;
 use drcc_core::moments::sample_moments;
-use drcc_core::rng::SplitMix64;
+use drcc_core::rng::Xoshiro128PlusPlus;
 use drcc_core::{
     Controller, ControllerConfig, InputError, Moments, Plan, Predictions, Status, Sym2, Vec2,
 };
+use rand_core::SeedableRng;
 
 pub use config::*;
 pub use status::*;
@@ -57,11 +58,11 @@ pub use status::*;
 /// Storage size (bytes) for `drcc_paper_init`: the size of the paper configuration's storage on
 /// the 64-bit targets, which is also enough on 32-bit ones (checked at compile time on every
 /// target).
-pub const DRCC_PAPER_STORAGE_SIZE: usize = 37_192;
+pub const DRCC_PAPER_STORAGE_SIZE: usize = 37_200;
 /// Storage alignment (bytes) for `drcc_paper_init`.
 pub const DRCC_PAPER_STORAGE_ALIGN: usize = 8;
 /// Storage size (bytes) for `drcc_small_init` (see `DRCC_PAPER_STORAGE_SIZE`).
-pub const DRCC_SMALL_STORAGE_SIZE: usize = 9_544;
+pub const DRCC_SMALL_STORAGE_SIZE: usize = 9_552;
 /// Storage alignment (bytes) for `drcc_small_init`.
 pub const DRCC_SMALL_STORAGE_ALIGN: usize = 8;
 /// Most samples per step that `drcc_push_samples` takes (they are copied to the stack, 8 bytes
@@ -208,7 +209,7 @@ pub(crate) struct Header {
 #[repr(C)]
 pub(crate) struct Slot<const K: usize, const N: usize, const E: usize, const P: usize> {
     pub(crate) header: Header,
-    pub(crate) rng: SplitMix64,
+    pub(crate) rng: Xoshiro128PlusPlus,
     pub(crate) controller: Controller<K, N, E, P>,
     pub(crate) predictions: Predictions<P, K>,
     pub(crate) end: u64,
@@ -285,7 +286,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Api for Slo
     }
 
     fn seed(&mut self, seed: u64) {
-        self.rng = SplitMix64::new(seed);
+        self.rng = Xoshiro128PlusPlus::seed_from_u64(seed);
     }
 
     fn reset(&mut self) {
@@ -672,8 +673,9 @@ pub unsafe extern "C" fn drcc_horizon(ctrl: *mut DrccController) -> usize {
     }
 }
 
-/// Seeds the controller's SplitMix64 generator (`drcc_core::rng::SplitMix64::new(seed)`), from
-/// which every step draws its randomness.
+/// Seeds the controller's xoshiro128++ generator
+/// (`drcc_core::rng::Xoshiro128PlusPlus::seed_from_u64(seed)`: its state is the first two
+/// outputs of SplitMix64 seeded with `seed`), from which every step draws its randomness.
 ///
 /// # Safety
 /// `ctrl` NULL or a handle from an `*_init` function.

@@ -7,7 +7,8 @@ use core::ffi::c_void;
 use core::mem::{align_of, offset_of, size_of};
 
 use drcc_core::Predictions;
-use drcc_core::rng::SplitMix64;
+use drcc_core::rng::Xoshiro128PlusPlus;
+use rand_core::SeedableRng;
 
 use crate::status::{Error, Message};
 use crate::{
@@ -158,7 +159,7 @@ pub(crate) unsafe fn init<'a, const K: usize, const N: usize, const E: usize, co
             // formed, and the kind word that makes it valid last.
             unsafe {
                 (&raw mut (*p).header).write(header(DRCC_OK, Message::EMPTY));
-                (&raw mut (*p).rng).write(SplitMix64::new(0));
+                (&raw mut (*p).rng).write(Xoshiro128PlusPlus::seed_from_u64(0));
                 (&raw mut (*p).controller).write(controller);
                 (&raw mut (*p).predictions).write(Predictions::new());
                 (&raw mut (*p).end).write(END_MARKER);

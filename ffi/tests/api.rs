@@ -15,9 +15,10 @@ use std::ptr::{null, null_mut};
 
 use drcc_core::dynamics::Pose;
 use drcc_core::moments::sample_moments;
-use drcc_core::rng::SplitMix64;
+use drcc_core::rng::{SplitMix64, Xoshiro128PlusPlus};
 use drcc_core::{Controller, ControllerConfig, InputError, Moments, Predictions, Sym2, Vec2};
 use drcc_ffi::*;
+use rand_core::SeedableRng;
 
 /// 8-aligned storage for either configuration.
 #[repr(C, align(8))]
@@ -208,7 +209,7 @@ fn compare<const K: usize, const N: usize, const E: usize, const P: usize>(
             }
         }
         assert_eq!(drcc_pedestrian_count(ctrl), preds.len());
-        let mut rng = SplitMix64::new(seed);
+        let mut rng = Xoshiro128PlusPlus::seed_from_u64(seed);
         let mut robot = Vec2::new(-4.0, 0.0);
         let goal = Vec2::new(4.0, 0.0);
         for step in 0..steps {
@@ -701,7 +702,7 @@ fn input_errors_carry_the_core_message() {
                     pose,
                     Vec2::new(goal.x, goal.y),
                     &preds,
-                    &mut SplitMix64::new(0),
+                    &mut Xoshiro128PlusPlus::seed_from_u64(0),
                 )
                 .unwrap_err();
             // SAFETY: ctrl valid.

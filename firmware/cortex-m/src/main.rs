@@ -167,12 +167,12 @@ fn sqrt_mismatches() -> u32 {
 fn phase_ticks() -> (u64, u64) {
     use drcc_core::Vec2;
     use drcc_core::cem::trajectory_cost;
-    use drcc_core::rng::{Normal, SplitMix64};
+    use drcc_core::rng::Normal;
     const K: usize = drcc_scenario::K;
     let config = drcc_scenario::config();
     let iterations = config.cem.iterations;
     let normal = Normal::new();
-    let mut rng = SplitMix64::new(drcc_scenario::SEED);
+    let mut rng = drcc_scenario::generator();
     let ((), sampler) = time(|| {
         let mut acc = 0.0f32;
         for _ in 0..iterations * (drcc_scenario::N - 1) * K {

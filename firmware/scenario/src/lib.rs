@@ -4,7 +4,7 @@
 //! One control step with the default [`ControllerConfig`] from the robot at (−4, 0) towards the
 //! goal (4, 0), against three pedestrians walking at constant velocity with isotropic uncertainty
 //! growing linearly in time (the first step of `core/examples/crowd.rs`), drawing randomness from
-//! [`SplitMix64`] seeded with [`SEED`].
+//! [`Generator`] (xoshiro128++, the C API's generator too) seeded with [`SEED`].
 //!
 //! Two capacity configurations, chosen at build time ([`ScenarioController`]):
 //!
@@ -88,9 +88,17 @@ pub const CROWD: [(Vec2, Vec2); 3] = [
 /// projection guarantees `|u| ≤ u_max` as evaluated in `f32`, with no ulp of overshoot).
 pub const CONTROL_NORM_LIMIT: f32 = 2.0;
 
-/// SplitMix64 (Steele, Lea & Flood 2014; Vigna's constants), the core's tiny deterministic
-/// generator: integer arithmetic only, so identical on every target. Not for cryptography.
-pub use drcc_core::rng::SplitMix64;
+/// The scenario's generator: xoshiro128++ ([`drcc_core::rng::Xoshiro128PlusPlus`], the C API's
+/// too). Integer arithmetic only, so identical on every target, and no multiplication, so cheap
+/// on a 32-bit MCU (SplitMix64, the scenario's generator before, took about 45 of the 98
+/// instructions of a pair of normals on the Cortex-M4F). Not for cryptography.
+pub type Generator = drcc_core::rng::Xoshiro128PlusPlus;
+
+/// The scenario's [`Generator`], seeded with [`SEED`]
+/// ([`seed_from_u64`](rand_core::SeedableRng::seed_from_u64)).
+pub fn generator() -> Generator {
+    <Generator as rand_core::SeedableRng>::seed_from_u64(SEED)
+}
 
 /// Fills `preds` with the scenario's forecasts on the controller grid (`K` steps of 0.1 s).
 pub fn fill_predictions(preds: &mut ScenarioPredictions) -> Result<(), InputError> {
@@ -205,11 +213,11 @@ impl Outcome {
 
 /// The scenario's control step on `controller` against `preds` (filled by
 /// [`fill_predictions`]): resets the controller (no warm start) and draws from a fresh
-/// [`SplitMix64`] seeded with [`SEED`]. Not inlined, so that the step's working storage is on
+/// [`generator`]. Not inlined, so that the step's working storage is on
 /// the stack only while it runs, not in the caller's frame for the whole program.
 #[inline(never)]
 pub fn step(controller: &mut ScenarioController, preds: &ScenarioPredictions) -> Result<Outcome, InputError> {
-    let mut rng = SplitMix64::new(SEED);
+    let mut rng = generator();
     controller.reset();
     let plan = controller.step(ROBOT, GOAL, preds, &mut rng)?;
     Ok(Outcome::from_plan(plan))
