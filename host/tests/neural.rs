@@ -629,10 +629,9 @@ mod common;
 #[test]
 fn the_commands_train_run_and_refuse_wrong_models() {
     let dir = tempfile::tempdir().unwrap();
-    // One epoch end to end: the model, its log and its loss curve, and the model loads.
-    let out = dir.path().join("fit");
-    let o = common::drcc_ok(
-        &[
+    // One epoch of Univ's fold with `members` networks from `seed` on, into `out`.
+    let fit = |members: &str, seed: &str, out: &Path| {
+        let args = [
             "fit-forecaster",
             "--kind",
             "neural",
@@ -641,11 +640,16 @@ fn the_commands_train_run_and_refuse_wrong_models() {
             "--epochs",
             "1",
             "--members",
-            "2",
+            members,
+            "--seed",
+            seed,
             "--quiet",
-        ],
-        Some(&out),
-    );
+        ];
+        common::drcc_ok(&args, Some(out))
+    };
+    // One epoch end to end: the model, its log and its loss curve, and the model loads.
+    let out = dir.path().join("fit");
+    let o = fit("2", "1", &out);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("training windows") && e.contains("wrote"), "{e}");
     let model = out.join("forecaster-univ.dnf");
@@ -655,23 +659,7 @@ fn the_commands_train_run_and_refuse_wrong_models() {
     assert_eq!([m.members[0].seed, m.members[1].seed], [1, 2]);
     // The members trained side by side are those trained alone (seed 2 on its own).
     let alone = dir.path().join("alone");
-    let args = |seed: &'static str| {
-        [
-            "fit-forecaster",
-            "--kind",
-            "neural",
-            "--scene",
-            "univ",
-            "--epochs",
-            "1",
-            "--members",
-            "1",
-            "--seed",
-            seed,
-            "--quiet",
-        ]
-    };
-    common::drcc_ok(&args("2"), Some(&alone));
+    fit("1", "2", &alone);
     let two = ModelFile::load(&alone.join("forecaster-univ.dnf")).unwrap();
     let (a, b) = (&two.members[0], &m.members[1]);
     assert!(
@@ -686,43 +674,29 @@ fn the_commands_train_run_and_refuse_wrong_models() {
     };
     assert_eq!(energies(a), energies(b));
     // --join: seed 2 twice is refused; the univ model as eth's held-out model too.
-    let joined = dir.path().join("joined");
-    let j = format!(
-        "{},{}",
-        model.display(),
-        alone.join("forecaster-univ.dnf").display()
-    );
-    let o = common::drcc(
-        &[
+    let join = |scene: &str, files: &str| {
+        let args = [
             "fit-forecaster",
             "--kind",
             "neural",
             "--scene",
-            "univ",
+            scene,
             "--join",
-            &j,
+            files,
             "--quiet",
-        ],
-        Some(&joined),
+        ];
+        let o = common::drcc(&args, Some(&dir.path().join("joined")));
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let alone_file = alone.join("forecaster-univ.dnf");
+    let e = join(
+        "univ",
+        &format!("{},{}", model.display(), alone_file.display()),
     );
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && e.contains("seed 2"), "{e}");
-    let j = alone.join("forecaster-univ.dnf").display().to_string();
-    let o = common::drcc(
-        &[
-            "fit-forecaster",
-            "--kind",
-            "neural",
-            "--scene",
-            "eth",
-            "--join",
-            &j,
-            "--quiet",
-        ],
-        Some(&joined),
-    );
-    let e = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && e.contains("biwi_eth"), "{e}");
+    assert!(e.contains("seed 2"), "{e}");
+    let e = join("eth", &alone_file.display().to_string());
+    assert!(e.contains("biwi_eth"), "{e}");
     assert!(m.sources_from(SceneName::Univ).is_empty() && !m.sources.is_empty());
     let svg = std::fs::read_to_string(out.join("forecaster-univ-loss.svg")).unwrap();
     assert!(svg.contains("energy score by epoch"));
