@@ -135,10 +135,13 @@ pub fn check_data_error(e: &drcc_host::data::DataError, data: &[u8], path: &std:
     use drcc_host::data::DataErrorKind;
     assert_eq!(e.path, path, "error names another file: {e}");
     let msg = e.to_string();
-    assert!(
-        msg.starts_with(&format!("{}:{}:", path.display(), e.line)),
-        "message {msg:?}"
-    );
+    // `path:line:column: …`, or `path: …` for a whole-file error (line 0).
+    let head = match (e.line, e.column) {
+        (0, _) => format!("{}: ", path.display()),
+        (l, 0) => format!("{}:{l}: ", path.display()),
+        (l, c) => format!("{}:{l}:{c}: ", path.display()),
+    };
+    assert!(msg.starts_with(&head), "message {msg:?}");
     if let DataErrorKind::Io(_) = e.kind {
         assert!(
             std::str::from_utf8(data).is_err(),
