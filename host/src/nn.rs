@@ -96,23 +96,45 @@ pub fn mlp(layers: &[Linear], mut x: Tensor<2>, last_relu: bool) -> Tensor<2> {
     x
 }
 
-/// The bytes of the model file at `path`: a regular file of at most `max` bytes. The error is
-/// the problem in words, for the caller to put behind the file's name: `not a {what} (…)` for
-/// something else, `cannot read the {what}: … ({hint})` for a file that cannot be read.
+/// What is wrong with a model file (SARL's or the neural forecaster's): `path: problem`.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {problem}", path.display())]
+pub struct ModelFileError {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// What is wrong.
+    pub problem: String,
+}
+
+impl ModelFileError {
+    /// The error `problem` of the file at `path`.
+    pub fn new(path: &std::path::Path, problem: impl Into<String>) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            problem: problem.into(),
+        }
+    }
+}
+
+/// The bytes of the model file at `path`: a regular file of at most `max` bytes. The problem
+/// is `not a {what} (…)` for something else, `cannot read the {what}: … ({hint})` for a file
+/// that cannot be read.
 pub fn read_model_file(
     path: &std::path::Path,
     what: &str,
     hint: &str,
     max: u64,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, ModelFileError> {
     if let Ok(meta) = std::fs::metadata(path)
         && (!meta.is_file() || meta.len() > max)
     {
-        return Err(format!(
-            "not a {what} (not a regular file of at most {max} bytes)"
+        return Err(ModelFileError::new(
+            path,
+            format!("not a {what} (not a regular file of at most {max} bytes)"),
         ));
     }
-    std::fs::read(path).map_err(|e| format!("cannot read the {what}: {e} ({hint})"))
+    std::fs::read(path)
+        .map_err(|e| ModelFileError::new(path, format!("cannot read the {what}: {e} ({hint})")))
 }
 
 /// Appends `layers` to a model file's bytes in the form [`read_layers`] reads (`u32` count, the

@@ -99,9 +99,9 @@ pub enum CliError {
     /// A model file.
     #[error(transparent)]
     Model(#[from] ModelError),
-    /// A SARL model file.
+    /// A network's model file (SARL's, the neural forecaster's).
     #[error(transparent)]
-    SarlModel(#[from] crate::planners::sarl::network::ModelFileError),
+    NetworkModel(#[from] crate::nn::ModelFileError),
     /// CrowdNav's environment (a scenario that cannot be placed).
     #[error("CrowdNav environment: {0}")]
     Crowd(#[from] crate::crowd::CrowdError),

@@ -49,8 +49,7 @@ pub fn cmd_fit_neural(a: &FitArgs, data: &DataDir, scene: SceneName) -> Result<(
         join_members(&n.join, scene)?
     };
     let path = a.out.join(format!("{name}.dnf"));
-    file.save(&path)
-        .map_err(|e| CliError::Usage(e.to_string()))?;
+    file.save(&path)?;
     let json = serde_json::json!({
         "scene": scene.as_str(),
         // A joined model's members were trained apart, with settings this run does not know.
@@ -241,8 +240,7 @@ fn join_members(
     let files = paths
         .iter()
         .map(|p| ModelFile::load(p))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| CliError::Usage(e.to_string()))?;
+        .collect::<Result<Vec<_>, _>>()?;
     let file = ModelFile::join(files).map_err(|e| CliError::Usage(format!("--join: {e}")))?;
     let seen = file.sources_from(scene);
     if !seen.is_empty() {

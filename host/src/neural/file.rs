@@ -27,9 +27,10 @@
 //! forecast nonsense), every bound and that every number is finite, and names the file and the
 //! problem otherwise.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::data::SceneName;
+pub use crate::nn::ModelFileError;
 use crate::nn::Reader;
 
 use super::network::{Weights, layer_shapes};
@@ -70,16 +71,6 @@ pub const CONSTANTS: [f32; 4] = [
     POSITION_SCALE as f32,
     FLOOR_SPEED as f32,
 ];
-
-/// What is wrong with a model file.
-#[derive(Debug, thiserror::Error)]
-#[error("{}: {problem}", path.display())]
-pub struct ModelFileError {
-    /// The file.
-    pub path: PathBuf,
-    /// What is wrong.
-    pub problem: String,
-}
 
 /// One trained network of an ensemble.
 #[derive(Clone, Debug, PartialEq)]
@@ -198,10 +189,7 @@ impl ModelFile {
     /// Reads a model file's bytes ([`ModelFile::to_bytes`], or version 1); `path` names it in
     /// errors.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, ModelFileError> {
-        let err = |problem: String| ModelFileError {
-            path: path.to_path_buf(),
-            problem,
-        };
+        let err = |problem: String| ModelFileError::new(path, problem);
         let retrain = "retrain it with `drcc fit-forecaster --kind neural`, or restore it from the repository";
         if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
             return Err(err(
@@ -326,19 +314,13 @@ impl ModelFile {
             "neural forecaster model",
             "train one with `drcc fit-forecaster --kind neural --scene SCENE`",
             MAX_FILE_BYTES,
-        )
-        .map_err(|problem| ModelFileError {
-            path: path.to_path_buf(),
-            problem,
-        })?;
+        )?;
         Self::from_bytes(&bytes, path)
     }
 
     /// Writes the file atomically (nothing half-written on failure).
     pub fn save(&self, path: &Path) -> Result<(), ModelFileError> {
-        crate::output::write_atomic(path, &self.to_bytes()).map_err(|e| ModelFileError {
-            path: path.to_path_buf(),
-            problem: format!("cannot write the model: {e}"),
-        })
+        crate::output::write_atomic(path, &self.to_bytes())
+            .map_err(|e| ModelFileError::new(path, format!("cannot write the model: {e}")))
     }
 }

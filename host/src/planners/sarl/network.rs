@@ -22,7 +22,7 @@
 //! Weights start as PyTorch's `nn.Linear` does (`U(−k, k)`, `k = 1/√fan_in`, weights and
 //! biases), drawn from the project's PCG stream so that a seed fixes them.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use burn::module::Module;
 use burn::nn::Linear;
@@ -31,7 +31,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use rand_core::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 
-pub use crate::nn::LayerWeights;
+pub use crate::nn::{LayerWeights, ModelFileError};
 use crate::nn::{Reader, linear, mlp, read_linear};
 
 /// Length of the robot part of the joint state (`cadrl.py`, `self_state_dim = 6`).
@@ -247,16 +247,6 @@ impl ValueNetwork {
     }
 }
 
-/// What is wrong with a model file.
-#[derive(Debug, thiserror::Error)]
-#[error("{}: {problem}", path.display())]
-pub struct ModelFileError {
-    /// The file.
-    pub path: PathBuf,
-    /// What is wrong.
-    pub problem: String,
-}
-
 /// The model file's first bytes.
 pub const MAGIC: &[u8; 8] = b"DRCCSARL";
 
@@ -302,10 +292,7 @@ impl ModelFile {
 
     /// Reads a model file's bytes ([`ModelFile::to_bytes`]); `path` names it in errors.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, ModelFileError> {
-        let err = |problem: String| ModelFileError {
-            path: path.to_path_buf(),
-            problem,
-        };
+        let err = |problem: String| ModelFileError::new(path, problem);
         if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
             return Err(err(
                 "not a SARL model file (it does not start with \"DRCCSARL\")".into(),
@@ -352,11 +339,7 @@ impl ModelFile {
             "SARL model file",
             "train one with `drcc train-crowdnav`",
             MAX_FILE_BYTES,
-        )
-        .map_err(|problem| ModelFileError {
-            path: path.to_path_buf(),
-            problem,
-        })?;
+        )?;
         Self::from_bytes(&bytes, path)
     }
 }
