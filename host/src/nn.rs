@@ -47,6 +47,17 @@ impl LayerWeights {
     }
 }
 
+/// Every layer of a network of `shapes` (`(fan_in, fan_out)` in order) initialised by
+/// [`LayerWeights::init`] from one PCG stream seeded by `seed`, layer after layer.
+pub fn init_layers(shapes: &[(usize, usize)], seed: u64) -> Vec<LayerWeights> {
+    use rand_core::SeedableRng;
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+    shapes
+        .iter()
+        .map(|&(fan_in, fan_out)| LayerWeights::init(fan_in, fan_out, &mut rng))
+        .collect()
+}
+
 /// The `burn` layer holding `l` on `device`.
 pub fn linear(l: &LayerWeights, device: &Device) -> Linear {
     let weight = Tensor::<2>::from_data(

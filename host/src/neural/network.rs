@@ -5,8 +5,6 @@ use burn::module::Module;
 use burn::nn::Linear;
 use burn::tensor::activation::{relu, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
-use rand_core::SeedableRng;
-use rand_pcg::Pcg64Mcg;
 
 use crate::nn::{LayerWeights, linear, mlp, read_linear};
 
@@ -39,23 +37,13 @@ impl Weights {
     /// PyTorch's initialisation ([`LayerWeights::init`]) from a PCG stream seeded by `seed`,
     /// with the last layer scaled by 0.1 so that training starts near constant velocity.
     pub fn init(seed: u64) -> Self {
-        let mut rng = Pcg64Mcg::seed_from_u64(seed);
-        let shapes = layer_shapes();
-        let last = shapes.len() - 1;
-        let layers = shapes
-            .into_iter()
-            .enumerate()
-            .map(|(i, (fan_in, fan_out))| {
-                let mut l = LayerWeights::init(fan_in, fan_out, &mut rng);
-                if i == last {
-                    l.weight
-                        .iter_mut()
-                        .chain(&mut l.bias)
-                        .for_each(|w| *w *= 0.1);
-                }
-                l
-            })
-            .collect();
+        let mut layers = crate::nn::init_layers(&layer_shapes(), seed);
+        if let Some(l) = layers.last_mut() {
+            l.weight
+                .iter_mut()
+                .chain(&mut l.bias)
+                .for_each(|w| *w *= 0.1);
+        }
         Self { layers }
     }
 

@@ -28,8 +28,6 @@ use burn::module::Module;
 use burn::nn::Linear;
 use burn::tensor::activation::softmax;
 use burn::tensor::{Device, Tensor, TensorData};
-use rand_core::SeedableRng;
-use rand_pcg::Pcg64Mcg;
 
 pub use crate::nn::{LayerWeights, ModelFileError};
 use crate::nn::{Reader, linear, mlp, read_linear};
@@ -160,12 +158,9 @@ impl Weights {
     /// PyTorch's initialisation (`U(−k, k)`, `k = 1/√fan_in`) from a PCG stream seeded by
     /// `seed`: each layer's weights (input-major), then its biases.
     pub fn init(seed: u64) -> Self {
-        let mut rng = Pcg64Mcg::seed_from_u64(seed);
-        let layers = layer_shapes()
-            .into_iter()
-            .map(|(fan_in, fan_out)| LayerWeights::init(fan_in, fan_out, &mut rng))
-            .collect();
-        Self { layers }
+        Self {
+            layers: crate::nn::init_layers(&layer_shapes(), seed),
+        }
     }
 
     /// Number of parameters.
