@@ -270,6 +270,15 @@ fn an_untrained_decoder_of_zeros_forecasts_constant_velocity() {
         .predict(&Query::untimed(1, &h, &n), &spec(5), &mut rng)
         .unwrap();
     assert_eq!(s.len(), 5);
+    // Only the 0.4 s grid.
+    let other = ForecastSpec { dt: 0.1, ..spec(5) };
+    let e = nf
+        .predict(&Query::untimed(1, &h, &n), &other, &mut rng)
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "the neural forecaster works on a 0.4 s grid, not 0.1 s"
+    );
     for path in &s {
         for (k, p) in path.iter().enumerate() {
             let t = 0.4 * (k + 1) as f64;

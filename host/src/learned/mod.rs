@@ -478,12 +478,7 @@ impl Predictor for Learned {
         rng: &mut Pcg64Mcg,
     ) -> Result<Samples, PredictError> {
         query.check()?;
-        if (spec.dt - DT).abs() > 1e-9 {
-            return Err(PredictError(format!(
-                "the learned forecaster works on a {DT} s grid, not {} s",
-                spec.dt
-            )));
-        }
+        spec.require_dt(DT, "the learned forecaster")?;
         let steps = spec.steps.min(HORIZON);
         // Eq. F4: round(ρ·M) samples from the constant-velocity component, in f32, the
         // precision ρ is stored in (0.35 · 30 = 10.5 → 11); none above s₉₅ (F4').

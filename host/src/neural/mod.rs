@@ -231,13 +231,7 @@ impl Predictor for Neural {
         rng: &mut Pcg64Mcg,
     ) -> Result<Samples, PredictError> {
         query.check()?;
-        if (spec.dt - crate::learned::DT).abs() > 1e-9 {
-            return Err(PredictError(format!(
-                "the neural forecaster works on a {} s grid, not {} s",
-                crate::learned::DT,
-                spec.dt
-            )));
-        }
+        spec.require_dt(crate::learned::DT, "the neural forecaster")?;
         let steps = spec.steps.min(HORIZON);
         if spec.samples == 0 {
             return Ok(Vec::new());

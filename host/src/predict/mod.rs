@@ -42,6 +42,20 @@ impl Default for ForecastSpec {
     }
 }
 
+impl ForecastSpec {
+    /// `Ok` when the spec's step is `dt` (to 1e-9 s), for a forecaster that only forecasts on
+    /// that grid; else "{who} works on a {dt} s grid, not {spec.dt} s".
+    pub fn require_dt(&self, dt: f64, who: &str) -> Result<(), PredictError> {
+        if (self.dt - dt).abs() > 1e-9 {
+            return Err(PredictError(format!(
+                "{who} works on a {dt} s grid, not {} s",
+                self.dt
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Observed positions (steps of `Δt_pred`, the current one included) a forecaster is handed: 8,
 /// the ETH/UCY benchmark's observation length (3.2 s). The closed loop, the forecast export and
 /// benchmark and the learned forecaster's windows all use this one length.
