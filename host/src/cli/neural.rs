@@ -146,10 +146,7 @@ fn train_members(
         .map(|k| a.learned.seed.wrapping_add(k))
         .collect();
     // Every member's windows (the headings of one-position windows depend on the seed).
-    let sets = seeds
-        .iter()
-        .map(|&s| neural::scene_windows(data, scene, s))
-        .collect::<Result<Vec<_>, _>>()?;
+    let sets = neural::scene_windows(data, scene, &seeds)?;
     eprintln!(
         "{}: {} training windows ({} files), {} validation windows; {} member(s), seeds {}",
         scene.as_str(),

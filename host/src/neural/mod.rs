@@ -274,26 +274,32 @@ pub struct SceneWindows {
     pub sources: Vec<String>,
 }
 
-/// The windows [`train::train`] fits `scene`'s model on ([`features::windows`]); the random
-/// headings of one-position windows come from a stream seeded by `seed`.
+/// The windows [`train::train`] fits `scene`'s model on ([`features::windows`]), one set per
+/// seed of `seeds` (an ensemble's members): the tracks are read once, and the random headings
+/// of one-position windows come from a stream seeded by each seed.
 pub fn scene_windows(
     data: &crate::data::DataDir,
     scene: crate::data::SceneName,
-    seed: u64,
-) -> Result<SceneWindows, crate::data::DataError> {
+    seeds: &[u64],
+) -> Result<Vec<SceneWindows>, crate::data::DataError> {
     use rand_core::SeedableRng;
     let train = crate::scene::load_tracks(data, &scene.train_sequences(), true)?;
     let val = crate::scene::load_tracks(data, &scene.train_sequences(), false)?;
-    let mut rng = Pcg64Mcg::seed_from_u64(crate::seeds::combine(
-        seed,
-        crate::seeds::hash_str("neural-heading"),
-    ));
-    let mut angle = || uniform(&mut rng) * std::f64::consts::TAU;
-    Ok(SceneWindows {
-        train: features::windows(&train, &mut angle),
-        val: features::windows(&val, &mut angle),
-        sources: train.iter().map(|(n, _)| n.clone()).collect(),
-    })
+    Ok(seeds
+        .iter()
+        .map(|&seed| {
+            let mut rng = Pcg64Mcg::seed_from_u64(crate::seeds::combine(
+                seed,
+                crate::seeds::hash_str("neural-heading"),
+            ));
+            let mut angle = || uniform(&mut rng) * std::f64::consts::TAU;
+            SceneWindows {
+                train: features::windows(&train, &mut angle),
+                val: features::windows(&val, &mut angle),
+                sources: train.iter().map(|(n, _)| n.clone()).collect(),
+            }
+        })
+        .collect())
 }
 
 /// The shipped models, one per held-out scene: `host/models/neural/forecaster-{scene}.dnf`
