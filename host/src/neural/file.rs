@@ -246,10 +246,10 @@ impl ModelFile {
                 })
                 .collect::<Vec<_>>())
         };
-        let v1_log = match v1 {
-            Some(_) => Some(read_log(&mut r)?),
-            None => None,
-        };
+        // (seed, best_epoch, log) of version 1's one member, whose log follows the sources.
+        let v1 = v1
+            .map(|(seed, best_epoch)| read_log(&mut r).map(|log| (seed, best_epoch, log)))
+            .transpose()?;
         let shape: Vec<u32> = (0..SHAPE.len()).map(|_| r.u32()).collect();
         if shape != SHAPE {
             return Err(err(format!(
@@ -265,9 +265,9 @@ impl ModelFile {
             )));
         }
         // (seed, best_epoch, log) per member.
-        let heads = match (v1, v1_log) {
-            (Some((seed, best_epoch)), Some(log)) => vec![(seed, best_epoch, log)],
-            _ => {
+        let heads = match v1 {
+            Some(head) => vec![head],
+            None => {
                 let m = r.u32() as usize;
                 if m == 0 || m > MAX_MEMBERS {
                     return Err(err(format!(
