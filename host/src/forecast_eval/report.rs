@@ -24,6 +24,15 @@ fn frames_cell(c: &crate::stats::TimeStats) -> String {
     }
 }
 
+/// The first cells of a frame-timing row: the scene, its frames, its most pedestrians in a
+/// frame, and the frame time's median / p99 / max (ms).
+fn frame_row_head(scene: &str, t: &crate::stats::TimeStats, max_pedestrians: usize) -> String {
+    format!(
+        "| {scene} | {} | {max_pedestrians} | {:.3} / {:.3} / {:.3} |",
+        t.n, t.median, t.p99, t.max
+    )
+}
+
 fn pair(a: f64, b: f64) -> String {
     format!("{a:.2}/{b:.2}")
 }
@@ -260,17 +269,10 @@ pub fn markdown(results: &[SceneResult], opts: &ForecastEvalOptions, machine: &s
         opts.samples,
     ));
     for r in results {
-        let t = &r.frame_ms_learned;
-        let c = &r.crowded_frame_ms_learned;
         s.push_str(&format!(
-            "| {} | {} | {} | {:.3} / {:.3} / {:.3} | {} | {:.3} / {:.3} |\n",
-            r.scene,
-            t.n,
-            r.max_frame_pedestrians,
-            t.median,
-            t.p99,
-            t.max,
-            frames_cell(c),
+            "{} {} | {:.3} / {:.3} |\n",
+            frame_row_head(&r.scene, &r.frame_ms_learned, r.max_frame_pedestrians),
+            frames_cell(&r.crowded_frame_ms_learned),
             r.frame_ms_cv.median,
             r.frame_ms_cv.p99,
         ));
@@ -392,16 +394,10 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
         opts.samples
     ));
     for (r, n) in &rows {
-        let (t, c) = (&n.frame_ms, &n.crowded_frame_ms);
         s.push_str(&format!(
-            "| {} | {} | {} | {:.3} / {:.3} / {:.3} | {} | {} |\n",
-            r.scene,
-            t.n,
-            r.max_frame_pedestrians,
-            t.median,
-            t.p99,
-            t.max,
-            frames_cell(c),
+            "{} {} | {} |\n",
+            frame_row_head(&r.scene, &n.frame_ms, r.max_frame_pedestrians),
+            frames_cell(&n.crowded_frame_ms),
             frames_cell(&n.frame_ms_20_to_30),
         ));
     }
