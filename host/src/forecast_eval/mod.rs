@@ -537,6 +537,32 @@ impl PairedDiff {
     }
 }
 
+/// [`frame_times`] of every recording of `test`, one after the other: the times (ms) and each
+/// frame's pedestrians.
+fn test_frame_times(
+    pr: &dyn Predictor,
+    test: &[(String, Vec<Track>)],
+    samples: usize,
+) -> Result<(Vec<f64>, Vec<usize>), ForecastEvalError> {
+    let (mut times, mut counts) = (Vec::new(), Vec::new());
+    for (_, t) in test {
+        let (a, c) = frame_times(pr, t, samples)?;
+        times.extend(a);
+        counts.extend(c);
+    }
+    Ok((times, counts))
+}
+
+/// The times of the frames whose pedestrian count `keep` accepts.
+fn frames_where(times: &[f64], counts: &[usize], keep: impl Fn(usize) -> bool) -> Vec<f64> {
+    times
+        .iter()
+        .zip(counts)
+        .filter(|(_, c)| keep(**c))
+        .map(|(t, _)| *t)
+        .collect()
+}
+
 /// Frame timings (ms): every frame of `tracks`, all pedestrians present with their history
 /// (up to 8 positions), `samples` × 10 steps, one thread.
 fn frame_times(
@@ -632,24 +658,9 @@ fn score_neural(
             young.push((len, yw.len(), score(&neural, &yw, s, opts)?));
         }
     }
-    let (mut times, mut counts) = (Vec::new(), Vec::new());
-    for (_, t) in test {
-        let (a, c) = frame_times(&neural, t, opts.samples)?;
-        times.extend(a);
-        counts.extend(c);
-    }
-    let crowded: Vec<f64> = times
-        .iter()
-        .zip(&counts)
-        .filter(|(_, c)| **c >= 20)
-        .map(|(t, _)| *t)
-        .collect();
-    let upto30: Vec<f64> = times
-        .iter()
-        .zip(&counts)
-        .filter(|(_, c)| (20..=30).contains(*c))
-        .map(|(t, _)| *t)
-        .collect();
+    let (times, counts) = test_frame_times(&neural, test, opts.samples)?;
+    let crowded = frames_where(&times, &counts, |c| c >= 20);
+    let upto30 = frames_where(&times, &counts, |c| (20..=30).contains(&c));
     Ok(NeuralResult {
         model: path.display().to_string(),
         frame_ms_20_to_30: TimeStats::of(&upto30),
@@ -744,19 +755,9 @@ pub fn run(
         let learned_minus_cv = PairedDiff::of(&learned_each, &cv_each, &wins);
         pb.inc(1);
         pb.set_message(format!("{}: frame timing", scene.as_str()));
-        let (mut tl, mut counts, mut tc) = (Vec::new(), Vec::new(), Vec::new());
-        for (_, t) in &test {
-            let (a, c) = frame_times(&learned, t, opts.samples)?;
-            tl.extend(a);
-            counts.extend(c);
-            tc.extend(frame_times(&cv, t, opts.samples)?.0);
-        }
-        let crowded: Vec<f64> = tl
-            .iter()
-            .zip(&counts)
-            .filter(|(_, c)| **c >= 20)
-            .map(|(t, _)| *t)
-            .collect();
+        let (tl, counts) = test_frame_times(&learned, &test, opts.samples)?;
+        let tc = test_frame_times(&cv, &test, opts.samples)?.0;
+        let crowded = frames_where(&tl, &counts, |c| c >= 20);
         let neural = match &opts.neural {
             None => None,
             Some(pattern) => {
