@@ -5,12 +5,15 @@ Compares two eval/forecast JSON trees, timings aside: every key that holds a wal
 (comp_ms, wall_s, threads, and the mean/std/median/p99/max of comp and frame-time stats; their
 n is kept) is dropped; everything else must be equal exactly (floats by their JSON text). NEW_KEYS=a,b (environment)
 names keys a change added on purpose: found only in the new files they are not differences (a key
-found only in the old files always is)."""
+found only in the old files always is). A neural forecaster's `model` path is compared from its
+checkout's `host/` on, so that a base built in a worktree compares equal."""
 import json, sys, os
 TIMED = {"comp", "frame_ms_learned", "frame_ms_cv", "crowded_frame_ms_learned", "frame_ms", "crowded_frame_ms", "frame_ms_20_to_30"}
 DROP = {"comp_ms", "wall_s", "threads"}
 NEW_KEYS = {k for k in os.environ.get("NEW_KEYS", "").split(",") if k}
 def strip(v, key=None):
+    if key == "model" and isinstance(v, str) and "/host/" in v:
+        return v[v.rindex("/host/") + 1:]
     if key == "seed" and isinstance(v, str):
         return v  # seeds are written as strings since issue 19; old files hold numbers
     if key == "seed" and v is not None:

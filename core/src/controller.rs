@@ -514,7 +514,7 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
 
     /// Draws candidates `c0..c0 + len` into the lanes of `b`: `m` for candidate 0,
     /// else `m + s ⊙ ξ` with `ξ` from two standard normals per step, candidate after candidate
-    /// and step after step (one [`Normal::sample_pair`] each, so the generator's stream is
+    /// and step after step (one pair each, [`Normal::sample_pairs`], so the generator's stream is
     /// what it was before candidates were drawn in blocks, and does not depend on the block
     /// size).
     ///
@@ -535,9 +535,9 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
             if c0 + j == 0 {
                 continue;
             }
-            for k in 0..K {
-                (b.ux[k][j], b.uy[k][j]) = self.normal.sample_pair(rng);
-            }
+            self.normal.sample_pairs(rng, K, |k, x, y| {
+                (b.ux[k][j], b.uy[k][j]) = (x, y);
+            });
         }
         // The normals η become inputs, lane by lane: ξ_k filtered, u_k = m_k + s_k ⊙ ξ_k.
         let (mut xi_x, mut xi_y) = ([0.0f32; LANES], [0.0f32; LANES]);

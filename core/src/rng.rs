@@ -110,9 +110,36 @@ const MAX_TRIES: usize = 64;
 /// Precomputed Ziggurat tables (1.5 KiB).
 #[derive(Clone, Debug)]
 pub struct Normal {
-    kn: [u32; STRIPS],
-    wn: [f32; STRIPS],
+    /// Per strip, what the fast path reads: [`Strip`].
+    strips: [Strip; STRIPS],
     fn_: [f32; STRIPS],
+}
+
+/// One strip's fast-path entries, side by side so that one base address reaches both.
+#[derive(Clone, Copy, Debug, Default)]
+struct Strip {
+    /// Marsaglia & Tsang's `kn` (the rectangle's half width in abscissa units) as the offset
+    /// of the fast test [`Normal::fast`]: `kn − 1`, or `2³¹` where `kn = 0` (strip 1).
+    offset: u32,
+    /// `wn`, the abscissa unit: the sample is `hz·wn`.
+    wn: f32,
+}
+
+impl Strip {
+    /// [`Self::offset`] from Marsaglia & Tsang's `kn`.
+    fn offset(kn: u32) -> u32 {
+        if kn == 0 { 1 << 31 } else { kn - 1 }
+    }
+
+    /// `|hz| < kn`, for `hz` in `[−2²⁴, 2²⁴)`, as one addition and one comparison:
+    /// `(hz + a) mod 2³² ≤ 2a mod 2³²` with `a` = [`Self::offset`]. For `kn > 0`
+    /// (`a = kn − 1 < 2²⁴`, so `2a` does not wrap): `hz ≥ −a` gives `hz + a ≤ 2a ⇔ hz < kn`, and
+    /// `hz < −a` wraps to at least `2³² − 2²⁵ > 2a`, so it holds exactly for `−kn < hz < kn`.
+    /// For `kn = 0` (`a = 2³¹`, `2a` wraps to 0): `hz + 2³¹ > 0`, never.
+    #[inline(always)]
+    fn inside(self, hz: i32) -> bool {
+        (hz as u32).wrapping_add(self.offset) <= self.offset.wrapping_shl(1)
+    }
 }
 
 impl Default for Normal {
@@ -125,26 +152,30 @@ impl Normal {
     /// Computes the tables (Marsaglia & Tsang's `zigset`, in `f64`, for a 25-bit signed
     /// abscissa).
     pub fn new() -> Self {
-        let mut kn = [0u32; STRIPS];
-        let mut wn = [0f32; STRIPS];
+        // `kn` is kept in the strips' offsets until the end, then turned into the offset (the
+        // tables are built in place: no second copy on the stack).
+        let mut strips = [Strip::default(); STRIPS];
         let mut fn_ = [0f32; STRIPS];
         let mut dn = R;
         let mut tn = dn;
         let q = V / libm::exp(-0.5 * dn * dn);
-        kn[0] = ((dn / q) * M1) as u32;
-        kn[1] = 0;
-        wn[0] = (q / M1) as f32;
-        wn[STRIPS - 1] = (dn / M1) as f32;
+        strips[0].offset = ((dn / q) * M1) as u32;
+        strips[1].offset = 0;
+        strips[0].wn = (q / M1) as f32;
+        strips[STRIPS - 1].wn = (dn / M1) as f32;
         fn_[0] = 1.0;
         fn_[STRIPS - 1] = libm::exp(-0.5 * dn * dn) as f32;
         for i in (1..STRIPS - 1).rev() {
             dn = libm::sqrt(-2.0 * libm::log(V / dn + libm::exp(-0.5 * dn * dn)));
-            kn[i + 1] = ((dn / tn) * M1) as u32;
+            strips[i + 1].offset = ((dn / tn) * M1) as u32;
             tn = dn;
             fn_[i] = libm::exp(-0.5 * dn * dn) as f32;
-            wn[i] = (dn / M1) as f32;
+            strips[i].wn = (dn / M1) as f32;
         }
-        Self { kn, wn, fn_ }
+        for strip in &mut strips {
+            strip.offset = Strip::offset(strip.offset);
+        }
+        Self { strips, fn_ }
     }
 
     /// One sample of `N(0, 1)`.
@@ -163,17 +194,70 @@ impl Normal {
         (a, b)
     }
 
+    /// `n` pairs, `put(i, a, b)` for `i = 0..n` in order: the same draws and the same samples as
+    /// `n` calls of [`Self::sample_pair`].
+    ///
+    /// Faster: pairs whose two samples both pass the fast test (about 94.5 %) are drawn in an
+    /// inner loop without a call, so the generator's state can stay in registers across it;
+    /// the loop breaks out to the slow path ([`Self::sample_slow`], which draws from `rng`)
+    /// before the next pair is drawn, so the stream is unchanged.
+    #[inline]
+    pub fn sample_pairs<G: Rng + ?Sized>(
+        &self,
+        rng: &mut G,
+        n: usize,
+        mut put: impl FnMut(usize, f32, f32),
+    ) {
+        let mut i = 0;
+        while i < n {
+            // The first sample of the pair that left the fast path, if it passed.
+            let (bits, first) = loop {
+                let bits = rng.next_u64();
+                let Some(a) = self.fast(bits as u32) else {
+                    break (bits, None);
+                };
+                let Some(b) = self.fast((bits >> 32) as u32) else {
+                    break (bits, Some(a));
+                };
+                put(i, a, b);
+                i += 1;
+                if i == n {
+                    return;
+                }
+            };
+            let a = match first {
+                Some(a) => a,
+                None => self.sample_slow(bits as u32, rng),
+            };
+            let b = self.sample_with((bits >> 32) as u32, rng);
+            put(i, a, b);
+            i += 1;
+        }
+    }
+
+    /// The fast path alone: the sample whose 32 bits are `bits` when it lies inside its strip's
+    /// rectangle, else `None`.
+    #[inline(always)]
+    fn fast(&self, bits: u32) -> Option<f32> {
+        let iz = (bits as usize) & (STRIPS - 1);
+        let hz = (bits as i32) >> 7;
+        let strip = self.strips[iz];
+        if strip.inside(hz) {
+            Some(hz as f32 * strip.wn)
+        } else {
+            None
+        }
+    }
+
     /// The sample whose first 32 bits are `first`: the fast path (one strip look-up, one
     /// comparison, one multiplication) inline, the rare rest ([`Self::sample_slow`]) out of line,
     /// so that a step's 160 000 samples do not pay a call each.
     #[inline(always)]
     fn sample_with<G: Rng + ?Sized>(&self, first: u32, rng: &mut G) -> f32 {
-        let iz = (first as usize) & (STRIPS - 1);
-        let hz = (first as i32) >> 7;
-        if hz.unsigned_abs() < self.kn[iz] {
-            return hz as f32 * self.wn[iz];
+        match self.fast(first) {
+            Some(x) => x,
+            None => self.sample_slow(first, rng),
         }
-        self.sample_slow(first, rng)
     }
 
     /// Marsaglia & Tsang's `RNOR` from the 32 bits `first` on: the fast test (again: it
@@ -186,8 +270,8 @@ impl Normal {
         for _ in 0..MAX_TRIES {
             let iz = (bits as usize) & (STRIPS - 1);
             let hz = (bits as i32) >> 7;
-            x = hz as f32 * self.wn[iz];
-            if hz.unsigned_abs() < self.kn[iz] {
+            x = hz as f32 * self.strips[iz].wn;
+            if self.strips[iz].inside(hz) {
                 return x;
             }
             if iz == 0 {
@@ -204,7 +288,7 @@ impl Normal {
             }
             let f0 = self.fn_[iz];
             let f1 = self.fn_[iz - 1];
-            let u = uniform(rng) as f32;
+            let u = uniform_f32(rng);
             if f0 + u * (f1 - f0) < libm::expf(-0.5 * x * x) {
                 return x;
             }
@@ -217,6 +301,26 @@ impl Normal {
 /// Uniform on the open interval (0, 1), 53 bits: `(⌊b/2¹¹⌋ + 0.5)·2⁻⁵³`.
 pub fn uniform<G: Rng + ?Sized>(rng: &mut G) -> f64 {
     ((rng.next_u64() >> 11) as f64 + 0.5) * (1.0 / 9_007_199_254_740_992.0)
+}
+
+/// `uniform(rng) as f32`, the same bits, from integer arithmetic and one `u64 → f32`
+/// conversion instead of three `f64` operations (which are software on a Cortex-M4F, about
+/// 250 instructions; the Ziggurat's wedge test draws one).
+///
+/// With `m = ⌊b/2¹¹⌋ < 2⁵³`, [`uniform`] is `(m + ½)·2⁻⁵³` rounded to `f64`: exact for
+/// `m < 2⁵²`; for `m ≥ 2⁵²` the half is a tie, rounded to even (`m` if `m` is even, `m + 1` if
+/// odd). Twice that value, `T ≤ 2⁵⁴`, is an integer, and the `f32` is `T` rounded to 24 bits
+/// (`as f32`, nearest even) times `2⁻⁵⁴` (exact: a power of two, far from the subnormals).
+fn uniform_f32<G: Rng + ?Sized>(rng: &mut G) -> f32 {
+    /// `2⁻⁵⁴`.
+    const SCALE: f32 = 1.0 / 18_014_398_509_481_984.0;
+    let m = rng.next_u64() >> 11;
+    let t = if m < 1 << 52 {
+        2 * m + 1
+    } else {
+        2 * (m + (m & 1))
+    };
+    t as f32 * SCALE
 }
 
 #[cfg(test)]
@@ -419,6 +523,157 @@ mod tests {
             h.next_u64(),
             u64::from(3_112_141_080u32) | u64::from(2_216_804_113u32) << 32
         );
+    }
+
+    /// A generator that returns the given 64-bit words, in turn.
+    struct Words<'a>(&'a [u64], usize);
+
+    impl rand_core::TryRng for Words<'_> {
+        type Error = core::convert::Infallible;
+        fn try_next_u32(&mut self) -> Result<u32, Self::Error> {
+            Ok(self.try_next_u64()? as u32)
+        }
+        fn try_next_u64(&mut self) -> Result<u64, Self::Error> {
+            let w = self.0[self.1 % self.0.len()];
+            self.1 += 1;
+            Ok(w)
+        }
+        fn try_fill_bytes(&mut self, _: &mut [u8]) -> Result<(), Self::Error> {
+            unimplemented!()
+        }
+    }
+
+    /// The integer path gives `uniform(rng) as f32` (f64 arithmetic, the oracle) bit for bit:
+    /// at the edges of the two rounding cases (`m` around `2⁵²`, the largest `m`, zero, ties
+    /// of the `f32` rounding) and on a million random words.
+    #[test]
+    fn uniform_f32_is_uniform_rounded_to_f32() {
+        let mut words = [0u64; 64];
+        let ms: [u64; 16] = [
+            0,
+            1,
+            2,
+            3,
+            (1 << 52) - 2,
+            (1 << 52) - 1,
+            1 << 52,
+            (1 << 52) + 1,
+            (1 << 52) + 2,
+            (1 << 53) - 1,
+            (1 << 53) - 2,
+            (1 << 53) - 3,
+            // f32 ties: the bits below the 24 kept are exactly one half (before and after ½).
+            (1 << 52) + (1 << 28),
+            (1 << 52) + (3 << 28),
+            (1 << 40) + (1 << 16),
+            (1 << 40) + (1 << 16) - 1,
+        ];
+        for (i, w) in words.iter_mut().enumerate() {
+            // Each m with the 11 dropped low bits all zero, all one, and mixed.
+            let low = [0u64, 0x7ff, 0x400, 0x3ff][i / 16];
+            *w = (ms[i % 16] << 11) | low;
+        }
+        for &w in &words {
+            let want = uniform(&mut Words(&[w], 0)) as f32;
+            let got = uniform_f32(&mut Words(&[w], 0));
+            assert_eq!(got.to_bits(), want.to_bits(), "word {w:#x}");
+        }
+        let mut g = SplitMix64::new(99);
+        for _ in 0..1_000_000 {
+            let w = g.next_u64();
+            // Half of them in the rounding case m ≥ 2⁵².
+            for w in [w, w | 1 << 63] {
+                let want = uniform(&mut Words(&[w], 0)) as f32;
+                let got = uniform_f32(&mut Words(&[w], 0));
+                assert_eq!(got.to_bits(), want.to_bits(), "word {w:#x}");
+            }
+        }
+    }
+
+    /// `sample_pairs` gives what `n` calls of `sample_pair` give, sample for sample, and leaves
+    /// the generator where they leave it, for runs that end on the slow path and on the fast
+    /// one (`n` from 0 to 300 pairs: about 17 slow pairs in the longest).
+    #[test]
+    fn sample_pairs_is_sample_pair_repeated() {
+        let z = Normal::new();
+        let mut slow_seen = 0;
+        for n in 0..300 {
+            let mut a = Xoshiro128PlusPlus::seed_from_u64(n as u64);
+            let mut b = a.clone();
+            let mut got = [(0f32, 0f32); 300];
+            let mut next = 0;
+            z.sample_pairs(&mut a, n, |i, x, y| {
+                assert_eq!(i, next);
+                next += 1;
+                got[i] = (x, y);
+            });
+            assert_eq!(next, n);
+            for (i, g) in got[..n].iter().enumerate() {
+                let mut probe = b.clone();
+                let first = probe.next_u64();
+                let fast = z.fast(first as u32).is_some() && z.fast((first >> 32) as u32).is_some();
+                slow_seen += usize::from(!fast);
+                let want = z.sample_pair(&mut b);
+                assert_eq!(
+                    (g.0.to_bits(), g.1.to_bits()),
+                    (want.0.to_bits(), want.1.to_bits()),
+                    "n {n} pair {i}"
+                );
+            }
+            assert_eq!(a, b, "the generator after {n} pairs");
+        }
+        // 45 150 pairs, 5.5 % of them slow: the slow path was exercised.
+        assert!(slow_seen > 1_000, "{slow_seen} slow pairs");
+    }
+
+    /// Marsaglia & Tsang's `kn` for 128 strips and a 25-bit signed abscissa, written out here
+    /// from their `zigset` (the paper's C code) in `f64` with `std`'s functions: the oracle
+    /// for the tables `Normal::new` builds with `libm`.
+    fn zigset_kn() -> [u32; STRIPS] {
+        let (r, v, m1) = (
+            3.442_619_855_899f64,
+            9.912_563_035_262_17e-3f64,
+            16_777_216.0f64,
+        );
+        let mut kn = [0u32; STRIPS];
+        let mut dn = r;
+        let mut tn = dn;
+        let q = v / (-0.5 * dn * dn).exp();
+        kn[0] = ((dn / q) * m1) as u32;
+        for i in (1..STRIPS - 1).rev() {
+            dn = (-2.0 * (v / dn + (-0.5 * dn * dn).exp()).ln()).sqrt();
+            kn[i + 1] = ((dn / tn) * m1) as u32;
+            tn = dn;
+        }
+        kn
+    }
+
+    /// The fast test `Strip::inside` is `|hz| < kn` (the oracle: Marsaglia & Tsang's test
+    /// written out, with their `kn`) for every strip, at every `hz` within 2 of the edges
+    /// `±kn`, of zero and of the ends of the range, and at 10 000 spread values per strip.
+    #[test]
+    fn strip_test_is_the_absolute_value_test() {
+        let z = Normal::new();
+        let kns = zigset_kn();
+        assert_eq!(kns[1], 0, "strip 1 has no rectangle");
+        assert!(kns.iter().all(|&k| k <= 1 << 24));
+        let (lo, hi) = (-(1i32 << 24), (1i32 << 24) - 1);
+        for (strip, &kn) in z.strips.iter().zip(&kns) {
+            let k = kn as i32;
+            let check = |hz: i32| {
+                if (lo..=hi).contains(&hz) {
+                    assert_eq!(strip.inside(hz), hz.unsigned_abs() < kn, "kn {kn} hz {hz}");
+                }
+            };
+            for d in -2..=2 {
+                for base in [k, -k, 0, lo, hi] {
+                    check(base + d);
+                }
+            }
+            for i in 0..10_000i64 {
+                check((i64::from(lo) + i * ((1i64 << 25) / 10_000)) as i32);
+            }
+        }
     }
 
     /// A generator stuck at one value must not hang the sampler.

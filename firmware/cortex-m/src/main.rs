@@ -175,9 +175,8 @@ fn phase_ticks() -> (u64, u64) {
     let mut rng = drcc_scenario::generator();
     let ((), sampler) = time(|| {
         let mut acc = 0.0f32;
-        for _ in 0..iterations * (drcc_scenario::N - 1) * K {
-            let (a, b) = normal.sample_pair(&mut rng);
-            acc += a + b;
+        for _ in 0..iterations * (drcc_scenario::N - 1) {
+            normal.sample_pairs(&mut rng, K, |_, a, b| acc += a + b);
         }
         black_box(acc);
     });
