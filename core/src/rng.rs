@@ -545,7 +545,7 @@ mod tests {
 
     /// The integer path gives `uniform(rng) as f32` (f64 arithmetic, the oracle) bit for bit:
     /// at the edges of the two rounding cases (`m` around `2⁵²`, the largest `m`, zero, ties
-    /// of the `f32` rounding) and on a million random words.
+    /// of the `f32` rounding) and on two million random words (half of them with `m ≥ 2⁵²`).
     #[test]
     fn uniform_f32_is_uniform_rounded_to_f32() {
         let mut words = [0u64; 64];
