@@ -70,29 +70,43 @@ fn goes_around(cfg: ControllerConfig, steps: usize) {
 }
 
 /// With no pedestrians the plan converges to the straight line to the goal. The paper's
-/// controller: its first plans carry sampling noise (within 0.2 m), later ones (warm-started)
-/// settle on the line (0.03 m); 5.66 m at up to 2 m/s takes 2.83 s, so after 4 s it is at the
-/// goal. The smooth default applies the CEM mean: within 0.05 m of the line all the way, and
+/// controller applies its best sample: its first plans carry sampling noise, later ones
+/// (warm-started) settle near the line; 5.66 m at up to 2 m/s takes 2.83 s, so after 4 s it is
+/// at the goal. The smooth default applies the CEM mean: close to the line all the way, and
 /// (accelerating at most 2 m/s², so about 1 s more) at the goal after 6 s.
+///
+/// Eight generator seeds, each held to the bounds: the largest deviations over seeds 1–40
+/// (measured 24 Dec 2026) were, paper, 0.36 m in the first 30 steps and 0.086 m after them,
+/// smooth 0.041 and 0.053 m, and 0.066 m from the goal at the end; the bounds are about 1.3 times
+/// those. (The test used to run seed 4 alone against 0.2 / 0.03 m, which 18 of those 40 seeds
+/// break: any change of the sampler's stream failed it.)
 #[test]
 fn no_pedestrians_straight_line() {
-    let paper = (ControllerConfig::PAPER, 40, [0.2, 0.03]);
-    let smooth = (ControllerConfig::default(), 60, [0.05, 0.05]);
+    let paper = (ControllerConfig::PAPER, 40, [0.45, 0.11]);
+    let smooth = (ControllerConfig::default(), 60, [0.055, 0.07]);
     for (cfg, steps, [early, late]) in [paper, smooth] {
-        let mut ctl = PaperController::new(cfg).unwrap();
-        let preds = PaperPredictions::new();
-        let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(4);
-        let (mut robot, goal) = (Vec2::new(-2.0, -2.0), Vec2::new(2.0, 2.0));
-        for i in 0..steps {
-            let plan = ctl.step(robot, goal, &preds, &mut rng).unwrap();
-            assert_eq!(plan.status, Status::Feasible);
-            robot += plan.control * 0.1;
-            // Distance from the diagonal y = x.
-            let off = (robot.x - robot.y).abs() / core::f32::consts::SQRT_2;
-            let tol = if i < 30 { early } else { late };
-            assert!(off < tol, "step {i}: {robot:?} is {off} m off the line");
+        for seed in 1..=8 {
+            let mut ctl = PaperController::new(cfg).unwrap();
+            let preds = PaperPredictions::new();
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+            let (mut robot, goal) = (Vec2::new(-2.0, -2.0), Vec2::new(2.0, 2.0));
+            for i in 0..steps {
+                let plan = ctl.step(robot, goal, &preds, &mut rng).unwrap();
+                assert_eq!(plan.status, Status::Feasible);
+                robot += plan.control * 0.1;
+                // Distance from the diagonal y = x.
+                let off = (robot.x - robot.y).abs() / core::f32::consts::SQRT_2;
+                let tol = if i < 30 { early } else { late };
+                assert!(
+                    off < tol,
+                    "seed {seed} step {i}: {robot:?} is {off} m off the line"
+                );
+            }
+            assert!(
+                (robot - goal).norm() < 0.09,
+                "seed {seed}: robot ends at {robot:?}"
+            );
         }
-        assert!((robot - goal).norm() < 0.15, "robot ends at {robot:?}");
     }
 }
 
