@@ -61,7 +61,9 @@ test)
 wheel)
     log "pip install ./python (maturin builds the release wheel)"
     T=$(date +%s)
-    CARGO_TARGET_DIR="$TARGET" "$PY" -m pip install -q --disable-pip-version-check \
+    # Without build isolation maturin's Python hook runs the `maturin` binary from PATH: the
+    # venv's, which need not be on PATH (the script calls the venv's python by its path).
+    PATH="$VENV/bin:$PATH" CARGO_TARGET_DIR="$TARGET" "$PY" -m pip install -q --disable-pip-version-check \
         --no-build-isolation --force-reinstall --no-deps ./python
     log "wheel built and installed in $(($(date +%s) - T)) s"
     ;;
