@@ -199,7 +199,7 @@ impl Normal {
     ///
     /// Faster: pairs whose two samples both pass the fast test (about 94.5 %) are drawn in an
     /// inner loop without a call, so the generator's state can stay in registers across it;
-    /// the loop breaks out to the slow path ([`Self::sample_slow`], which draws from `rng`)
+    /// the loop breaks out to the slow path (the Ziggurat's rejection steps, which draw from `rng`)
     /// before the next pair is drawn, so the stream is unchanged.
     #[inline]
     pub fn sample_pairs<G: Rng + ?Sized>(
