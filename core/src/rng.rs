@@ -210,14 +210,14 @@ impl Normal {
     ) {
         let mut i = 0;
         while i < n {
-            // The first sample of the pair that left the fast path, if it passed.
-            let (bits, first) = loop {
+            // The pair that left the fast path; its first sample, if it passed, is taken again.
+            let bits = loop {
                 let bits = rng.next_u64();
                 let Some(a) = self.fast(bits as u32) else {
-                    break (bits, None);
+                    break bits;
                 };
                 let Some(b) = self.fast((bits >> 32) as u32) else {
-                    break (bits, Some(a));
+                    break bits;
                 };
                 put(i, a, b);
                 i += 1;
@@ -225,10 +225,7 @@ impl Normal {
                     return;
                 }
             };
-            let a = match first {
-                Some(a) => a,
-                None => self.sample_slow(bits as u32, rng),
-            };
+            let a = self.sample_with(bits as u32, rng);
             let b = self.sample_with((bits >> 32) as u32, rng);
             put(i, a, b);
             i += 1;
