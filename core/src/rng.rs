@@ -73,11 +73,7 @@ impl TryRng for SplitMix64 {
     }
 
     fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
-        for chunk in dst.chunks_mut(8) {
-            let bytes = self.next().to_le_bytes();
-            chunk.copy_from_slice(&bytes[..chunk.len()]);
-        }
-        Ok(())
+        rand_core::utils::fill_bytes_via_next_word(dst, || Ok(self.next()))
     }
 }
 
@@ -535,8 +531,8 @@ mod tests {
             self.1 += 1;
             Ok(w)
         }
-        fn try_fill_bytes(&mut self, _: &mut [u8]) -> Result<(), Self::Error> {
-            unimplemented!()
+        fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Self::Error> {
+            rand_core::utils::fill_bytes_via_next_word(dst, || self.try_next_u64())
         }
     }
 
