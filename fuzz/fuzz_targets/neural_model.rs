@@ -12,12 +12,11 @@
 
 use std::path::Path;
 
+use drcc_fuzz::{check_forecasts, walking_history};
 use drcc_host::neural::{ModelFile, Neural};
-use drcc_host::predict::{ForecastSpec, Predictor, Query};
+use drcc_host::predict::{ForecastSpec, Query};
 use drcc_host::seeds::fnv1a;
 use libfuzzer_sys::fuzz_target;
-use rand_core::SeedableRng;
-use rand_pcg::Pcg64Mcg;
 
 fn check(data: &[u8]) {
     let model = match ModelFile::from_bytes(data, Path::new("fuzz.dnf")) {
@@ -46,40 +45,32 @@ fn check(data: &[u8]) {
         steps: 12,
         dt: 0.4,
     };
-    let moving: Vec<[f64; 2]> = (0..8).map(|j| [1.0 - 0.5 * j as f64, 2.0]).collect();
-    for (history, neighbours) in [
+    let moving = walking_history();
+    let queries = [
         (&moving[..], &[][..]),
         (&moving[..1], &[][..]),
         (&moving[..3], &[[1.5, 2.5, -1.0, 0.0]][..]),
-    ] {
-        let q = Query {
-            id: 7,
-            time: 0.0,
-            grid: 0.0,
-            history,
-            neighbours,
-        };
-        match f.predict(&q, &spec, &mut Pcg64Mcg::seed_from_u64(3)) {
-            Ok(s) => {
-                assert_eq!(s.len(), spec.samples);
-                for x in &s {
-                    assert_eq!(x.len(), spec.steps);
-                    assert!(x.iter().all(|p| p[0].is_finite() && p[1].is_finite()));
-                }
-            }
-            Err(e) => assert!(e.to_string().contains("pedestrian 7"), "{e}"),
-        }
-    }
+    ]
+    .map(|(history, neighbours)| Query {
+        id: 7,
+        time: 0.0,
+        grid: 0.0,
+        history,
+        neighbours,
+    });
+    check_forecasts(&f, &spec, &queries, true);
 }
 
 fuzz_target!(|data: &[u8]| {
     check(data);
-    // The same bytes with a checksum that matches them.
+    // The same bytes with a checksum that matches them (when theirs does not already).
     if data.len() >= 8 + 4 + 8 {
-        let mut fixed = data.to_vec();
-        let body = fixed.len() - 8;
-        let sum = fnv1a(&fixed[..body]);
-        fixed[body..].copy_from_slice(&sum.to_le_bytes());
-        check(&fixed);
+        let body = data.len() - 8;
+        let sum = fnv1a(&data[..body]).to_le_bytes();
+        if data[body..] != sum {
+            let mut fixed = data.to_vec();
+            fixed[body..].copy_from_slice(&sum);
+            check(&fixed);
+        }
     }
 });

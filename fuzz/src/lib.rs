@@ -127,6 +127,42 @@ pub fn write_scratch(tag: &str, data: &[u8]) -> PathBuf {
 }
 
 #[cfg(feature = "host")]
+/// A pedestrian's history for the forecaster targets: 8 positions, newest first, 0.5 m apart
+/// along `y = 2` (walking towards `+x`).
+pub fn walking_history() -> Vec<[f64; 2]> {
+    (0..8).map(|j| [1.0 - 0.5 * j as f64, 2.0]).collect()
+}
+
+#[cfg(feature = "host")]
+/// Forecasts each of `queries` with `f` under `spec` (a generator seeded with 3) and checks the
+/// samples: `spec.samples` of them, each of `spec.steps` positions, all finite. An error is
+/// allowed only with `may_fail`, and must then name the query's pedestrian (`pedestrian ID`).
+pub fn check_forecasts(
+    f: &dyn drcc_host::predict::Predictor,
+    spec: &drcc_host::predict::ForecastSpec,
+    queries: &[drcc_host::predict::Query<'_>],
+    may_fail: bool,
+) {
+    use rand_core::SeedableRng;
+    for q in queries {
+        match f.predict(q, spec, &mut rand_pcg::Pcg64Mcg::seed_from_u64(3)) {
+            Ok(s) => {
+                assert_eq!(s.len(), spec.samples);
+                for x in &s {
+                    assert_eq!(x.len(), spec.steps);
+                    assert!(x.iter().all(|p| p[0].is_finite() && p[1].is_finite()));
+                }
+            }
+            Err(e) if may_fail => {
+                let id = format!("pedestrian {}", q.id);
+                assert!(e.to_string().contains(&id), "{e}");
+            }
+            Err(e) => panic!("a valid model forecasts: {e}"),
+        }
+    }
+}
+
+#[cfg(feature = "host")]
 /// Checks a host [`drcc_host::data::DataError`] for `data` loaded from `path`: it names the file
 /// and a line within the text (1-based; the whole-file `Empty` error uses line 1) and a column
 /// ≥ 1; only an I/O error may have line 0, and then only because the bytes are not UTF-8 (the
