@@ -12,8 +12,9 @@
 #      (m4/mps2-an386.ld), runs it under QEMU mps2-an386 with -icount shift=0 and compares its
 #      bits too;
 #   4. if scripts/check-nostd.sh has run (firmware/target/check-nostd/<config>/), compares the
-#      bits with the Rust firmware's as well, and prints arm-none-eabi-size and the step's
-#      instruction count of the C example beside the firmware's.
+#      bits with the Rust firmware's as well, prints arm-none-eabi-size and the step's
+#      instruction count of the C example beside the firmware's, and fails if the C API's step
+#      takes more than 1.05 times the firmware's instructions.
 #
 # Idempotent; meant for CI on Debian 12 as root (uses sudo for apt-get otherwise). Installs the
 # Rust target and, only if missing, gcc, gcc-arm-none-eabi, binutils-arm-none-eabi and
@@ -122,8 +123,14 @@ for cfg in paper small; do
     done
     read -r ftext fdata fbss _ < <(arm-none-eabi-size "$dir/drcc-cortex-m.elf" | awk 'NR == 2')
     finsn=$(sed -n 's/^instructions (valid under -icount shift=0): .* step = \([0-9]*\).*/\1/p' "$dir/cortex-m.txt")
+    cinsn=$(sed -n "s/^instructions (valid under -icount shift=0): .*step.* $cfg = \([0-9]*\).*/\1/p" "$OUT/cortex-m.txt")
+    [[ -n "$finsn" && -n "$cinsn" ]] || die "[$cfg] no instruction count from the firmware or the C example"
+    # The C boundary adds a call and pointer checks, nothing per candidate: the C API's step may
+    # take at most 5 % more instructions than the Rust firmware's (the same plan, bit for bit).
+    ((cinsn * 100 <= finsn * 105)) ||
+        die "[$cfg] the C API's step took $cinsn instructions, more than 1.05 x the Rust firmware's $finsn"
     SUMMARY+=$'\n'"[$cfg] Rust firmware (firmware/cortex-m, $cfg only): text $ftext  data $fdata  bss $fbss;"
-    SUMMARY+=" step $finsn instructions; bits identical to the C API's"
+    SUMMARY+=" step $finsn instructions (C API: $cinsn, $(awk -v a="$cinsn" -v b="$finsn" 'BEGIN { printf "%+.1f %%", 100 * (a / b - 1) }')); bits identical to the C API's"
 done
 
 printf '\n==================== check-ffi summary ====================\n%s\n' "$SUMMARY"

@@ -13,7 +13,9 @@
 #      controller and predictions in statics; the firmware fails if its stack comes within 1 KiB
 #      of .bss (the RAM budget of its MCU class, board/mcu-*.x);
 #   3. checks both pass (status Feasible, |control| <= 2, max_risk <= 0) and that the plan's bits
-#      (control, cost/max_risk/risk_score, a hash of every planned input and position) agree.
+#      (control, cost/max_risk/risk_score, a hash of every planned input and position) agree;
+#   4. checks the step's Cortex-M4 instruction count (exact under -icount shift=0) against the
+#      configuration's budget (BUDGET below), so that a change that slows the MCU step fails here.
 # Before that it builds drcc-core alone for thumbv7em-none-eabihf; at the end it prints sizes,
 # RAM, the instruction count of the step, a 168 MHz estimate and run times per configuration.
 #
@@ -33,6 +35,13 @@ HOST_BIN="$FW_TARGET/release/drcc-nostd-host"
 ELF="$FW_TARGET/$TARGET/release/drcc-cortex-m"
 # The bits that must be identical on every target (see firmware/scenario).
 COMPARE='^(control_bits|scalar_bits|plan_hash) = '
+# Instructions per control step on the Cortex-M4F that each configuration may take. paper-cem:
+# issue 26's target for the paper's configuration (12.9 M, 100 ms at 168 MHz with CPI 1.3).
+# small: issue 26 asked for 1.5 M, which the step does not meet (1.72 M); 1.75 M is the target
+# its closing note proposed (15 ms at CPI 1.45). paper and diff-drive have no target: their
+# budgets are the 24 Dec 2026 counts (14.88 M, 208.1 M) plus about 5 %, a guard against
+# regressions. Raise a budget only with the reason in the commit.
+declare -A BUDGET=([paper]=15600000 [small]=1750000 [diff-drive]=218000000 [paper-cem]=12900000)
 CONFIGS=("$@")
 ((${#CONFIGS[@]} > 0)) || CONFIGS=(paper small diff-drive paper-cem)
 
@@ -138,6 +147,9 @@ run_config() {
         fi
     done < <(arm-none-eabi-nm -S "$dir/drcc-cortex-m.elf")
     step_insn=$(sed -n 's/^instructions (valid under -icount shift=0): .* step = \([0-9]*\).*/\1/p' "$dir/cortex-m.txt")
+    [[ -n "$step_insn" ]] || die "[$cfg] the firmware printed no instruction count"
+    ((step_insn <= BUDGET[$cfg])) ||
+        die "[$cfg] the step took $step_insn Cortex-M4 instructions, over its budget of ${BUDGET[$cfg]} (BUDGET in scripts/check-nostd.sh)"
     SUMMARY[$cfg]=$(
         cat <<EOF
 [$cfg] $(field config "$dir/host.txt")
@@ -148,7 +160,7 @@ run_config() {
   RAM: $(field ram "$dir/cortex-m.txt")
   control_bits: $(field control_bits "$dir/host.txt")  plan_hash: $(field plan_hash "$dir/host.txt")  -> identical on x86-64 and Cortex-M4F
   status: $(field status "$dir/host.txt")   cost = $(field cost "$dir/host.txt")
-  instructions per control step (Cortex-M4, QEMU -icount): ${step_insn:-n/a}
+  instructions per control step (Cortex-M4, QEMU -icount): $step_insn (budget ${BUDGET[$cfg]})
   $(sed -n 's/^phases (instructions, -icount): /phases, run apart (instructions): /p' "$dir/cortex-m-phases.txt")
   $(sed -n 's/^core sqrtf instructions per call/square root: instructions per call/p' "$dir/cortex-m.txt")
 EOF
