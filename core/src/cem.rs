@@ -370,11 +370,13 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     /// screen was built from, with early exit: the same answer as
     /// [`risk_summary`]`.max_risk <= 0`, faster, for positions within the [`Reach`] the screen
     /// was built with (any positions without one).
-    // Out of line so that every caller gets the same code for its loop over steps. Inlined
-    // into the C API's step (drcc-ffi), LLVM kept ten pointers of that loop live and spilled
-    // them: 48 Cortex-M4 instructions an iteration against the firmware's 24, 5.7 % of the
-    // paper step (scripts/check-ffi.sh now fails on more than 5 %).
-    #[inline(never)]
+    // Out of line on 32-bit targets, so that every caller gets the same code for its loop over
+    // steps: inlined into the C API's step (drcc-ffi), LLVM kept ten pointers of that loop live
+    // and spilled them, 48 Cortex-M4 instructions an iteration against the firmware's 24, 5.7 %
+    // of the paper step (scripts/check-ffi.sh now fails on more than 5 %). Inlined on 64-bit
+    // hosts, which have the registers: out of line, the x86-64 step with 32 pedestrians took
+    // 7 % longer (scripts/bench-compare.sh, 9 rounds).
+    #[cfg_attr(target_pointer_width = "32", inline(never))]
     pub fn is_feasible(
         &mut self,
         ctx: &RiskContext,
