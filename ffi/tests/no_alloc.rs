@@ -1,40 +1,12 @@
 //! The C API allocates nothing: init, configuration, pushes, steps, plan reads and error paths
-//! make zero heap allocations, counted by a global allocator (this thread's only, as in
-//! tests/tests/no_alloc.rs). The library has no allocator of its own; on hosted targets it links
-//! std for its panic runtime only.
-#![allow(unsafe_code)] // a counting GlobalAlloc needs `unsafe impl`, and the API is `extern "C"`.
+//! make zero heap allocations, counted by `allocation-counter`'s global allocator (this thread's
+//! only, as in tests/tests/no_alloc.rs). The library has no allocator of its own; on hosted
+//! targets it links std for its panic runtime only.
+#![allow(unsafe_code)] // the API is `extern "C"`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::ptr::{null, null_mut};
 
 use drcc_ffi::*;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn allocs() -> usize {
-    ALLOCS.with(Cell::get)
-}
-
-// SAFETY: forwards to the system allocator unchanged and only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(p, l) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
 
 #[repr(C, align(8))]
 struct Storage([u8; DRCC_PAPER_STORAGE_SIZE]);
@@ -58,9 +30,8 @@ fn the_c_api_allocates_nothing() {
     let mut msg = vec![0 as std::ffi::c_char; 200];
     for paper in [true, false] {
         let k = if paper { 40 } else { 20 };
-        let before = allocs();
         // SAFETY: every pointer points to at least the elements its length says.
-        unsafe {
+        let api = allocation_counter::measure(|| unsafe {
             let mut ctrl = null_mut();
             let mut cfg = DrccConfig::from_core(&drcc_core::ControllerConfig::default());
             assert_eq!(drcc_config_paper(&mut cfg), DRCC_OK);
@@ -100,7 +71,10 @@ fn the_c_api_allocates_nothing() {
             assert_eq!(drcc_set_config(ctrl, &cfg), DRCC_ERR_INVALID_CONFIG);
             assert!(drcc_last_error_message(ctrl, msg.as_mut_ptr(), msg.len()) > 0);
             assert_eq!(drcc_release(ctrl), DRCC_OK);
-        }
-        assert_eq!(allocs() - before, 0, "paper = {paper}");
+        });
+        assert_eq!(api.count_total, 0, "paper = {paper}: {api:?}");
     }
+    // The counter works (the assertions above are not vacuous).
+    let probe = allocation_counter::measure(|| drop(std::hint::black_box(vec![0u8; 8])));
+    assert_eq!(probe.count_total, 1);
 }
