@@ -53,7 +53,10 @@ echo "==> cargo clippy (workspace, all targets, -D warnings)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 echo "==> cargo doc (core, ffi, gpu, host, py; broken intra-doc links are errors)"
-RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-ffi -p drcc-gpu -p drcc-host -p drcc-py
+# With --examples, which may use dev-dependencies, cargo resolves features as clippy's
+# --all-targets did, so most dependencies' metadata is clippy's instead of being checked again.
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --locked -p drcc-core -p drcc-ffi -p drcc-gpu -p drcc-host -p drcc-py \
+    --lib --bins --examples
 
 echo "==> cargo test (workspace)"
 cargo test --workspace --locked
