@@ -106,6 +106,9 @@ pub struct RiskEval {
 
 /// `tr(ΣE)` for the paper's ellipsoid, `E = n nᵀ/d² + t tᵀ/R²`, `R = max(R_MIN, d)`
 /// (DESIGN §1.3), given the unit vector `n` towards the robot and `d > 0`.
+// A hint: the C API's step called it out of line (Cortex-M4 small step 1 761 280 -> 1 751 360
+// instructions with it; the firmware's step inlined it already).
+#[inline]
 pub fn trace_sigma_e(cov: Sym2, n: Vec2, d: f32) -> f32 {
     let r = libm::fmaxf(R_MIN, d);
     cov.quad(n) / (d * d) + cov.quad(n.perp()) / (r * r)
