@@ -9,13 +9,5 @@ FW="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 ELF="${1:-$FW/target/thumbv7em-none-eabihf/release/drcc-cortex-m}"
 MARK=$(arm-none-eabi-nm "$ELF" | awk '$3 == "trace_marker" { print "0x" $1 }')
 [[ -n "$MARK" ]] || { echo "no trace_marker in $ELF" >&2; exit 1; }
-DIR=$(mktemp -d)
-trap 'rm -rf "$DIR"' EXIT
-mkfifo "$DIR/log"
-awk -v MARK="$MARK" -f "$(dirname "${BASH_SOURCE[0]}")/insn-mix.awk" "$DIR/log" >"$DIR/mix" &
-AWK=$!
-timeout 300 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
-    -semihosting-config enable=on,target=native -icount shift=0 -d in_asm,exec,nochain -D "$DIR/log" \
-    -kernel "$ELF" </dev/null | grep -E '^(instructions|control_bits|plan_hash)' || true
-wait "$AWK"
-cat "$DIR/mix"
+TOOLS="$(dirname "${BASH_SOURCE[0]}")"
+exec "$TOOLS/qemu-trace.sh" "$ELF" awk -v MARK="$MARK" -f "$TOOLS/insn-mix.awk" "{log}"

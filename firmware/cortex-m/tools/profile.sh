@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Per-symbol instruction profile of one control step on the emulated Cortex-M4 (profile.py):
-# runs ELF under QEMU with `-d in_asm,exec,nochain`, streams the log through a FIFO (nothing
-# large is written to disk) and counts what ran between the step's markers: the firmware's two
-# `trace_marker` calls, or, in an ELF without them (the C API's example, target/check-ffi/
-# plan-m4.elf), `example_step_begin` / `example_step_end`. N picks the N-th step (the C example
+# runs ELF under QEMU with `-d in_asm,exec,nochain` (qemu-trace.sh: the log streamed through a
+# FIFO, nothing large written to disk) and counts what ran between the step's markers: the
+# firmware's two `trace_marker` calls, or, in an ELF without them (the C API's example,
+# target/check-ffi/plan-m4.elf), `example_step_begin` / `example_step_end`. N picks the N-th step (the C example
 # runs paper, then small: N=2 profiles small). ~10 s. Build first, e.g.
 #   (cd firmware/cortex-m && cargo build --release --features small)
 #   firmware/cortex-m/tools/profile.sh
@@ -21,13 +21,5 @@ if [[ -z "$BEGIN" ]]; then
 fi
 [[ -n "$BEGIN" && -n "$END" ]] ||
     { echo "profile.sh: no trace_marker or example_step_begin/end in $ELF" >&2; exit 1; }
-DIR=$(mktemp -d)
-trap 'rm -rf "$DIR"' EXIT
-mkfifo "$DIR/log"
-python3 "$(dirname "${BASH_SOURCE[0]}")/profile.py" "$DIR/log" "$ELF" "$BEGIN" "$END" "$N" >"$DIR/profile" &
-PY=$!
-timeout 300 qemu-system-arm -cpu cortex-m4 -machine mps2-an386 -nographic \
-    -semihosting-config enable=on,target=native -icount shift=0 -d in_asm,exec,nochain -D "$DIR/log" \
-    -kernel "$ELF" </dev/null | grep -E '^(config|instructions|control_bits)' || true
-wait "$PY"
-cat "$DIR/profile"
+TOOLS="$(dirname "${BASH_SOURCE[0]}")"
+exec "$TOOLS/qemu-trace.sh" "$ELF" python3 "$TOOLS/profile.py" "{log}" "$ELF" "$BEGIN" "$END" "$N"
