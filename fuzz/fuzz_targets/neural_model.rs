@@ -32,8 +32,10 @@ fn check(data: &[u8]) {
     let bytes = model.to_bytes();
     let again =
         ModelFile::from_bytes(&bytes, Path::new("fuzz.dnf")).expect("a written model reads");
+    // Compared as bytes: a fuzzed weight may be NaN, and NaN != NaN would fail `again == model`
+    // for a model that did survive (CI's fuzzing hit that on 24 Dec 2026).
     assert!(
-        again == model,
+        again.to_bytes() == bytes,
         "a model does not survive being written and read"
     );
     if data.get(8..12) == Some(&2u32.to_le_bytes()[..]) {
