@@ -32,10 +32,12 @@ fn check(data: &[u8]) {
     let bytes = model.to_bytes();
     let again =
         ModelFile::from_bytes(&bytes, Path::new("fuzz.dnf")).expect("a written model reads");
-    // Compared as bytes: a fuzzed weight may be NaN, and NaN != NaN would fail `again == model`
-    // for a model that did survive (CI's fuzzing hit that on 24 Dec 2026).
+    // A model with a NaN weight is not equal to itself; that one must round-trip byte for byte
+    // instead (CI's fuzzing found such a file, fuzz/regressions/neural_model/nan-weight.dnf).
+    #[allow(clippy::eq_op)]
+    let has_nan = model != model;
     assert!(
-        again.to_bytes() == bytes,
+        again == model || (has_nan && again.to_bytes() == bytes),
         "a model does not survive being written and read"
     );
     if data.get(8..12) == Some(&2u32.to_le_bytes()[..]) {
