@@ -165,11 +165,9 @@ run_config() {
   $(sed -n 's/^core sqrtf instructions per call/square root: instructions per call/p' "$dir/cortex-m.txt")
 EOF
     )
-    if [[ -n "${step_insn:-}" ]]; then
-        # CPI range from the step's instruction mix and Cortex-M4 timings
-        # (firmware/cortex-m/tools/insn-mix.sh), zero-wait-state fetch assumed.
-        SUMMARY[$cfg]+=$'\n'$(awk -v n="$step_insn" 'BEGIN { printf "  at 168 MHz, CPI 1.1 / 1.3 / 1.45: %.1f / %.1f / %.1f ms per step (estimate)", 1.1 * n / 168e3, 1.3 * n / 168e3, 1.45 * n / 168e3 }')
-    fi
+    # CPI range from the step's instruction mix and Cortex-M4 timings
+    # (firmware/cortex-m/tools/insn-mix.sh), zero-wait-state fetch assumed.
+    SUMMARY[$cfg]+=$'\n'$(awk -v n="$step_insn" 'BEGIN { printf "  at 168 MHz, CPI 1.1 / 1.3 / 1.45: %.1f / %.1f / %.1f ms per step (estimate)", 1.1 * n / 168e3, 1.3 * n / 168e3, 1.45 * n / 168e3 }')
     SUMMARY[$cfg]+=$'\n'"  times: nostd-host build $host_build, run $run_host; firmware build $fw_build, QEMU run $fw_run"
 }
 

@@ -50,9 +50,8 @@ def count(log, begin, end, nth):
             if not m:
                 continue
             pc = int(m.group(1), 16)
-            if cur:
-                if cur[0] == pc:
-                    blocks[pc] = cur
+            if cur and cur[0] == pc:
+                blocks[pc] = cur
             cur = None
             if not on:
                 if pc == begin:
