@@ -168,12 +168,26 @@ pub fn risk_summary_below<const K: usize>(
     predictions: &[[Moments; K]],
     cutoff: f32,
 ) -> Option<RiskSummary> {
+    summary_below(ctx, positions, cutoff, |p, k| {
+        step_max_risk(ctx, p, predictions, k)
+    })
+}
+
+/// The loop of [`risk_summary_below`] over steps, given `step_max(p, k)`, the step's
+/// `max_i DR-CVaR_i^k` at position `p`.
+#[inline]
+fn summary_below<const K: usize>(
+    ctx: &RiskContext,
+    positions: &[Vec2; K],
+    cutoff: f32,
+    mut step_max: impl FnMut(Vec2, usize) -> f32,
+) -> Option<RiskSummary> {
     let mut max_risk = -1.0f32;
     let mut score = 0.0f32;
     let mut g = 1.0f32;
     for (k, p) in positions.iter().enumerate() {
         g *= ctx.discount;
-        let step_max = step_max_risk(ctx, *p, predictions, k);
+        let step_max = step_max(*p, k);
         max_risk = libm::fmaxf(max_risk, step_max);
         score += g * step_max;
         if max_risk > 0.0 && cutoff < f32::INFINITY && (k + 1) % 4 == 0 && k + 1 < K {
@@ -242,6 +256,20 @@ fn step_max_risk<const K: usize>(
     step_max
 }
 
+/// The most blocks of [`risk::MAX_VALUE_LANES`] pedestrians [`Screen::risk_summary_below`]
+/// skips among: all of them, as the screen holds at most 255 pedestrians.
+const MAX_BLOCKS: usize = 32;
+
+/// The smallest of eight values, as a tree of `<` selections (vectorises; with a NaN among
+/// them, the result may be NaN or the smallest number).
+#[inline]
+fn min_lanes(s: [f32; risk::MAX_VALUE_LANES]) -> f32 {
+    let pick = |a: f32, b: f32| if b < a { b } else { a };
+    let four: [f32; 4] = core::array::from_fn(|j| pick(s[j], s[j + 4]));
+    let two = [pick(four[0], four[2]), pick(four[1], four[3])];
+    pick(two[0], two[1])
+}
+
 /// The numbers the CEM needs of one candidate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Evaluation {
@@ -295,6 +323,9 @@ pub struct Screen<const K: usize, const P: usize> {
     x: [[f32; P]; K],
     y: [[f32; P]; K],
     safe_r2: [[f32; P]; K],
+    /// The largest covariance eigenvalue of step `k` over all its pedestrians
+    /// ([`risk::dominated_distance_squared`]'s `lambda`).
+    lambda: [f32; K],
     /// One past the last pedestrian of step `k` in reach.
     len: [u8; K],
     /// `(k, slot)` of the pair that last made a candidate infeasible.
@@ -314,6 +345,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             x: [[0.0; P]; K],
             y: [[0.0; P]; K],
             safe_r2: [[0.0; P]; K],
+            lambda: [0.0; K],
             len: [0; K],
             last: None,
         }
@@ -333,11 +365,14 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         for k in 0..K {
             let radius = reach.map(|r| (r.origin, r.radius(k)));
             let mut len = 0;
+            let mut lambda_k = 0.0f32;
             for (i, ped) in predictions[..n].iter().enumerate() {
                 let m = &ped[k];
-                let mut safe_r2 = risk::safe_distance_squared(
+                let lambda = risk::largest_eigenvalue(m.cov);
+                lambda_k = libm::fmaxf(lambda_k, lambda);
+                let mut safe_r2 = risk::safe_distance_squared_of(
                     ctx.model,
-                    m.cov,
+                    lambda,
                     ctx.collision_radius,
                     ctx.epsilon,
                 );
@@ -358,7 +393,101 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                 }
             }
             self.len[k] = len as u8;
+            self.lambda[k] = lambda_k;
         }
+    }
+
+    /// [`risk_summary_below`] of positions `p[1..=K]` against the `predictions` the screen was
+    /// built from: the same result, bit for bit, with less work for more than eight
+    /// pedestrians under the paper and tight models.
+    ///
+    /// Each step's maximum over pedestrians evaluates the block of eight (in index order) with
+    /// the nearest pedestrian first, then only the blocks with a pedestrian nearer than
+    /// [`risk::dominated_distance_squared`] of the maximum so far and the step's largest
+    /// covariance eigenvalue: every pedestrian of a skipped block has a value at most that
+    /// maximum, so the maximum, the risk score and the early exit are those of
+    /// [`risk_summary_below`] (`f32` maximum is exact and does not depend on the order).
+    pub fn risk_summary_below(
+        &self,
+        ctx: &RiskContext,
+        positions: &[Vec2; K],
+        predictions: &[[Moments; K]],
+        cutoff: f32,
+    ) -> Option<RiskSummary> {
+        summary_below(ctx, positions, cutoff, |p, k| {
+            self.step_max_risk(ctx, p, predictions, k)
+        })
+    }
+
+    /// `max_i` of the constraint value at step `k` ([`step_max_risk`]), skipping the blocks of
+    /// pedestrians that cannot raise it (see [`Self::risk_summary_below`]).
+    fn step_max_risk(
+        &self,
+        ctx: &RiskContext,
+        p: Vec2,
+        predictions: &[[Moments; K]],
+        k: usize,
+    ) -> f32 {
+        const C: usize = risk::MAX_VALUE_LANES;
+        let n = predictions.len();
+        if n <= C || n > P.min(255) || !matches!(ctx.model, RiskModel::Paper | RiskModel::Tight) {
+            return step_max_risk(ctx, p, predictions, k);
+        }
+        let (xs, ys) = (&self.x[k][..n], &self.y[k][..n]);
+        let blocks = n.div_ceil(C);
+        // Each block's smallest squared distance `|p − μ_i|²` (the operations of
+        // `risk::evaluate`'s `r`, so the same bits; unused lanes +∞), branch-free. A NaN
+        // distance may or may not come out of the minimum (then the block is evaluated); either
+        // way the maximum is the same, as its pair's value is NaN, which no maximum takes.
+        let mut nearest = [f32::INFINITY; MAX_BLOCKS];
+        let (mut first, mut s_first) = (0, f32::INFINITY);
+        for (b, near) in nearest.iter_mut().enumerate().take(blocks) {
+            let mut s = [f32::INFINITY; C];
+            let (bx, by) = (&xs[b * C..], &ys[b * C..]);
+            if let (Some(bx), Some(by)) = (bx.first_chunk::<C>(), by.first_chunk::<C>()) {
+                // A full block: fixed-size, so it vectorises.
+                for j in 0..C {
+                    let (dx, dy) = (p.x - bx[j], p.y - by[j]);
+                    s[j] = dx * dx + dy * dy;
+                }
+            } else {
+                for ((s, x), y) in s.iter_mut().zip(bx).zip(by) {
+                    let (dx, dy) = (p.x - x, p.y - y);
+                    *s = dx * dx + dy * dy;
+                }
+            }
+            *near = min_lanes(s);
+            if *near < s_first {
+                (first, s_first) = (b, *near);
+            }
+        }
+        let block = |b: usize| {
+            predictions[b * C..n.min(b * C + C)]
+                .iter()
+                .map(|ped| &ped[k])
+        };
+        let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
+        let mut max = -1.0f32;
+        // The nearest block first, then the others in order, each unless it is beyond the
+        // threshold the maximum so far gives (none before the first's).
+        let mut skip = f32::INFINITY;
+        for i in 0..blocks {
+            let b = match i {
+                0 => first,
+                _ if i <= first => i - 1,
+                _ => i,
+            };
+            // `!(s ≥ skip)`: a NaN distance or threshold evaluates the block.
+            if !(nearest[b] >= skip)
+                && let Some(m) = risk::max_value(ctx.model, p, block(b), rc, eps, max)
+            {
+                max = m;
+            }
+            if i == 0 {
+                skip = risk::dominated_distance_squared(ctx.model, self.lambda[k], rc, eps, max);
+            }
+        }
+        max
     }
 
     /// How many pedestrians of step `k` the test visits (one past the last in reach).

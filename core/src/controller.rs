@@ -389,7 +389,9 @@ impl<const K: usize, const N: usize, const E: usize, const P: usize> Controller<
                     // the worst one is dropped as soon as that is certain (it is infeasible,
                     // so it could only have entered by score).
                     let cutoff = self.elites.worst_key().unwrap_or(f32::INFINITY);
-                    let Some(summary) = cem::risk_summary_below(&ctx, &w.positions, peds, cutoff)
+                    let Some(summary) =
+                        self.screen
+                            .risk_summary_below(&ctx, &w.positions, peds, cutoff)
                     else {
                         continue;
                     };

@@ -245,6 +245,9 @@ fn tight_value(s2: f32, d: f32, epsilon: f32) -> f32 {
     -1.0 + (1.0 - epsilon) * s2 / (epsilon * (d * d))
 }
 
+/// The number of pedestrians [`max_value`] evaluates side by side (one block).
+pub(crate) const MAX_VALUE_LANES: usize = 8;
+
 /// `max(floor, max_i value_i)` of [`evaluate`]`(model, p, m_i, r_c, ε).value` over the
 /// moments `m_i` that `moments` yields, in order, for the paper and tight models: the same
 /// operations as [`evaluate`] (so the same bits), arranged branch-free over blocks of eight
@@ -258,14 +261,14 @@ pub fn max_value<'a>(
     epsilon: f32,
     floor: f32,
 ) -> Option<f32> {
-    const C: usize = 8;
+    const C: usize = MAX_VALUE_LANES;
     if !matches!(model, RiskModel::Paper | RiskModel::Tight) {
         return None;
     }
     let tight = model == RiskModel::Tight;
     let mut max = floor;
     loop {
-        // Unused lanes hold zeros; their values are computed and ignored.
+        // Unused lanes hold zeros; their values are computed, then replaced by NaN.
         let (mut rx, mut ry) = ([0.0f32; C], [0.0f32; C]);
         let mut cov = [Sym2::new(0.0, 0.0, 0.0); C];
         let mut n = 0;
@@ -273,6 +276,10 @@ pub fn max_value<'a>(
             let r = p - m.mean;
             (rx[j], ry[j], cov[j]) = (r.x, r.y, m.cov);
             n = j + 1;
+        }
+        // Nothing left (no pedestrians, or a multiple of C of them): no block of unused lanes.
+        if n == 0 {
+            return Some(max);
         }
         let mut value = [0.0f32; C];
         for j in 0..C {
@@ -291,9 +298,13 @@ pub fn max_value<'a>(
                 penetration(d, r_c).value
             };
         }
-        for v in &value[..n] {
-            max = libm::fmaxf(max, *v);
-        }
+        // The maximum as a tree (vectorises): `fmaxf` takes no NaN over a number, so the unused
+        // lanes (NaN) drop out, and the maximum of numbers does not depend on the order
+        // (no value is −0: `−1 + x` rounds to +0, a penetration's is at least 10⁶).
+        let value: [f32; C] = core::array::from_fn(|j| if j < n { value[j] } else { f32::NAN });
+        let four: [f32; 4] = core::array::from_fn(|j| libm::fmaxf(value[j], value[j + 4]));
+        let two = [libm::fmaxf(four[0], four[2]), libm::fmaxf(four[1], four[3])];
+        max = libm::fmaxf(max, libm::fmaxf(two[0], two[1]));
         if n < C {
             return Some(max);
         }
@@ -311,7 +322,22 @@ pub fn max_value<'a>(
 /// (tested against the full evaluation). [`RiskModel::ReferenceCompat`] gets `+∞` (no
 /// shortcut).
 pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32) -> f32 {
-    let lambda = libm::fmaxf(cov.max_eigenvalue(), 0.0);
+    safe_distance_squared_of(model, largest_eigenvalue(cov), r_c, epsilon)
+}
+
+/// `max(λ_max(Σ), 0)`, the eigenvalue [`safe_distance_squared`] and
+/// [`dominated_distance_squared`] bound `nᵀΣn` and `tᵀΣt` by.
+pub(crate) fn largest_eigenvalue(cov: Sym2) -> f32 {
+    libm::fmaxf(cov.max_eigenvalue(), 0.0)
+}
+
+/// [`safe_distance_squared`] given `lambda = `[`largest_eigenvalue`]`(Σ)`.
+pub(crate) fn safe_distance_squared_of(
+    model: RiskModel,
+    lambda: f32,
+    r_c: f32,
+    epsilon: f32,
+) -> f32 {
     let d2 = match model {
         RiskModel::Paper => {
             let across = lambda / (R_MIN * R_MIN);
@@ -330,9 +356,66 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
         RiskModel::MeanOnly => 0.0,
         RiskModel::ReferenceCompat => return f32::INFINITY,
     };
-    // Relative as well as absolute margin: f32 rounding of `|p − μ|` grows with the distance.
+    beyond(r_c, d2)
+}
+
+/// `((r_c + 1.001·√d2)(1 + 10⁻⁵) + 10⁻⁴)²`: a squared distance `|p − μ|²` beyond which the
+/// clearance `d = |p − μ| − r_c`, as [`evaluate`] computes it in `f32`, is at least `√d2` with
+/// room to spare. The margin is relative as well as absolute: `f32` rounding of `|p − μ|` grows
+/// with the distance.
+fn beyond(r_c: f32, d2: f32) -> f32 {
     let s = (r_c + 1.001 * crate::geom::sqrtf(d2)) * (1.0 + 1.0e-5) + 1.0e-4;
     s * s
+}
+
+/// A squared distance beyond which a pair's constraint value is certainly at most `max`, so a
+/// step's maximum over pedestrians that already reached `max` can skip the pair (the
+/// optimizer's risk evaluation with the feasibility screen, [`crate::cem::Screen`]): for every
+/// pedestrian whose covariance has largest eigenvalue at most `lambda`, every `p` with
+/// `|p − μ|² ≥` the result gives `evaluate(model, p, m, r_c, ε).value ≤ max` (and the same bits
+/// from [`max_value`]). `+∞` (skip nothing) for the models other than paper and tight, and
+/// where no distance suffices. Once `max ≥ RISK_CAP`, every pair outside the collision disk
+/// (`d > 0`, whose value is capped there) is dominated.
+///
+/// With `λ = max(lambda, 0)`, `tᵀΣt ≤ λ`, `nᵀΣn ≤ λ` and `R ≥ R_min`: paper
+/// `value ≤ −1 + (λ/d² + λ/R_min²)/ε ≤ max` when `d² ≥ λ/(ε(1 + max) − λ/R_min²)`; tight
+/// `value ≤ −1 + (1−ε)λ/(ε d²) ≤ max` when `d² ≥ (1−ε)λ/(ε(1 + max))`. The `1 + max` is taken
+/// `10⁻³` smaller and the distance through [`safe_distance_squared`]'s margins: both far above
+/// the relative rounding of the evaluation's dozen `f32` operations (about `10⁻⁶`), so the
+/// skip never changes a maximum (tested against the full evaluation at the threshold).
+pub fn dominated_distance_squared(
+    model: RiskModel,
+    lambda: f32,
+    r_c: f32,
+    epsilon: f32,
+    max: f32,
+) -> f32 {
+    if !matches!(model, RiskModel::Paper | RiskModel::Tight) {
+        return f32::INFINITY;
+    }
+    if max >= RISK_CAP {
+        // Every pair outside the disk (`d > 0`) has a value capped at `RISK_CAP`.
+        return beyond(r_c, 0.0);
+    }
+    let lambda = libm::fmaxf(lambda, 0.0);
+    let room = (1.0 + max) * (1.0 - 1.0e-3);
+    let d2 = match model {
+        RiskModel::Paper => {
+            let room = epsilon * room - lambda / (R_MIN * R_MIN);
+            if !(room > 0.0) {
+                return f32::INFINITY;
+            }
+            lambda / room
+        }
+        RiskModel::Tight => {
+            if !(room > 0.0) {
+                return f32::INFINITY;
+            }
+            (1.0 - epsilon) * lambda / (epsilon * room)
+        }
+        _ => return f32::INFINITY,
+    };
+    beyond(r_c, d2)
 }
 
 /// The standard normal quantile `Φ⁻¹(q)` for `q ∈ (0, 1)` (Acklam's rational approximation in
@@ -647,6 +730,83 @@ mod tests {
             RiskAllocation::Joint.per_pair_epsilon(0.1, 0, 40),
             0.1 / 40.0
         );
+    }
+
+    #[test]
+    fn dominated_distance_never_lets_a_skipped_pair_exceed_the_maximum() {
+        // At the threshold itself (the first f32 squared distance at or above it), with
+        // isotropic covariances among them (for which `tr(ΣE) = λ/d² + λ/R²` is the bound
+        // with equality up to `R`), every value stays at most the maximum it was computed for.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut tested = 0;
+        for case in 0..40_000 {
+            let l1 = 10f32.powf(-4.0 + 5.0 * next());
+            let l2 = if case % 3 == 0 {
+                l1
+            } else {
+                l1 * 10f32.powf(-3.0 * next())
+            };
+            let th = core::f32::consts::TAU * next();
+            let (c, s) = (libm::cosf(th), libm::sinf(th));
+            let cov = Sym2::new(
+                l1 * c * c + l2 * s * s,
+                (l1 - l2) * c * s,
+                l1 * s * s + l2 * c * c,
+            );
+            let eps = 0.001 + 0.3 * next();
+            let rc = 0.1 + next();
+            let max = match case % 5 {
+                0 => -1.0 + 1.0e-3 * next(),
+                1 => -1.0 + 2.0 * next(),
+                2 => 100.0 * next(),
+                3 => RISK_CAP * next(),
+                _ => RISK_CAP * (1.0 + next()),
+            };
+            // Sometimes the step's largest eigenvalue is another pedestrian's, larger.
+            let lambda = cov.max_eigenvalue() * if case % 7 == 0 { 1.0 + next() } else { 1.0 };
+            for model in [RiskModel::Paper, RiskModel::Tight] {
+                let r2 = dominated_distance_squared(model, lambda, rc, eps, max);
+                if !r2.is_finite() {
+                    continue;
+                }
+                let phi = core::f32::consts::TAU * next();
+                let mut rho = crate::geom::sqrtf(r2);
+                let mut p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
+                while p.norm_squared() < r2 {
+                    rho = f32::from_bits(rho.to_bits() + 1);
+                    p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
+                }
+                let mm = Moments {
+                    mean: Vec2::ZERO,
+                    cov,
+                };
+                let v = evaluate(model, p, &mm, rc, eps).value;
+                assert!(
+                    v <= max,
+                    "{model:?} cov {cov:?} eps {eps} rc {rc} max {max}: {v} at {p:?}"
+                );
+                tested += 1;
+            }
+        }
+        assert!(tested > 50_000, "only {tested} thresholds were finite");
+        // No distance suffices where nothing is known yet (the floor −1) and for the models
+        // the step maximum does not prune.
+        let cov = Sym2::new(1.0, 0.0, 1.0);
+        assert_eq!(
+            dominated_distance_squared(RiskModel::Paper, 1.0, 0.3, 0.05, -1.0),
+            f32::INFINITY
+        );
+        assert_eq!(
+            dominated_distance_squared(RiskModel::Exact, 1.0, 0.3, 0.05, 5.0),
+            f32::INFINITY
+        );
+        assert!(safe_distance_squared(RiskModel::Paper, cov, 0.3, 0.05).is_finite());
     }
 
     #[test]

@@ -240,3 +240,94 @@ proptest! {
         prop_assert_eq!(summary.score, score);
     }
 }
+
+proptest! {
+    #![proptest_config(cfg())]
+
+    /// The screen's risk summary (`Screen::risk_summary_below`, which skips the blocks of eight
+    /// pedestrians that `risk::dominated_distance_squared` proves cannot raise a step's maximum)
+    /// is [`cem::risk_summary_below`]'s, bit for bit, and its maximum and score are the
+    /// brute-force ones over every pair. Crowds of up to 40 pedestrians (five blocks), many of
+    /// them at nearly the same distance from the path (a ring around it, where the skip is
+    /// closest to its threshold), covariances that change with the step or nearly equal ones.
+    /// (A threshold 1 % too optimistic fails it.)
+    #[test]
+    fn screened_risk_summary_is_the_full_one_bit_for_bit(
+        model in prop_oneof![Just(RiskModel::Paper), Just(RiskModel::Tight), Just(RiskModel::Exact)],
+        eps in 0.001f32..0.5,
+        rc in 0.1f32..1.0,
+        path in proptest::collection::vec((-3.0f32..3.0, -3.0f32..3.0), 8),
+        ring in 0.0f32..8.0,
+        similar in prop_oneof![Just(None), (-2.0f32..1.0).prop_map(Some)],
+        peds in proptest::collection::vec(((0.0f32..1.0, -0.05f32..0.05), (-3.0f32..1.5, 0.0f32..3.0, 0.0f32..3.2, 0.0f32..0.3)), 0..41),
+        cutoff in prop_oneof![Just(f32::INFINITY), -8.0f32..8.0, 1.0e3f32..1.0e7],
+        decoy in proptest::option::of((0.0f32..0.05, 0.0f32..0.02, 0.1f32..2.0)),
+    ) {
+        let ctx = RiskContext { model, collision_radius: rc, epsilon: eps, discount: 0.99 };
+        let mut pos = [Vec2::ZERO; 8];
+        for (p, q) in pos.iter_mut().zip(path.iter()) {
+            *p = Vec2::new(q.0, q.1);
+        }
+        let mut pr: Vec<[Moments; 8]> = Vec::new();
+        for ((angle, jitter), (ll, la, th, growth)) in &peds {
+            let a = std::f32::consts::TAU * angle;
+            let r = ring * (1.0 + jitter);
+            let mean = Vec2::new(r * a.cos(), r * a.sin());
+            let mut steps = [Moments { mean, cov: Sym2::new(0.0, 0.0, 0.0) }; 8];
+            for (k, m) in steps.iter_mut().enumerate() {
+                // `similar`: nearly isotropic covariances within 5 % of each other, so that the
+                // nearest pedestrian's value is not always the step's largest and many values
+                // lie close to the skip's threshold.
+                let (l1, l2) = match similar {
+                    Some(base) => {
+                        let l1 = 10f32.powf(base) * (1.0 + 0.05 * (ll + 3.0) / 4.5);
+                        (l1, l1 * (1.0 - 0.01 * la / 3.0))
+                    }
+                    None => {
+                        let l1 = 10f32.powf(*ll) * (1.0 + growth * k as f32);
+                        (l1, l1 / 10f32.powf(*la))
+                    }
+                };
+                let (s, c) = th.sin_cos();
+                m.cov = Sym2::new(l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c);
+            }
+            pr.push(steps);
+        }
+        // A decoy: pedestrian 0 at clearance `c` from every step's position, isotropic `λ = 1`,
+        // and pedestrian 9 (another block) a factor `1 + δ` farther with `λ = (1 + δ)²(1 + η)`,
+        // so its value is the larger by a factor `1 + η` of `1 + value`: a skip of its block
+        // by a threshold too optimistic by more than `η` changes the maximum.
+        if let (Some((delta, eta, c)), true) = (decoy, pr.len() > 9) {
+            for k in 0..8 {
+                let far = (1.0 + delta) * (1.0 + delta) * (1.0 + eta);
+                pr[0][k] = Moments { mean: pos[k] + Vec2::new(rc + c, 0.0), cov: Sym2::new(1.0, 0.0, 1.0) };
+                pr[9][k] = Moments {
+                    mean: pos[k] + Vec2::new(0.0, rc + c * (1.0 + delta)),
+                    cov: Sym2::new(far, 0.0, far),
+                };
+            }
+        }
+        let mut screen = cem::Screen::<8, 40>::new();
+        screen.build(&ctx, &pr, None);
+        let full = cem::risk_summary_below(&ctx, &pos, &pr, cutoff);
+        let screened = screen.risk_summary_below(&ctx, &pos, &pr, cutoff);
+        prop_assert_eq!(
+            screened.map(|s| (s.max_risk.to_bits(), s.score.to_bits())),
+            full.map(|s| (s.max_risk.to_bits(), s.score.to_bits()))
+        );
+        let mut brute = -1.0f32;
+        let mut score = 0.0f32;
+        let mut g = 1.0f32;
+        for (k, p) in pos.iter().enumerate() {
+            g *= 0.99;
+            let mut step = -1.0f32;
+            for ped in &pr {
+                step = step.max(drcc_core::risk::evaluate(model, *p, &ped[k], rc, eps).value);
+            }
+            brute = brute.max(step);
+            score += g * step;
+        }
+        let all = screen.risk_summary_below(&ctx, &pos, &pr, f32::INFINITY);
+        prop_assert_eq!(all.map(|s| (s.max_risk.to_bits(), s.score.to_bits())), Some((brute.to_bits(), score.to_bits())));
+    }
+}
