@@ -6,7 +6,7 @@
 
 use crate::cost::CostWeights;
 use crate::dynamics::Dynamics;
-use crate::geom::Vec2;
+use crate::geom::{Sym2, Vec2};
 use crate::moments::Moments;
 use crate::risk::{self, RiskModel};
 
@@ -168,19 +168,27 @@ pub fn risk_summary_below<const K: usize>(
     predictions: &[[Moments; K]],
     cutoff: f32,
 ) -> Option<RiskSummary> {
-    summary_below(ctx, positions, cutoff, |p, k| {
-        step_max_risk(ctx, p, predictions, k)
-    })
+    summary_below(
+        ctx,
+        positions,
+        cutoff,
+        |p, k| step_max_risk(ctx, p, predictions, k),
+        |_| -1.0,
+    )
 }
 
 /// The loop of [`risk_summary_below`] over steps, given `step_max(p, k)`, the step's
-/// `max_i DR-CVaR_i^k` at position `p`.
+/// `max_i DR-CVaR_i^k` at position `p`, and `floor(k)`, a lower bound of it for every position
+/// the plan may have (`−1` always is one: the maximum starts there), which the early exit
+/// assumes for the steps not yet evaluated (`h·floor ≤ h·step_max` for `h > 0`, and `f32`
+/// addition is monotone).
 #[inline]
 fn summary_below<const K: usize>(
     ctx: &RiskContext,
     positions: &[Vec2; K],
     cutoff: f32,
     mut step_max: impl FnMut(Vec2, usize) -> f32,
+    floor: impl Fn(usize) -> f32,
 ) -> Option<RiskSummary> {
     let mut max_risk = -1.0f32;
     let mut score = 0.0f32;
@@ -192,9 +200,9 @@ fn summary_below<const K: usize>(
         score += g * step_max;
         if max_risk > 0.0 && cutoff < f32::INFINITY && (k + 1) % 4 == 0 && k + 1 < K {
             let (mut lower, mut h) = (score, g);
-            for _ in k + 1..K {
+            for j in k + 1..K {
                 h *= ctx.discount;
-                lower -= h;
+                lower += h * floor(j);
             }
             if lower >= cutoff {
                 return None;
@@ -326,6 +334,9 @@ pub struct Screen<const K: usize, const P: usize> {
     /// The largest covariance eigenvalue of step `k` over all its pedestrians
     /// ([`risk::dominated_distance_squared`]'s `lambda`).
     lambda: [f32; K],
+    /// A lower bound of step `k`'s maximum over pedestrians for every position in reach
+    /// ([`risk::value_floor`], at least `−1`; `−1` without a [`Reach`]).
+    floor: [f32; K],
     /// One past the last pedestrian of step `k` in reach.
     len: [u8; K],
     /// `(k, slot)` of the pair that last made a candidate infeasible.
@@ -346,6 +357,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             y: [[0.0; P]; K],
             safe_r2: [[0.0; P]; K],
             lambda: [0.0; K],
+            floor: [-1.0; K],
             len: [0; K],
             last: None,
         }
@@ -366,6 +378,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             let radius = reach.map(|r| (r.origin, r.radius(k)));
             let mut len = 0;
             let mut lambda_k = 0.0f32;
+            let mut floor_k = -1.0f32;
             for (i, ped) in predictions[..n].iter().enumerate() {
                 let m = &ped[k];
                 let lambda = risk::largest_eigenvalue(m.cov);
@@ -380,6 +393,18 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                     // Every reachable p has |p − μ| ≥ |μ − origin| − r; with the margins the
                     // f32 test `|p − μ|² ≥ safe_r2` then holds (its rounding is a few 1e-7).
                     let dist = (m.mean - origin).norm();
+                    // And |p − μ| ≤ |μ − origin| + r.
+                    floor_k = libm::fmaxf(
+                        floor_k,
+                        risk::value_floor_of(
+                            ctx.model,
+                            m.cov,
+                            lambda,
+                            dist + r,
+                            ctx.collision_radius,
+                            ctx.epsilon,
+                        ),
+                    );
                     let safe = crate::geom::sqrtf(safe_r2);
                     if dist * (1.0 - 1.0e-5) >= r + safe * (1.0 + 1.0e-4) + 1.0e-4 {
                         safe_r2 = f32::NEG_INFINITY;
@@ -394,6 +419,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             }
             self.len[k] = len as u8;
             self.lambda[k] = lambda_k;
+            self.floor[k] = floor_k;
         }
     }
 
@@ -405,8 +431,18 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     /// the nearest pedestrian first, then only the blocks with a pedestrian nearer than
     /// [`risk::dominated_distance_squared`] of the maximum so far and the step's largest
     /// covariance eigenvalue: every pedestrian of a skipped block has a value at most that
-    /// maximum, so the maximum, the risk score and the early exit are those of
-    /// [`risk_summary_below`] (`f32` maximum is exact and does not depend on the order).
+    /// maximum, so each step's maximum and the risk score are those of [`risk_summary_below`]
+    /// (`f32` maximum is exact and does not depend on the order).
+    ///
+    /// The early exit assumes, for each step not yet evaluated, the screen's floor of that step
+    /// ([`risk::value_floor`] of the pedestrian that gives the largest, for every position the
+    /// [`Reach`] allows; `−1` without one) instead of `−1`, so it drops more candidates, and
+    /// only ones [`risk_summary_below`] would have scored at least `cutoff`: the result is
+    /// `None` or its summary, bit for bit.
+    // Out of line on 32-bit targets, as the free `risk_summary_below` it replaced in the
+    // controller's step was there: inlined, its loop took registers from the step's sampler
+    // loop (Cortex-M4 small step +13 k instructions).
+    #[cfg_attr(target_pointer_width = "32", inline(never))]
     pub fn risk_summary_below(
         &self,
         ctx: &RiskContext,
@@ -414,9 +450,13 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         predictions: &[[Moments; K]],
         cutoff: f32,
     ) -> Option<RiskSummary> {
-        summary_below(ctx, positions, cutoff, |p, k| {
-            self.step_max_risk(ctx, p, predictions, k)
-        })
+        summary_below(
+            ctx,
+            positions,
+            cutoff,
+            |p, k| self.step_max_risk(ctx, p, predictions, k),
+            |k| self.floor[k],
+        )
     }
 
     /// `max_i` of the constraint value at step `k` ([`step_max_risk`]), skipping the blocks of
@@ -461,12 +501,31 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                 (first, s_first) = (b, *near);
             }
         }
-        let block = |b: usize| {
-            predictions[b * C..n.min(b * C + C)]
-                .iter()
-                .map(|ped| &ped[k])
-        };
         let (rc, eps) = (ctx.collision_radius, ctx.epsilon);
+        let tight = ctx.model == RiskModel::Tight;
+        // `risk::max_value`'s block, its offsets `p − μ` from the screen's copy of the means
+        // (the same subtraction of the same numbers, so the same bits), the covariances from
+        // `predictions`; the lanes of a partial block hold zeros and are ignored.
+        let block_max = |b: usize, floor: f32| {
+            let lo = b * C;
+            let (mut rx, mut ry) = ([0.0f32; C], [0.0f32; C]);
+            let mut cov = [Sym2::new(0.0, 0.0, 0.0); C];
+            let full = (
+                xs[lo..].first_chunk::<C>(),
+                ys[lo..].first_chunk::<C>(),
+                predictions[lo..].first_chunk::<C>(),
+            );
+            if let (Some(bx), Some(by), Some(peds)) = full {
+                for j in 0..C {
+                    (rx[j], ry[j], cov[j]) = (p.x - bx[j], p.y - by[j], peds[j][k].cov);
+                }
+            } else {
+                for (j, ped) in predictions[lo..n].iter().enumerate() {
+                    (rx[j], ry[j], cov[j]) = (p.x - xs[lo + j], p.y - ys[lo + j], ped[k].cov);
+                }
+            }
+            risk::block_max(tight, &rx, &ry, &cov, n - lo, rc, eps, floor)
+        };
         let mut max = -1.0f32;
         // The nearest block first, then the others in order, each unless it is beyond the
         // threshold the maximum so far gives (none before the first's).
@@ -478,10 +537,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                 _ => i,
             };
             // `!(s ≥ skip)`: a NaN distance or threshold evaluates the block.
-            if !(nearest[b] >= skip)
-                && let Some(m) = risk::max_value(ctx.model, p, block(b), rc, eps, max)
-            {
-                max = m;
+            if !(nearest[b] >= skip) {
+                max = block_max(b, max);
             }
             if i == 0 {
                 skip = risk::dominated_distance_squared(ctx.model, self.lambda[k], rc, eps, max);

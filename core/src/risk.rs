@@ -281,34 +281,53 @@ pub fn max_value<'a>(
         if n == 0 {
             return Some(max);
         }
-        let mut value = [0.0f32; C];
-        for j in 0..C {
-            let r = Vec2::new(rx[j], ry[j]);
-            let rho = r.norm();
-            let d = rho - r_c;
-            let u = r * (1.0 / rho);
-            let v = if tight {
-                tight_value(cov[j].quad(u), d, epsilon)
-            } else {
-                paper_value(trace_sigma_e(cov[j], u, d), epsilon)
-            };
-            value[j] = if d > 0.0 {
-                libm::fminf(v, RISK_CAP)
-            } else {
-                penetration(d, r_c).value
-            };
-        }
-        // The maximum as a tree (vectorises): `fmaxf` takes no NaN over a number, so the unused
-        // lanes (NaN) drop out, and the maximum of numbers does not depend on the order
-        // (no value is −0: `−1 + x` rounds to +0, a penetration's is at least 10⁶).
-        let value: [f32; C] = core::array::from_fn(|j| if j < n { value[j] } else { f32::NAN });
-        let four: [f32; 4] = core::array::from_fn(|j| libm::fmaxf(value[j], value[j + 4]));
-        let two = [libm::fmaxf(four[0], four[2]), libm::fmaxf(four[1], four[3])];
-        max = libm::fmaxf(max, libm::fmaxf(two[0], two[1]));
+        max = block_max(tight, &rx, &ry, &cov, n, r_c, epsilon, max);
         if n < C {
             return Some(max);
         }
     }
+}
+
+/// One block of [`max_value`]: `max(floor, max_{j<n} value_j)` for the offsets `r_j =
+/// (rx_j, ry_j) = p − μ_j` and covariances `cov_j` of up to [`MAX_VALUE_LANES`] pedestrians
+/// (the lanes from `n` on are computed and ignored), paper or (`tight`) tight model.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn block_max(
+    tight: bool,
+    rx: &[f32; MAX_VALUE_LANES],
+    ry: &[f32; MAX_VALUE_LANES],
+    cov: &[Sym2; MAX_VALUE_LANES],
+    n: usize,
+    r_c: f32,
+    epsilon: f32,
+    floor: f32,
+) -> f32 {
+    const C: usize = MAX_VALUE_LANES;
+    let mut value = [0.0f32; C];
+    for j in 0..C {
+        let r = Vec2::new(rx[j], ry[j]);
+        let rho = r.norm();
+        let d = rho - r_c;
+        let u = r * (1.0 / rho);
+        let v = if tight {
+            tight_value(cov[j].quad(u), d, epsilon)
+        } else {
+            paper_value(trace_sigma_e(cov[j], u, d), epsilon)
+        };
+        value[j] = if d > 0.0 {
+            libm::fminf(v, RISK_CAP)
+        } else {
+            penetration(d, r_c).value
+        };
+    }
+    // The maximum as a tree: `fmaxf` takes no NaN over a number, so the unused lanes (NaN)
+    // drop out, and the maximum of numbers does not depend on the order (no value is −0:
+    // `−1 + x` rounds to +0, a penetration's is at least 10⁶).
+    let value: [f32; C] = core::array::from_fn(|j| if j < n { value[j] } else { f32::NAN });
+    let four: [f32; 4] = core::array::from_fn(|j| libm::fmaxf(value[j], value[j + 4]));
+    let two = [libm::fmaxf(four[0], four[2]), libm::fmaxf(four[1], four[3])];
+    libm::fmaxf(floor, libm::fmaxf(two[0], two[1]))
 }
 
 /// A conservative squared distance beyond which a pair is certainly feasible, so the optimizer
@@ -366,6 +385,52 @@ pub(crate) fn safe_distance_squared_of(
 fn beyond(r_c: f32, d2: f32) -> f32 {
     let s = (r_c + 1.001 * crate::geom::sqrtf(d2)) * (1.0 + 1.0e-5) + 1.0e-4;
     s * s
+}
+
+/// A lower bound of [`evaluate`]`(model, p, m, r_c, ε).value` over every position `p` with
+/// `|p − μ| ≤ reach`, for the paper and tight models (`−∞` for the others): the optimizer's
+/// early exit on the risk score uses it for the steps it has not evaluated yet
+/// ([`crate::cem::Screen::risk_summary_below`], with `reach` the pedestrian's distance from the
+/// robot plus how far the robot can get by that step).
+///
+/// With `λ = λ_min(Σ) = tr Σ − λ_max(Σ)` (at least 0) and `d ≤ d_max = reach − r_c`:
+/// `nᵀΣn ≥ λ`, so paper `value ≥ −1 + λ/(ε d_max²)` (the term across is not negative) and tight
+/// `value ≥ −1 + (1−ε)λ/(ε d_max²)`, both capped at [`RISK_CAP`] like the value; a position in
+/// the disk (`d ≤ 0`) has a penetration value above `RISK_CAP`, and so has every position when
+/// `d_max ≤ 0`. For `f32` rounding, `λ` is lowered by `10⁻⁵·λ_max` (the subtraction's error is
+/// a few `2⁻²⁴·λ_max`), `reach` raised by `10⁻⁵` of itself plus `10⁻⁴`, and the bound lowered
+/// by `10⁻³·(1 + |bound|)` (the evaluation's relative rounding is about `10⁻⁶`). Tested
+/// against the evaluation on the disk's boundary.
+pub fn value_floor(model: RiskModel, cov: Sym2, reach: f32, r_c: f32, epsilon: f32) -> f32 {
+    value_floor_of(model, cov, cov.max_eigenvalue(), reach, r_c, epsilon)
+}
+
+/// [`value_floor`] given `lambda_max = λ_max(Σ)` (as `Sym2::max_eigenvalue` computes it, or
+/// the [`largest_eigenvalue`] clamped to 0).
+pub(crate) fn value_floor_of(
+    model: RiskModel,
+    cov: Sym2,
+    lambda_max: f32,
+    reach: f32,
+    r_c: f32,
+    epsilon: f32,
+) -> f32 {
+    let a = match model {
+        RiskModel::Paper => 1.0,
+        RiskModel::Tight => 1.0 - epsilon,
+        _ => return f32::NEG_INFINITY,
+    };
+    let d_max = (reach * (1.0 + 1.0e-5) + 1.0e-4) - r_c;
+    let bound = if d_max.is_nan() {
+        return f32::NEG_INFINITY;
+    } else if d_max <= 0.0 {
+        RISK_CAP
+    } else {
+        let lambda = (cov.trace() - lambda_max) - 1.0e-5 * libm::fabsf(lambda_max);
+        let v = -1.0 + a * libm::fmaxf(lambda, 0.0) / (epsilon * (d_max * d_max));
+        libm::fminf(v, RISK_CAP)
+    };
+    bound - 1.0e-3 * (1.0 + libm::fabsf(bound))
 }
 
 /// A squared distance beyond which a pair's constraint value is certainly at most `max`, so a
@@ -729,6 +794,76 @@ mod tests {
         assert_eq!(
             RiskAllocation::Joint.per_pair_epsilon(0.1, 0, 40),
             0.1 / 40.0
+        );
+    }
+
+    #[test]
+    fn value_floor_is_below_every_value_within_reach() {
+        // Positions on the boundary `|p − μ| = reach` (the largest clearance, so the smallest
+        // values), along the covariance's minor axis among others (where `nᵀΣn = λ_min`, so the
+        // bound holds with equality up to the term across), and inside.
+        let mut seed = 0x6a09_e667_f3bc_c909u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut above_minus_one = 0;
+        for case in 0..40_000 {
+            let l1 = 10f32.powf(-3.0 + 5.0 * next());
+            let l2 = if case % 3 == 0 {
+                l1
+            } else {
+                l1 * 10f32.powf(-3.0 * next())
+            };
+            let th = core::f32::consts::TAU * next();
+            let (c, s) = (libm::cosf(th), libm::sinf(th));
+            let cov = Sym2::new(
+                l1 * c * c + l2 * s * s,
+                (l1 - l2) * c * s,
+                l1 * s * s + l2 * c * c,
+            );
+            let eps = 0.001 + 0.3 * next();
+            let rc = 0.1 + next();
+            let reach = rc * 0.5 + 20.0 * next();
+            let mm = Moments {
+                mean: Vec2::new(3.0 * next() - 1.5, 3.0 * next() - 1.5),
+                cov,
+            };
+            // The minor axis is (−sin θ, cos θ) (l2 ≤ l1), or any direction.
+            let phi = if case % 2 == 0 {
+                th + core::f32::consts::FRAC_PI_2
+                    + if next() < 0.5 {
+                        0.0
+                    } else {
+                        core::f32::consts::PI
+                    }
+            } else {
+                core::f32::consts::TAU * next()
+            };
+            let rho = reach * if case % 5 == 0 { next() } else { 1.0 };
+            let p = mm.mean + Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
+            for model in [RiskModel::Paper, RiskModel::Tight] {
+                let floor = value_floor(model, cov, reach, rc, eps);
+                let v = evaluate(model, p, &mm, rc, eps).value;
+                assert!(
+                    floor <= v,
+                    "{model:?} cov {cov:?} eps {eps} rc {rc} reach {reach}: floor {floor} above {v}"
+                );
+                if floor > -1.0 {
+                    above_minus_one += 1;
+                }
+            }
+        }
+        // The bound says something in most cases (else the test would prove little).
+        assert!(
+            above_minus_one > 40_000,
+            "only {above_minus_one} floors above −1"
+        );
+        assert_eq!(
+            value_floor(RiskModel::Exact, Sym2::new(1.0, 0.0, 1.0), 1.0, 0.3, 0.05),
+            f32::NEG_INFINITY
         );
     }
 

@@ -262,6 +262,7 @@ proptest! {
         peds in proptest::collection::vec(((0.0f32..1.0, -0.05f32..0.05), (-3.0f32..1.5, 0.0f32..3.0, 0.0f32..3.2, 0.0f32..0.3)), 0..41),
         cutoff in prop_oneof![Just(f32::INFINITY), -8.0f32..8.0, 1.0e3f32..1.0e7],
         decoy in proptest::option::of((0.0f32..0.05, 0.0f32..0.02, 0.1f32..2.0)),
+        origin in (-3.0f32..3.0, -3.0f32..3.0),
     ) {
         let ctx = RiskContext { model, collision_radius: rc, epsilon: eps, discount: 0.99 };
         let mut pos = [Vec2::ZERO; 8];
@@ -329,5 +330,22 @@ proptest! {
         }
         let all = screen.risk_summary_below(&ctx, &pos, &pr, f32::INFINITY);
         prop_assert_eq!(all.map(|s| (s.max_risk.to_bits(), s.score.to_bits())), Some((brute.to_bits(), score.to_bits())));
+        // Built with a reach that covers the path (from a random origin, the path's largest
+        // step), the screen's early exit also assumes each later step's floor
+        // (`risk::value_floor`): `None` only for an infeasible plan whose score is at least the
+        // cutoff, else the full summary, bit for bit.
+        let origin = Vec2::new(origin.0, origin.1);
+        let mut step = 0.0f32;
+        let mut last = origin;
+        for p in &pos {
+            step = step.max((*p - last).norm());
+            last = *p;
+        }
+        let mut reached = cem::Screen::<8, 40>::new();
+        reached.build(&ctx, &pr, Some(&cem::Reach { origin, step }));
+        match reached.risk_summary_below(&ctx, &pos, &pr, cutoff) {
+            None => prop_assert!(brute > 0.0 && score >= cutoff, "max {brute} score {score} below {cutoff}"),
+            Some(s) => prop_assert_eq!((s.max_risk.to_bits(), s.score.to_bits()), (brute.to_bits(), score.to_bits())),
+        }
     }
 }
