@@ -268,6 +268,16 @@ fn step_max_risk<const K: usize>(
 /// skips among: all of them, as the screen holds at most 255 pedestrians.
 const MAX_BLOCKS: usize = 32;
 
+/// The fewest pedestrians for which [`Screen::risk_summary_below`] skips blocks and assumes
+/// floors: four blocks. With three (Zara1's crowd of 17 to 20), they did not pay for the
+/// distances and the threshold computed for them: the closed loop's updates took longer.
+const PRUNE_FROM: usize = 3 * risk::MAX_VALUE_LANES + 1;
+
+/// Whether [`Screen::risk_summary_below`] assumes the floors for every crowd size (32-bit
+/// MCUs: the Cortex-M4F's small step took 1.6 % more instructions without them) or only where
+/// it also skips blocks (64-bit hosts, see [`PRUNE_FROM`]). Either way the result is the same.
+const FLOORS_ALWAYS: bool = cfg!(target_pointer_width = "32");
+
 /// The smallest of eight values, as a tree of `<` selections (vectorises; with a NaN among
 /// them, the result may be NaN or the smallest number).
 #[inline]
@@ -382,7 +392,11 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             for (i, ped) in predictions[..n].iter().enumerate() {
                 let m = &ped[k];
                 let lambda = risk::largest_eigenvalue(m.cov);
-                lambda_k = libm::fmaxf(lambda_k, lambda);
+                // (The pruning's numbers only where it can run: `P` is a constant.)
+                let pruned = n >= PRUNE_FROM || FLOORS_ALWAYS;
+                if pruned {
+                    lambda_k = libm::fmaxf(lambda_k, lambda);
+                }
                 let mut safe_r2 = risk::safe_distance_squared_of(
                     ctx.model,
                     lambda,
@@ -394,17 +408,19 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                     // f32 test `|p − μ|² ≥ safe_r2` then holds (its rounding is a few 1e-7).
                     let dist = (m.mean - origin).norm();
                     // And |p − μ| ≤ |μ − origin| + r.
-                    floor_k = libm::fmaxf(
-                        floor_k,
-                        risk::value_floor_of(
-                            ctx.model,
-                            m.cov,
-                            lambda,
-                            dist + r,
-                            ctx.collision_radius,
-                            ctx.epsilon,
-                        ),
-                    );
+                    if pruned {
+                        floor_k = libm::fmaxf(
+                            floor_k,
+                            risk::value_floor_of(
+                                ctx.model,
+                                m.cov,
+                                lambda,
+                                dist + r,
+                                ctx.collision_radius,
+                                ctx.epsilon,
+                            ),
+                        );
+                    }
                     let safe = crate::geom::sqrtf(safe_r2);
                     if dist * (1.0 - 1.0e-5) >= r + safe * (1.0 + 1.0e-4) + 1.0e-4 {
                         safe_r2 = f32::NEG_INFINITY;
@@ -439,10 +455,6 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     /// [`Reach`] allows; `−1` without one) instead of `−1`, so it drops more candidates, and
     /// only ones [`risk_summary_below`] would have scored at least `cutoff`: the result is
     /// `None` or its summary, bit for bit.
-    // Out of line on 32-bit targets, as the free `risk_summary_below` it replaced in the
-    // controller's step was there: inlined, its loop took registers from the step's sampler
-    // loop (Cortex-M4 small step +13 k instructions).
-    #[cfg_attr(target_pointer_width = "32", inline(never))]
     pub fn risk_summary_below(
         &self,
         ctx: &RiskContext,
@@ -450,6 +462,20 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         predictions: &[[Moments; K]],
         cutoff: f32,
     ) -> Option<RiskSummary> {
+        if !self.prunes(ctx, predictions.len()) {
+            if FLOORS_ALWAYS && matches!(ctx.model, RiskModel::Paper | RiskModel::Tight) {
+                return summary_below(
+                    ctx,
+                    positions,
+                    cutoff,
+                    |p, k| step_max_risk(ctx, p, predictions, k),
+                    |k| self.floor[k],
+                );
+            }
+            // The code of the free function, unchanged: on a 64-bit host, with fewer than
+            // `PRUNE_FROM` pedestrians the skips and the floors did not pay (see `PRUNE_FROM`).
+            return risk_summary_below(ctx, positions, predictions, cutoff);
+        }
         summary_below(
             ctx,
             positions,
@@ -457,6 +483,13 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             |p, k| self.step_max_risk(ctx, p, predictions, k),
             |k| self.floor[k],
         )
+    }
+
+    /// Whether [`Self::risk_summary_below`] skips blocks and assumes floors for `n`
+    /// pedestrians under `ctx`'s model.
+    fn prunes(&self, ctx: &RiskContext, n: usize) -> bool {
+        (PRUNE_FROM..=P.min(255)).contains(&n)
+            && matches!(ctx.model, RiskModel::Paper | RiskModel::Tight)
     }
 
     /// `max_i` of the constraint value at step `k` ([`step_max_risk`]), skipping the blocks of
@@ -470,7 +503,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     ) -> f32 {
         const C: usize = risk::MAX_VALUE_LANES;
         let n = predictions.len();
-        if n <= C || n > P.min(255) || !matches!(ctx.model, RiskModel::Paper | RiskModel::Tight) {
+        if !self.prunes(ctx, n) {
             return step_max_risk(ctx, p, predictions, k);
         }
         let (xs, ys) = (&self.x[k][..n], &self.y[k][..n]);

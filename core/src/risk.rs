@@ -268,7 +268,7 @@ pub fn max_value<'a>(
     let tight = model == RiskModel::Tight;
     let mut max = floor;
     loop {
-        // Unused lanes hold zeros; their values are computed, then replaced by NaN.
+        // Unused lanes hold zeros; their values are computed and ignored.
         let (mut rx, mut ry) = ([0.0f32; C], [0.0f32; C]);
         let mut cov = [Sym2::new(0.0, 0.0, 0.0); C];
         let mut n = 0;
@@ -291,8 +291,12 @@ pub fn max_value<'a>(
 /// One block of [`max_value`]: `max(floor, max_{j<n} value_j)` for the offsets `r_j =
 /// (rx_j, ry_j) = p − μ_j` and covariances `cov_j` of up to [`MAX_VALUE_LANES`] pedestrians
 /// (the lanes from `n` on are computed and ignored), paper or (`tight`) tight model.
+// Always inlined on 64-bit hosts: out of line, its arrays went through memory, written lane by
+// lane and read as vectors, and the closed loop's updates (Zara1) took about a third longer at
+// the same instruction count (store-forwarding stalls, presumably). Left to the compiler on
+// 32-bit MCUs, where inlining it everywhere cost Cortex-M4 instructions.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[cfg_attr(target_pointer_width = "64", inline(always))]
 pub(crate) fn block_max(
     tight: bool,
     rx: &[f32; MAX_VALUE_LANES],
@@ -321,13 +325,11 @@ pub(crate) fn block_max(
             penetration(d, r_c).value
         };
     }
-    // The maximum as a tree: `fmaxf` takes no NaN over a number, so the unused lanes (NaN)
-    // drop out, and the maximum of numbers does not depend on the order (no value is −0:
-    // `−1 + x` rounds to +0, a penetration's is at least 10⁶).
-    let value: [f32; C] = core::array::from_fn(|j| if j < n { value[j] } else { f32::NAN });
-    let four: [f32; 4] = core::array::from_fn(|j| libm::fmaxf(value[j], value[j + 4]));
-    let two = [libm::fmaxf(four[0], four[2]), libm::fmaxf(four[1], four[3])];
-    libm::fmaxf(floor, libm::fmaxf(two[0], two[1]))
+    let mut max = floor;
+    for v in &value[..n.min(C)] {
+        max = libm::fmaxf(max, *v);
+    }
+    max
 }
 
 /// A conservative squared distance beyond which a pair is certainly feasible, so the optimizer
