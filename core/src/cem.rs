@@ -344,8 +344,11 @@ pub struct Screen<const K: usize, const P: usize> {
     /// The largest covariance eigenvalue of step `k` over all its pedestrians
     /// ([`risk::dominated_distance_squared`]'s `lambda`).
     lambda: [f32; K],
-    /// A lower bound of step `k`'s maximum over pedestrians for every position in reach
-    /// ([`risk::value_floor`], at least `−1`; `−1` without a [`Reach`]).
+    /// One more than a lower bound of step `k`'s maximum over pedestrians for every position
+    /// in reach ([`risk::value_floor`], at least `−1`; `−1` without a [`Reach`]). Stored plus
+    /// one so that the screen starts as zeros: a `−1` initializer made `Controller::new` build
+    /// a copy on the Cortex-M4's stack (1.5 KB more at construction). Adding and subtracting 1
+    /// moves the bound by an ulp at most, far inside its margin.
     floor: [f32; K],
     /// One past the last pedestrian of step `k` in reach.
     len: [u8; K],
@@ -367,7 +370,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             y: [[0.0; P]; K],
             safe_r2: [[0.0; P]; K],
             lambda: [0.0; K],
-            floor: [-1.0; K],
+            floor: [0.0; K],
             len: [0; K],
             last: None,
         }
@@ -435,7 +438,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             }
             self.len[k] = len as u8;
             self.lambda[k] = lambda_k;
-            self.floor[k] = floor_k;
+            self.floor[k] = floor_k + 1.0;
         }
     }
 
@@ -469,7 +472,7 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                     positions,
                     cutoff,
                     |p, k| step_max_risk(ctx, p, predictions, k),
-                    |k| self.floor[k],
+                    |k| self.floor(k),
                 );
             }
             // The code of the free function, unchanged: on a 64-bit host, with fewer than
@@ -481,8 +484,13 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             positions,
             cutoff,
             |p, k| self.step_max_risk(ctx, p, predictions, k),
-            |k| self.floor[k],
+            |k| self.floor(k),
         )
+    }
+
+    /// The floor of step `k` (see the field).
+    fn floor(&self, k: usize) -> f32 {
+        libm::fmaxf(self.floor[k] - 1.0, -1.0)
     }
 
     /// Whether [`Self::risk_summary_below`] skips blocks and assumes floors for `n`
