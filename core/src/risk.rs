@@ -799,18 +799,33 @@ mod tests {
         );
     }
 
+    /// Uniform draws in `[0, 1)` from a xorshift64 generator seeded with `seed` (the sweeps'
+    /// deterministic source).
+    fn uniform(mut seed: u64) -> impl FnMut() -> f32 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        }
+    }
+
+    /// The covariance with eigenvalues `l1` along angle `th` and `l2` across it.
+    fn rotated(l1: f32, l2: f32, th: f32) -> Sym2 {
+        let (c, s) = (libm::cosf(th), libm::sinf(th));
+        Sym2::new(
+            l1 * c * c + l2 * s * s,
+            (l1 - l2) * c * s,
+            l1 * s * s + l2 * c * c,
+        )
+    }
+
     #[test]
     fn value_floor_is_below_every_value_within_reach() {
         // Positions on the boundary `|p − μ| = reach` (the largest clearance, so the smallest
         // values), along the covariance's minor axis among others (where `nᵀΣn = λ_min`, so the
         // bound holds with equality up to the term across), and inside.
-        let mut seed = 0x6a09_e667_f3bc_c909u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = uniform(0x6a09_e667_f3bc_c909u64);
         let mut above_minus_one = 0;
         for case in 0..40_000 {
             let l1 = 10f32.powf(-3.0 + 5.0 * next());
@@ -820,12 +835,7 @@ mod tests {
                 l1 * 10f32.powf(-3.0 * next())
             };
             let th = core::f32::consts::TAU * next();
-            let (c, s) = (libm::cosf(th), libm::sinf(th));
-            let cov = Sym2::new(
-                l1 * c * c + l2 * s * s,
-                (l1 - l2) * c * s,
-                l1 * s * s + l2 * c * c,
-            );
+            let cov = rotated(l1, l2, th);
             let eps = 0.001 + 0.3 * next();
             let rc = 0.1 + next();
             let reach = rc * 0.5 + 20.0 * next();
@@ -874,13 +884,7 @@ mod tests {
         // At the threshold itself (the first f32 squared distance at or above it), with
         // isotropic covariances among them (for which `tr(ΣE) = λ/d² + λ/R²` is the bound
         // with equality up to `R`), every value stays at most the maximum it was computed for.
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = uniform(0x2545_f491_4f6c_dd1du64);
         let mut tested = 0;
         for case in 0..40_000 {
             let l1 = 10f32.powf(-4.0 + 5.0 * next());
@@ -890,12 +894,7 @@ mod tests {
                 l1 * 10f32.powf(-3.0 * next())
             };
             let th = core::f32::consts::TAU * next();
-            let (c, s) = (libm::cosf(th), libm::sinf(th));
-            let cov = Sym2::new(
-                l1 * c * c + l2 * s * s,
-                (l1 - l2) * c * s,
-                l1 * s * s + l2 * c * c,
-            );
+            let cov = rotated(l1, l2, th);
             let eps = 0.001 + 0.3 * next();
             let rc = 0.1 + next();
             let max = match case % 5 {
@@ -949,23 +948,12 @@ mod tests {
     #[test]
     fn safe_distance_shortcut_is_conservative() {
         // Deterministic sweep over covariances, directions and distances near the threshold.
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = uniform(0x9e37_79b9_7f4a_7c15u64);
         for _ in 0..20_000 {
             let l1 = 10f32.powf(-4.0 + 4.0 * next());
             let l2 = l1 * 10f32.powf(-3.0 * next());
             let th = core::f32::consts::TAU * next();
-            let (c, s) = (libm::cosf(th), libm::sinf(th));
-            let cov = Sym2::new(
-                l1 * c * c + l2 * s * s,
-                (l1 - l2) * c * s,
-                l1 * s * s + l2 * c * c,
-            );
+            let cov = rotated(l1, l2, th);
             let eps = 0.001 + 0.3 * next();
             let rc = 0.1 + next();
             for model in [

@@ -108,6 +108,42 @@ fn cfg() -> Config {
     drcc_tests::prop::config("robustness", 512, 0xbad)
 }
 
+/// The largest step `|p[k+1] − p[k]|` of a path from `origin` through `pos` (the reach that
+/// covers it).
+fn largest_step(origin: Vec2, pos: &[Vec2]) -> f32 {
+    let mut step = 0.0f32;
+    let mut last = origin;
+    for p in pos {
+        step = step.max((*p - last).norm());
+        last = *p;
+    }
+    step
+}
+
+/// The brute-force risk summary at discount 0.99: the largest value over every pair, and the
+/// score `Σ_k 0.99^(k+1) max(−1, max_i value_ik)`.
+fn brute_force_summary(
+    model: RiskModel,
+    rc: f32,
+    eps: f32,
+    pos: &[Vec2; 8],
+    pr: &[[Moments; 8]],
+) -> (f32, f32) {
+    let mut brute = -1.0f32;
+    let mut score = 0.0f32;
+    let mut g = 1.0f32;
+    for (k, p) in pos.iter().enumerate() {
+        g *= 0.99;
+        let mut step = -1.0f32;
+        for ped in pr {
+            step = step.max(drcc_core::risk::evaluate(model, *p, &ped[k], rc, eps).value);
+        }
+        brute = brute.max(step);
+        score += g * step;
+    }
+    (brute, score)
+}
+
 proptest! {
     #![proptest_config(cfg())]
 
@@ -197,12 +233,7 @@ proptest! {
         // With the reach of a plant that covers at most `step` per step from `origin` (the
         // largest step the path takes), the pairs it drops change nothing.
         let origin = Vec2::new(origin.0, origin.1);
-        let mut step = 0.0f32;
-        let mut last = origin;
-        for p in &pos {
-            step = step.max((*p - last).norm());
-            last = *p;
-        }
+        let step = largest_step(origin, &pos);
         let mut reached = cem::Screen::<8, 12>::new();
         reached.build(&ctx, &pr, Some(&cem::Reach { origin, step }));
         prop_assert_eq!(reached.is_feasible(&ctx, &pos, &pr), full);
@@ -223,18 +254,7 @@ proptest! {
             Some(s) => prop_assert_eq!(s, summary),
         }
         // The summary's screened maximum equals the brute-force maximum of every pair.
-        let mut brute = -1.0f32;
-        let mut score = 0.0f32;
-        let mut g = 1.0f32;
-        for (k, p) in pos.iter().enumerate() {
-            g *= 0.99;
-            let mut step = -1.0f32;
-            for ped in &pr {
-                step = step.max(drcc_core::risk::evaluate(model, *p, &ped[k], rc, eps).value);
-            }
-            brute = brute.max(step);
-            score += g * step;
-        }
+        let (brute, score) = brute_force_summary(model, rc, eps, &pos, &pr);
         let summary = cem::risk_summary(&ctx, &pos, &pr);
         prop_assert_eq!(summary.max_risk, brute);
         prop_assert_eq!(summary.score, score);
@@ -316,18 +336,7 @@ proptest! {
             screened.map(|s| (s.max_risk.to_bits(), s.score.to_bits())),
             full.map(|s| (s.max_risk.to_bits(), s.score.to_bits()))
         );
-        let mut brute = -1.0f32;
-        let mut score = 0.0f32;
-        let mut g = 1.0f32;
-        for (k, p) in pos.iter().enumerate() {
-            g *= 0.99;
-            let mut step = -1.0f32;
-            for ped in &pr {
-                step = step.max(drcc_core::risk::evaluate(model, *p, &ped[k], rc, eps).value);
-            }
-            brute = brute.max(step);
-            score += g * step;
-        }
+        let (brute, score) = brute_force_summary(model, rc, eps, &pos, &pr);
         let all = screen.risk_summary_below(&ctx, &pos, &pr, f32::INFINITY);
         prop_assert_eq!(all.map(|s| (s.max_risk.to_bits(), s.score.to_bits())), Some((brute.to_bits(), score.to_bits())));
         // Built with a reach that covers the path (from a random origin, the path's largest
@@ -335,12 +344,7 @@ proptest! {
         // (`risk::value_floor`): `None` only for an infeasible plan whose score is at least the
         // cutoff, else the full summary, bit for bit.
         let origin = Vec2::new(origin.0, origin.1);
-        let mut step = 0.0f32;
-        let mut last = origin;
-        for p in &pos {
-            step = step.max((*p - last).norm());
-            last = *p;
-        }
+        let step = largest_step(origin, &pos);
         let mut reached = cem::Screen::<8, 40>::new();
         reached.build(&ctx, &pr, Some(&cem::Reach { origin, step }));
         match reached.risk_summary_below(&ctx, &pos, &pr, cutoff) {
