@@ -3,7 +3,7 @@
 #   1. installs cargo-fuzz (and the nightly toolchain) if missing;
 #   2. builds every target of fuzz/ (`cargo +nightly fuzz build`);
 #   3. replays every file under fuzz/regressions/<target>/ once (a crash fails the run);
-#   4. runs each target for FUZZ_SECONDS seconds (default 60) on fuzz/corpus/<target> (kept
+#   4. runs each target for FUZZ_SECONDS seconds (default 60; FUZZ_JOBS at a time) on fuzz/corpus/<target> (kept
 #      between runs, git-ignored) seeded from fuzz/seeds/<target>; a crash fails the run and
 #      leaves its input in fuzz/artifacts/<target>/ (minimize it with
 #      `cd fuzz && cargo +nightly fuzz tmin <target> <file>` and add it to fuzz/regressions/).
@@ -13,7 +13,8 @@
 # a [[bin]] in fuzz/Cargo.toml is a target here; ffi_api fuzzes the C API of ffi/)
 # One target without drcc-host's tree (the core and C API targets need only drcc-core/drcc-ffi):
 #   cd fuzz && cargo +nightly fuzz run ffi_api --no-default-features -- -max_total_time=20
-# Environment: FUZZ_SECONDS (per target, default 60), FUZZ_RSS_MB (libFuzzer -rss_limit_mb and
+# Environment: FUZZ_SECONDS (per target, default 60), FUZZ_JOBS (targets fuzzed at a time,
+# default one per CPU), FUZZ_BUILD_ONLY=1 (steps 1 and 2 only), FUZZ_RSS_MB (libFuzzer -rss_limit_mb and
 # -malloc_limit_mb, default 2048), FUZZ_TOOLCHAIN (default nightly), FUZZ_SEED (libFuzzer -seed,
 # for a repeatable exploration; default random).
 set -euo pipefail
@@ -21,6 +22,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 FUZZ="$ROOT/fuzz"
 SECS="${FUZZ_SECONDS:-60}"
+JOBS="${FUZZ_JOBS:-$(nproc)}"
 RSS="${FUZZ_RSS_MB:-2048}"
 TC="${FUZZ_TOOLCHAIN:-nightly}"
 TRIPLE="$(rustc -vV | sed -n 's/^host: //p')"
@@ -59,6 +61,10 @@ log "cargo +$TC fuzz build"
 T=$(now)
 cargo "+$TC" fuzz build
 T_BUILD=$(since "$T")
+if [[ "${FUZZ_BUILD_ONLY:-0}" == 1 ]]; then
+    echo "fuzz: built in $T_BUILD (FUZZ_BUILD_ONLY=1)"
+    exit 0
+fi
 
 FAILED=()
 declare -A RESULT
@@ -84,33 +90,49 @@ if [[ -d regressions ]]; then
 fi
 T_REPLAY=$(since "$T")
 
-# --- 4. Fuzz ----------------------------------------------------------------------------------
-for t in "${TARGETS[@]}"; do
-    log "fuzz $t for ${SECS} s"
-    mkdir -p "corpus/$t"
-    corpora=("corpus/$t")
-    [[ -d "seeds/$t" ]] && corpora+=("seeds/$t")
+# --- 4. Fuzz ---------------------------------------------------------------------------------
+# FUZZ_JOBS targets at a time (default: one per CPU), each its own libFuzzer process run straight
+# from the build (as `cargo fuzz run` would, with its -artifact_prefix), so no cargo lock is
+# shared; the results are reported in the targets' order once all have finished.
+fuzz_one() {
+    local t="$1" T rc=0
     T=$(now)
-    rc=0
-    cargo "+$TC" fuzz run "$t" "${corpora[@]}" -- ${FUZZ_SEED:+-seed="$FUZZ_SEED"} -max_total_time="$SECS" -rss_limit_mb="$RSS" \
-        -malloc_limit_mb="$RSS" -timeout=10 -print_final_stats=1 >"$DRCC_FUZZ_TMP/$t.log" 2>&1 || rc=$?
+    mkdir -p "corpus/$t" "artifacts/$t"
+    local corpora=("corpus/$t")
+    [[ -d "seeds/$t" ]] && corpora+=("seeds/$t")
+    "$BIN/$t" -artifact_prefix="artifacts/$t/" ${FUZZ_SEED:+-seed="$FUZZ_SEED"} -max_total_time="$SECS" \
+        -rss_limit_mb="$RSS" -malloc_limit_mb="$RSS" -timeout=10 -print_final_stats=1 "${corpora[@]}" \
+        >"$DRCC_FUZZ_TMP/$t.log" 2>&1 || rc=$?
+    printf '%s %s\n' "$rc" "$(since "$T")" >"$DRCC_FUZZ_TMP/$t.rc"
+}
+for t in "${TARGETS[@]}"; do
+    [[ -x "$BIN/$t" ]] || { echo "fuzz: no target $t in $BIN" >&2; FAILED+=("fuzz $t (no target)"); continue; }
+    while (($(jobs -rp | wc -l) >= JOBS)); do wait -n || true; done
+    log "fuzz $t for ${SECS} s"
+    fuzz_one "$t" &
+done
+wait || true
+for t in "${TARGETS[@]}"; do
+    [[ -f "$DRCC_FUZZ_TMP/$t.rc" ]] || continue
+    read -r rc took <"$DRCC_FUZZ_TMP/$t.rc"
     runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$DRCC_FUZZ_TMP/$t.log" | tail -n1)
     if ((rc == 0)); then
-        RESULT[$t]="ok     ${runs:-?} runs in $(since "$T")"
+        RESULT[$t]="ok     ${runs:-?} runs in $took"
     else
-        RESULT[$t]="CRASH  after $(since "$T"), input in fuzz/artifacts/$t/"
+        RESULT[$t]="CRASH  after $took, input in fuzz/artifacts/$t/"
+        echo "fuzz $t:"
         grep -E -m2 -A1 "panicked at|ERROR: (libFuzzer|AddressSanitizer)" "$DRCC_FUZZ_TMP/$t.log" | cut -c1-300 | sed 's/^/    /' || true
-        tail -n 15 "$DRCC_FUZZ_TMP/$t.log" | grep -E "Reproduce|cargo fuzz run" | sed 's/^/    /' || true
+        grep -E "Test unit written to|artifact_prefix" "$DRCC_FUZZ_TMP/$t.log" | tail -n 2 | sed 's/^/    /' || true
+        echo "    reproduce: cd fuzz && cargo +$TC fuzz run $t <the input>"
         FAILED+=("fuzz $t")
     fi
-    echo "  ${RESULT[$t]}"
 done
 
 # --- Summary ----------------------------------------------------------------------------------
 printf '\n==================== fuzz summary ====================\n'
 printf 'build %s, replay %s\n' "$T_BUILD" "$T_REPLAY"
 for t in "${TARGETS[@]}"; do
-    printf '%-24s %s\n' "$t" "${RESULT[$t]}"
+    printf '%-24s %s\n' "$t" "${RESULT[$t]:-not run}"
 done
 printf 'total %s\n' "$(since "$T_ALL")"
 if ((${#FAILED[@]} > 0)); then
