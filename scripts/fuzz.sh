@@ -29,6 +29,10 @@ TRIPLE="$(rustc -vV | sed -n 's/^host: //p')"
 BIN="$FUZZ/target/$TRIPLE/release"
 
 log() { printf '==> %s\n' "$*"; }
+# The first panic or sanitizer report of libFuzzer log $1, each line indented by $2.
+crash_lines() {
+    grep -E -m2 -A1 "panicked at|ERROR: (libFuzzer|AddressSanitizer)" "$1" | cut -c1-300 | sed "s/^/$2/" || true
+}
 now() { date +%s.%N; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f s", b - a }'; }
 T_ALL=$(now)
@@ -82,7 +86,7 @@ if [[ -d regressions ]]; then
                 echo "  ok    $f"
             else
                 echo "  CRASH $f"
-                grep -E -m2 -A1 "panicked at|ERROR: (libFuzzer|AddressSanitizer)" "$DRCC_FUZZ_TMP/replay.log" | cut -c1-300 | sed 's/^/        /' || true
+                crash_lines "$DRCC_FUZZ_TMP/replay.log" "        "
                 FAILED+=("$f")
             fi
         done
@@ -121,7 +125,7 @@ for t in "${TARGETS[@]}"; do
     else
         RESULT[$t]="CRASH  after $took, input in fuzz/artifacts/$t/"
         echo "fuzz $t:"
-        grep -E -m2 -A1 "panicked at|ERROR: (libFuzzer|AddressSanitizer)" "$DRCC_FUZZ_TMP/$t.log" | cut -c1-300 | sed 's/^/    /' || true
+        crash_lines "$DRCC_FUZZ_TMP/$t.log" "    "
         grep -E "Test unit written to|artifact_prefix" "$DRCC_FUZZ_TMP/$t.log" | tail -n 2 | sed 's/^/    /' || true
         echo "    reproduce: cd fuzz && cargo +$TC fuzz run $t <the input>"
         FAILED+=("fuzz $t")

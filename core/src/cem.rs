@@ -387,6 +387,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     ) {
         self.last = None;
         let n = predictions.len().min(P).min(255);
+        // The eigenvalues and floors only where `risk_summary_below` reads them.
+        let pruned = n >= PRUNE_FROM || FLOORS_ALWAYS;
         for k in 0..K {
             let radius = reach.map(|r| (r.origin, r.radius(k)));
             let mut len = 0;
@@ -395,8 +397,6 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             for (i, ped) in predictions[..n].iter().enumerate() {
                 let m = &ped[k];
                 let lambda = risk::largest_eigenvalue(m.cov);
-                // (The pruning's numbers only where it can run: `P` is a constant.)
-                let pruned = n >= PRUNE_FROM || FLOORS_ALWAYS;
                 if pruned {
                     lambda_k = libm::fmaxf(lambda_k, lambda);
                 }
@@ -443,8 +443,9 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     }
 
     /// [`risk_summary_below`] of positions `p[1..=K]` against the `predictions` the screen was
-    /// built from: the same result, bit for bit, with less work for more than eight
-    /// pedestrians under the paper and tight models.
+    /// built from: the same result, bit for bit, with less work under the paper and tight
+    /// models from [`PRUNE_FROM`] pedestrians on (the floors alone for fewer on 32-bit MCUs,
+    /// [`FLOORS_ALWAYS`]).
     ///
     /// Each step's maximum over pedestrians evaluates the block of eight (in index order) with
     /// the nearest pedestrian first, then only the blocks with a pedestrian nearer than
@@ -465,32 +466,34 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         predictions: &[[Moments; K]],
         cutoff: f32,
     ) -> Option<RiskSummary> {
-        if !self.prunes(ctx, predictions.len()) {
-            if FLOORS_ALWAYS && matches!(ctx.model, RiskModel::Paper | RiskModel::Tight) {
-                return summary_below(
-                    ctx,
-                    positions,
-                    cutoff,
-                    |p, k| step_max_risk(ctx, p, predictions, k),
-                    |k| self.floor(k),
-                );
-            }
+        let floor = |k| self.floor(k);
+        if self.prunes(ctx, predictions.len()) {
+            summary_below(
+                ctx,
+                positions,
+                cutoff,
+                |p, k| self.step_max_risk(ctx, p, predictions, k),
+                floor,
+            )
+        } else if FLOORS_ALWAYS && matches!(ctx.model, RiskModel::Paper | RiskModel::Tight) {
+            summary_below(
+                ctx,
+                positions,
+                cutoff,
+                |p, k| step_max_risk(ctx, p, predictions, k),
+                floor,
+            )
+        } else {
             // The code of the free function, unchanged: on a 64-bit host, with fewer than
             // `PRUNE_FROM` pedestrians the skips and the floors did not pay (see `PRUNE_FROM`).
-            return risk_summary_below(ctx, positions, predictions, cutoff);
+            risk_summary_below(ctx, positions, predictions, cutoff)
         }
-        summary_below(
-            ctx,
-            positions,
-            cutoff,
-            |p, k| self.step_max_risk(ctx, p, predictions, k),
-            |k| self.floor(k),
-        )
     }
 
-    /// The floor of step `k` (see the field).
+    /// The floor of step `k` (see the field; never below `−1`, as the stored value is not
+    /// below 0 and `f32` subtraction is monotone).
     fn floor(&self, k: usize) -> f32 {
-        libm::fmaxf(self.floor[k] - 1.0, -1.0)
+        self.floor[k] - 1.0
     }
 
     /// Whether [`Self::risk_summary_below`] skips blocks and assumes floors for `n`
@@ -501,7 +504,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     }
 
     /// `max_i` of the constraint value at step `k` ([`step_max_risk`]), skipping the blocks of
-    /// pedestrians that cannot raise it (see [`Self::risk_summary_below`]).
+    /// pedestrians that cannot raise it (see [`Self::risk_summary_below`]); only where
+    /// [`Self::prunes`] holds.
     fn step_max_risk(
         &self,
         ctx: &RiskContext,
@@ -511,9 +515,6 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     ) -> f32 {
         const C: usize = risk::MAX_VALUE_LANES;
         let n = predictions.len();
-        if !self.prunes(ctx, n) {
-            return step_max_risk(ctx, p, predictions, k);
-        }
         let (xs, ys) = (&self.x[k][..n], &self.y[k][..n]);
         let blocks = n.div_ceil(C);
         // Each block's smallest squared distance `|p − μ_i|²` (the operations of

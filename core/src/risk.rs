@@ -423,9 +423,10 @@ pub(crate) fn value_floor_of(
         _ => return f32::NEG_INFINITY,
     };
     let d_max = (reach * (1.0 + 1.0e-5) + 1.0e-4) - r_c;
-    let bound = if d_max.is_nan() {
+    if d_max.is_nan() {
         return f32::NEG_INFINITY;
-    } else if d_max <= 0.0 {
+    }
+    let bound = if d_max <= 0.0 {
         RISK_CAP
     } else {
         let lambda = (cov.trace() - lambda_max) - 1.0e-5 * libm::fabsf(lambda_max);
@@ -457,32 +458,22 @@ pub fn dominated_distance_squared(
     epsilon: f32,
     max: f32,
 ) -> f32 {
-    if !matches!(model, RiskModel::Paper | RiskModel::Tight) {
-        return f32::INFINITY;
-    }
+    let lambda = libm::fmaxf(lambda, 0.0);
+    // `value ≤ −1 + (a·λ/d² + across)/ε`.
+    let (a, across) = match model {
+        RiskModel::Paper => (1.0, lambda / (R_MIN * R_MIN)),
+        RiskModel::Tight => (1.0 - epsilon, 0.0),
+        _ => return f32::INFINITY,
+    };
     if max >= RISK_CAP {
         // Every pair outside the disk (`d > 0`) has a value capped at `RISK_CAP`.
         return beyond(r_c, 0.0);
     }
-    let lambda = libm::fmaxf(lambda, 0.0);
-    let room = (1.0 + max) * (1.0 - 1.0e-3);
-    let d2 = match model {
-        RiskModel::Paper => {
-            let room = epsilon * room - lambda / (R_MIN * R_MIN);
-            if !(room > 0.0) {
-                return f32::INFINITY;
-            }
-            lambda / room
-        }
-        RiskModel::Tight => {
-            if !(room > 0.0) {
-                return f32::INFINITY;
-            }
-            (1.0 - epsilon) * lambda / (epsilon * room)
-        }
-        _ => return f32::INFINITY,
-    };
-    beyond(r_c, d2)
+    let room = epsilon * ((1.0 + max) * (1.0 - 1.0e-3)) - across;
+    if !(room > 0.0) {
+        return f32::INFINITY;
+    }
+    beyond(r_c, a * lambda / room)
 }
 
 /// The standard normal quantile `Φ⁻¹(q)` for `q ∈ (0, 1)` (Acklam's rational approximation in
@@ -820,6 +811,27 @@ mod tests {
         )
     }
 
+    /// A sweep's pair: a covariance with largest eigenvalue `10^(lo + 5u)`, the other equal to
+    /// it (`isotropic`) or up to 10³ smaller, along angle `th`; `ε ∈ [0.001, 0.301)`,
+    /// `r_c ∈ [0.1, 1.1)`. Returns `(cov, th, ε, r_c)`, drawn in that order.
+    fn random_pair(
+        next: &mut impl FnMut() -> f32,
+        lo: f32,
+        isotropic: bool,
+    ) -> (Sym2, f32, f32, f32) {
+        let l1 = 10f32.powf(lo + 5.0 * next());
+        let l2 = if isotropic {
+            l1
+        } else {
+            l1 * 10f32.powf(-3.0 * next())
+        };
+        let th = core::f32::consts::TAU * next();
+        let cov = rotated(l1, l2, th);
+        let eps = 0.001 + 0.3 * next();
+        let rc = 0.1 + next();
+        (cov, th, eps, rc)
+    }
+
     #[test]
     fn value_floor_is_below_every_value_within_reach() {
         // Positions on the boundary `|p − μ| = reach` (the largest clearance, so the smallest
@@ -828,16 +840,7 @@ mod tests {
         let mut next = uniform(0x6a09_e667_f3bc_c909u64);
         let mut above_minus_one = 0;
         for case in 0..40_000 {
-            let l1 = 10f32.powf(-3.0 + 5.0 * next());
-            let l2 = if case % 3 == 0 {
-                l1
-            } else {
-                l1 * 10f32.powf(-3.0 * next())
-            };
-            let th = core::f32::consts::TAU * next();
-            let cov = rotated(l1, l2, th);
-            let eps = 0.001 + 0.3 * next();
-            let rc = 0.1 + next();
+            let (cov, th, eps, rc) = random_pair(&mut next, -3.0, case % 3 == 0);
             let reach = rc * 0.5 + 20.0 * next();
             let mm = Moments {
                 mean: Vec2::new(3.0 * next() - 1.5, 3.0 * next() - 1.5),
@@ -887,16 +890,7 @@ mod tests {
         let mut next = uniform(0x2545_f491_4f6c_dd1du64);
         let mut tested = 0;
         for case in 0..40_000 {
-            let l1 = 10f32.powf(-4.0 + 5.0 * next());
-            let l2 = if case % 3 == 0 {
-                l1
-            } else {
-                l1 * 10f32.powf(-3.0 * next())
-            };
-            let th = core::f32::consts::TAU * next();
-            let cov = rotated(l1, l2, th);
-            let eps = 0.001 + 0.3 * next();
-            let rc = 0.1 + next();
+            let (cov, _, eps, rc) = random_pair(&mut next, -4.0, case % 3 == 0);
             let max = match case % 5 {
                 0 => -1.0 + 1.0e-3 * next(),
                 1 => -1.0 + 2.0 * next(),
