@@ -444,8 +444,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
 
     /// [`risk_summary_below`] of positions `p[1..=K]` against the `predictions` the screen was
     /// built from: the same result, bit for bit, with less work under the paper and tight
-    /// models from [`PRUNE_FROM`] pedestrians on (the floors alone for fewer on 32-bit MCUs,
-    /// [`FLOORS_ALWAYS`]).
+    /// models from 25 pedestrians on (`PRUNE_FROM`; on 32-bit MCUs the floors below are
+    /// assumed for fewer too, `FLOORS_ALWAYS`).
     ///
     /// Each step's maximum over pedestrians evaluates the block of eight (in index order) with
     /// the nearest pedestrian first, then only the blocks with a pedestrian nearer than
