@@ -196,7 +196,7 @@ fn summary_below<const K: usize>(
     for (k, p) in positions.iter().enumerate() {
         g *= ctx.discount;
         let step_max = step_max(*p, k);
-        max_risk = libm::fmaxf(max_risk, step_max);
+        max_risk = risk::raise(max_risk, step_max);
         score += g * step_max;
         if max_risk > 0.0 && cutoff < f32::INFINITY && (k + 1) % 4 == 0 && k + 1 < K {
             let (mut lower, mut h) = (score, g);
@@ -232,7 +232,7 @@ fn step_max_risk<const K: usize>(
     }
     if ctx.model != RiskModel::Exact {
         for ped in predictions {
-            step_max = libm::fmaxf(
+            step_max = risk::raise(
                 step_max,
                 risk::evaluate(ctx.model, p, &ped[k], rc, eps).value,
             );
@@ -249,13 +249,13 @@ fn step_max_risk<const K: usize>(
         }
     }
     let Some(first) = first else { return step_max };
-    step_max = libm::fmaxf(
+    step_max = risk::raise(
         step_max,
         risk::evaluate(RiskModel::Exact, p, &predictions[first][k], rc, eps).value,
     );
     for (i, ped) in predictions.iter().enumerate() {
         if i != first && ceiling(ped) > step_max {
-            step_max = libm::fmaxf(
+            step_max = risk::raise(
                 step_max,
                 risk::evaluate(RiskModel::Exact, p, &ped[k], rc, eps).value,
             );
@@ -342,7 +342,7 @@ pub struct Screen<const K: usize, const P: usize> {
     y: [[f32; P]; K],
     safe_r2: [[f32; P]; K],
     /// The largest covariance eigenvalue of step `k` over all its pedestrians
-    /// ([`risk::dominated_distance_squared`]'s `lambda`).
+    /// ([`risk::Dominance`]'s `lambda`).
     lambda: [f32; K],
     /// One more than a lower bound of step `k`'s maximum over pedestrians for every position
     /// in reach ([`risk::value_floor`], at least `−1`; `−1` without a [`Reach`]). Stored plus
@@ -448,9 +448,9 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     /// assumed for fewer too, `FLOORS_ALWAYS`).
     ///
     /// Each step's maximum over pedestrians evaluates the block of eight (in index order) with
-    /// the nearest pedestrian first, then only the blocks with a pedestrian nearer than
-    /// [`risk::dominated_distance_squared`] of the maximum so far and the step's largest
-    /// covariance eigenvalue: every pedestrian of a skipped block has a value at most that
+    /// the nearest pedestrian first, then only the blocks whose smallest clearance
+    /// [`risk::Dominance`] of the step's largest covariance eigenvalue does not cover at the
+    /// maximum so far: every pedestrian of a skipped block has a value at most that
     /// maximum, so each step's maximum and the risk score are those of [`risk_summary_below`]
     /// (`f32` maximum is exact and does not depend on the order).
     ///
@@ -569,21 +569,20 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             risk::block_max(tight, &rx, &ry, &cov, n - lo, rc, eps, floor)
         };
         let mut max = -1.0f32;
-        // The nearest block first, then the others in order, each unless it is beyond the
-        // threshold the maximum so far gives (none before the first's).
-        let mut skip = f32::INFINITY;
+        let dominance = risk::Dominance::new(ctx.model, self.lambda[k], eps);
+        // The nearest block first, then the others in order, each unless the maximum so far
+        // covers its smallest clearance: `d_j = √s_j − r_c` is the evaluation's clearance of
+        // pair `j`, at least `√s_min − r_c` (a correctly rounded square root and `f32`
+        // subtraction are monotone). That clearance does not depend on the maximum, so its
+        // square root is off the chain of blocks. A NaN distance evaluates the block.
         for i in 0..blocks {
             let b = match i {
                 0 => first,
                 _ if i <= first => i - 1,
                 _ => i,
             };
-            // `!(s ≥ skip)`: a NaN distance or threshold evaluates the block.
-            if !(nearest[b] >= skip) {
+            if !dominance.covers(max, crate::geom::sqrtf(nearest[b]) - rc) {
                 max = block_max(b, max);
-            }
-            if i == 0 {
-                skip = risk::dominated_distance_squared(ctx.model, self.lambda[k], rc, eps, max);
             }
         }
         max

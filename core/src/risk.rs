@@ -265,6 +265,12 @@ pub fn max_value<'a>(
     if !matches!(model, RiskModel::Paper | RiskModel::Tight) {
         return None;
     }
+    if floor.is_nan() {
+        // `block_max` needs a number to start from; `fmaxf` takes the first value over a NaN.
+        return Some(moments.fold(floor, |max, m| {
+            libm::fmaxf(max, evaluate(model, p, m, r_c, epsilon).value)
+        }));
+    }
     let tight = model == RiskModel::Tight;
     let mut max = floor;
     loop {
@@ -290,7 +296,8 @@ pub fn max_value<'a>(
 
 /// One block of [`max_value`]: `max(floor, max_{j<n} value_j)` for the offsets `r_j =
 /// (rx_j, ry_j) = p − μ_j` and covariances `cov_j` of up to [`MAX_VALUE_LANES`] pedestrians
-/// (the lanes from `n` on are computed and ignored), paper or (`tight`) tight model.
+/// (the lanes from `n` on are computed and ignored), paper or (`tight`) tight model; `floor`
+/// must not be NaN (the maximum is taken with [`raise`]).
 // Always inlined on 64-bit hosts: out of line, its arrays went through memory, written lane by
 // lane and read as vectors, and the closed loop's updates (Zara1) took about a third longer at
 // the same instruction count (store-forwarding stalls, presumably). Left to the compiler on
@@ -327,9 +334,19 @@ pub(crate) fn block_max(
     }
     let mut max = floor;
     for v in &value[..n.min(C)] {
-        max = libm::fmaxf(max, *v);
+        max = raise(max, *v);
     }
     max
+}
+
+/// `libm::fmaxf(max, v)` for a `max` that is not NaN, in one comparison (`maxss` on x86-64,
+/// where `fmaxf` takes three operations and a blend): `fmaxf(x, y)` is `y` where `x` is NaN or
+/// `x < y` and `x` otherwise, so for `x` not NaN it is `y` exactly when `y > x`: the same bits,
+/// signed zeros and a NaN `v` included. A running maximum that starts at a number and takes
+/// only values `v > max` is never NaN.
+#[inline(always)]
+pub(crate) fn raise(max: f32, v: f32) -> f32 {
+    if v > max { v } else { max }
 }
 
 /// A conservative squared distance beyond which a pair is certainly feasible, so the optimizer
@@ -347,7 +364,7 @@ pub fn safe_distance_squared(model: RiskModel, cov: Sym2, r_c: f32, epsilon: f32
 }
 
 /// `max(λ_max(Σ), 0)`, the eigenvalue [`safe_distance_squared`] and
-/// [`dominated_distance_squared`] bound `nᵀΣn` and `tᵀΣt` by.
+/// [`Dominance`] bound `nᵀΣn` and `tᵀΣt` by.
 pub(crate) fn largest_eigenvalue(cov: Sym2) -> f32 {
     libm::fmaxf(cov.max_eigenvalue(), 0.0)
 }
@@ -436,44 +453,59 @@ pub(crate) fn value_floor_of(
     bound - 1.0e-3 * (1.0 + libm::fabsf(bound))
 }
 
-/// A squared distance beyond which a pair's constraint value is certainly at most `max`, so a
-/// step's maximum over pedestrians that already reached `max` can skip the pair (the
-/// optimizer's risk evaluation with the feasibility screen, [`crate::cem::Screen`]): for every
-/// pedestrian whose covariance has largest eigenvalue at most `lambda`, every `p` with
-/// `|p − μ|² ≥` the result gives `evaluate(model, p, m, r_c, ε).value ≤ max` (and the same bits
-/// from [`max_value`]). `+∞` (skip nothing) for the models other than paper and tight, and
-/// where no distance suffices. Once `max ≥ RISK_CAP`, every pair outside the collision disk
-/// (`d > 0`, whose value is capped there) is dominated.
+/// The test that a step's maximum over pedestrians may skip a pair: for every pedestrian whose
+/// covariance has largest eigenvalue at most `lambda`, a pair whose clearance, as
+/// [`evaluate`] computes it (`d = |p − μ| − r_c` in `f32`), is at least `d` has
+/// `evaluate(model, p, m, r_c, ε).value ≤ max` wherever [`Self::covers`]`(max, d)` holds (and
+/// the same bits from [`max_value`]), so a maximum that has reached `max` stays the same
+/// without it (the optimizer's risk evaluation with the feasibility screen,
+/// [`crate::cem::Screen`]). Nothing is covered under the models other than paper and tight.
 ///
 /// With `λ = max(lambda, 0)`, `tᵀΣt ≤ λ`, `nᵀΣn ≤ λ` and `R ≥ R_min`: paper
-/// `value ≤ −1 + (λ/d² + λ/R_min²)/ε ≤ max` when `d² ≥ λ/(ε(1 + max) − λ/R_min²)`; tight
-/// `value ≤ −1 + (1−ε)λ/(ε d²) ≤ max` when `d² ≥ (1−ε)λ/(ε(1 + max))`. The `1 + max` is taken
-/// `10⁻³` smaller and the distance through [`safe_distance_squared`]'s margins: both far above
-/// the relative rounding of the evaluation's dozen `f32` operations (about `10⁻⁶`), so the
-/// skip never changes a maximum (tested against the full evaluation at the threshold).
-pub fn dominated_distance_squared(
-    model: RiskModel,
-    lambda: f32,
-    r_c: f32,
+/// `value ≤ −1 + (λ/d² + λ/R_min²)/ε ≤ max` when `λ ≤ (ε(1 + max) − λ/R_min²)·d²`; tight
+/// `value ≤ −1 + (1−ε)λ/(ε d²) ≤ max` when `(1−ε)λ ≤ ε(1 + max)·d²`. The `1 + max` is taken
+/// `10⁻³` smaller, far above the relative rounding of the test's and the evaluation's dozen
+/// `f32` operations (about `10⁻⁶`); the clearance is the evaluation's own, so it needs no
+/// margin. Once `max ≥ RISK_CAP`, every pair outside the collision disk (`d > 0`, whose value
+/// is capped there) is covered; a pair in the disk (`d ≤ 0`) never is. Tested against the full
+/// evaluation at the smallest clearance it covers.
+#[derive(Clone, Copy, Debug)]
+pub struct Dominance {
+    /// `a·λ`: `λ` (paper) or `(1−ε)λ` (tight); NaN (nothing covered) for the other models.
+    need: f32,
+    /// `λ/R_min²` (paper) or 0 (tight).
+    across: f32,
     epsilon: f32,
-    max: f32,
-) -> f32 {
-    let lambda = libm::fmaxf(lambda, 0.0);
-    // `value ≤ −1 + (a·λ/d² + across)/ε`.
-    let (a, across) = match model {
-        RiskModel::Paper => (1.0, lambda / (R_MIN * R_MIN)),
-        RiskModel::Tight => (1.0 - epsilon, 0.0),
-        _ => return f32::INFINITY,
-    };
-    if max >= RISK_CAP {
-        // Every pair outside the disk (`d > 0`) has a value capped at `RISK_CAP`.
-        return beyond(r_c, 0.0);
+}
+
+impl Dominance {
+    /// The test for pedestrians whose largest covariance eigenvalue is at most `lambda`.
+    pub fn new(model: RiskModel, lambda: f32, epsilon: f32) -> Self {
+        let lambda = libm::fmaxf(lambda, 0.0);
+        let (need, across) = match model {
+            RiskModel::Paper => (lambda, lambda / (R_MIN * R_MIN)),
+            RiskModel::Tight => ((1.0 - epsilon) * lambda, 0.0),
+            _ => (f32::NAN, f32::NAN),
+        };
+        Self {
+            need,
+            across,
+            epsilon,
+        }
     }
-    let room = epsilon * ((1.0 + max) * (1.0 - 1.0e-3)) - across;
-    if !(room > 0.0) {
-        return f32::INFINITY;
+
+    /// Whether every pair of clearance at least `d` has a value at most `max` (see the type).
+    #[inline]
+    pub fn covers(&self, max: f32, d: f32) -> bool {
+        if !(d > 0.0) || self.need.is_nan() {
+            return false;
+        }
+        if max >= RISK_CAP {
+            return true;
+        }
+        let room = self.epsilon * ((1.0 + max) * (1.0 - 1.0e-3)) - self.across;
+        self.need <= room * (d * d)
     }
-    beyond(r_c, a * lambda / room)
 }
 
 /// The standard normal quantile `Φ⁻¹(q)` for `q ∈ (0, 1)` (Acklam's rational approximation in
@@ -883,10 +915,10 @@ mod tests {
     }
 
     #[test]
-    fn dominated_distance_never_lets_a_skipped_pair_exceed_the_maximum() {
-        // At the threshold itself (the first f32 squared distance at or above it), with
+    fn dominance_never_covers_a_pair_above_the_maximum() {
+        // At the smallest clearance the test covers (found by bisection over the `f32`s), with
         // isotropic covariances among them (for which `tr(ΣE) = λ/d² + λ/R²` is the bound
-        // with equality up to `R`), every value stays at most the maximum it was computed for.
+        // with equality up to `R`), every value stays at most the maximum it was covered for.
         let mut next = uniform(0x2545_f491_4f6c_dd1du64);
         let mut tested = 0;
         for case in 0..40_000 {
@@ -901,42 +933,55 @@ mod tests {
             // Sometimes the step's largest eigenvalue is another pedestrian's, larger.
             let lambda = cov.max_eigenvalue() * if case % 7 == 0 { 1.0 + next() } else { 1.0 };
             for model in [RiskModel::Paper, RiskModel::Tight] {
-                let r2 = dominated_distance_squared(model, lambda, rc, eps, max);
-                if !r2.is_finite() {
+                let dominance = Dominance::new(model, lambda, eps);
+                if !dominance.covers(max, f32::MAX) {
                     continue;
                 }
-                let phi = core::f32::consts::TAU * next();
-                let mut rho = crate::geom::sqrtf(r2);
-                let mut p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
-                while p.norm_squared() < r2 {
-                    rho = f32::from_bits(rho.to_bits() + 1);
-                    p = Vec2::new(rho * libm::cosf(phi), rho * libm::sinf(phi));
+                // The smallest positive `f32` clearance covered (`covers` is monotone in it).
+                let (mut lo, mut hi) = (0u32, f32::MAX.to_bits());
+                while hi - lo > 1 {
+                    let mid = lo + (hi - lo) / 2;
+                    if dominance.covers(max, f32::from_bits(mid)) {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
                 }
-                let mm = Moments {
-                    mean: Vec2::ZERO,
-                    cov,
-                };
+                let d = f32::from_bits(hi);
+                // A position whose clearance, as `evaluate` computes it, is the first at or
+                // above `d` along a random direction.
+                let phi = core::f32::consts::TAU * next();
+                let (c, s) = (libm::cosf(phi), libm::sinf(phi));
+                let mut rho = d + rc;
+                let at = |rho: f32| Vec2::new(rho * c, rho * s);
+                while at(rho).norm() - rc < d {
+                    rho = f32::from_bits(rho.to_bits() + 1);
+                }
+                let (p, mm) = (
+                    at(rho),
+                    Moments {
+                        mean: Vec2::ZERO,
+                        cov,
+                    },
+                );
                 let v = evaluate(model, p, &mm, rc, eps).value;
                 assert!(
                     v <= max,
-                    "{model:?} cov {cov:?} eps {eps} rc {rc} max {max}: {v} at {p:?}"
+                    "{model:?} cov {cov:?} eps {eps} rc {rc} max {max} d {d}: {v} at {p:?}"
                 );
                 tested += 1;
             }
         }
-        assert!(tested > 50_000, "only {tested} thresholds were finite");
-        // No distance suffices where nothing is known yet (the floor −1) and for the models
-        // the step maximum does not prune.
-        let cov = Sym2::new(1.0, 0.0, 1.0);
-        assert_eq!(
-            dominated_distance_squared(RiskModel::Paper, 1.0, 0.3, 0.05, -1.0),
-            f32::INFINITY
-        );
-        assert_eq!(
-            dominated_distance_squared(RiskModel::Exact, 1.0, 0.3, 0.05, 5.0),
-            f32::INFINITY
-        );
-        assert!(safe_distance_squared(RiskModel::Paper, cov, 0.3, 0.05).is_finite());
+        assert!(tested > 50_000, "only {tested} maxima covered a clearance");
+        // Nothing is covered before anything is known (the floor −1), in the disk, or for the
+        // models the step maximum does not prune; everything outside the disk once capped.
+        let paper = Dominance::new(RiskModel::Paper, 1.0, 0.05);
+        assert!(!paper.covers(-1.0, 1.0e30));
+        assert!(!paper.covers(RISK_CAP, 0.0));
+        assert!(!paper.covers(RISK_CAP, f32::NAN));
+        assert!(paper.covers(RISK_CAP, 1.0e-30));
+        assert!(!Dominance::new(RiskModel::Exact, 1.0, 0.05).covers(RISK_CAP, 1.0));
+        assert!(!Dominance::new(RiskModel::Gaussian, 1.0, 0.05).covers(RISK_CAP, 1.0));
     }
 
     #[test]
