@@ -350,8 +350,18 @@ pub struct Screen<const K: usize, const P: usize> {
     /// a copy on the Cortex-M4's stack (1.5 KB more at construction). Adding and subtracting 1
     /// moves the bound by an ulp at most, far inside its margin.
     floor: [f32; K],
+    /// A lower bound of the smallest covariance eigenvalue of step `k` over all its
+    /// pedestrians ([`risk::value_floor_given`]'s `lambda_min`; 0 where not computed).
+    lambda_min: [f32; K],
     /// One past the last pedestrian of step `k` in reach.
     len: [u8; K],
+    /// Whether dropping plans by their floors at their positions has paid in
+    /// [`Self::risk_summary_below`] since the screen was built: `+3` for a plan dropped, `−1`
+    /// for one tried and kept, so it grows while more than a quarter are dropped. At `−32`
+    /// (the floors are loose for this crowd) only every sixteenth plan is tried.
+    credit: i8,
+    /// Plans not tried since the credit ran out.
+    passed: u8,
     /// `(k, slot)` of the pair that last made a candidate infeasible.
     last: Option<(usize, usize)>,
 }
@@ -371,7 +381,10 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             safe_r2: [[0.0; P]; K],
             lambda: [0.0; K],
             floor: [0.0; K],
+            lambda_min: [0.0; K],
             len: [0; K],
+            credit: 0,
+            passed: 0,
             last: None,
         }
     }
@@ -386,19 +399,27 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         reach: Option<&Reach>,
     ) {
         self.last = None;
+        (self.credit, self.passed) = (0, 0);
         let n = predictions.len().min(P).min(255);
         // The eigenvalues and floors only where `risk_summary_below` reads them.
         let pruned = n >= PRUNE_FROM || FLOORS_ALWAYS;
+        // The smallest eigenvalues only where `Self::floors_at` reads them.
+        let near_floors = n >= PRUNE_FROM;
         for k in 0..K {
             let radius = reach.map(|r| (r.origin, r.radius(k)));
             let mut len = 0;
             let mut lambda_k = 0.0f32;
             let mut floor_k = -1.0f32;
+            let mut lambda_min_k = f32::INFINITY;
             for (i, ped) in predictions[..n].iter().enumerate() {
                 let m = &ped[k];
                 let lambda = risk::largest_eigenvalue(m.cov);
                 if pruned {
                     lambda_k = libm::fmaxf(lambda_k, lambda);
+                }
+                if near_floors {
+                    lambda_min_k =
+                        libm::fminf(lambda_min_k, risk::smallest_eigenvalue_below(m.cov, lambda));
                 }
                 let mut safe_r2 = risk::safe_distance_squared_of(
                     ctx.model,
@@ -439,11 +460,14 @@ impl<const K: usize, const P: usize> Screen<K, P> {
             self.len[k] = len as u8;
             self.lambda[k] = lambda_k;
             self.floor[k] = floor_k + 1.0;
+            self.lambda_min[k] = if near_floors { lambda_min_k } else { 0.0 };
         }
     }
 
     /// [`risk_summary_below`] of positions `p[1..=K]` against the `predictions` the screen was
-    /// built from: the same result, bit for bit, with less work under the paper and tight
+    /// built from: the same result, bit for bit, or `None` for a plan that is infeasible with a
+    /// score of at least `cutoff` (which no full elite set of that cutoff takes: below), with
+    /// less work under the paper and tight
     /// models from 25 pedestrians on (`PRUNE_FROM`; on 32-bit MCUs the floors below are
     /// assumed for fewer too, `FLOORS_ALWAYS`).
     ///
@@ -459,21 +483,39 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     /// [`Reach`] allows; `−1` without one) instead of `−1`, so it drops more candidates, and
     /// only ones [`risk_summary_below`] would have scored at least `cutoff`: the result is
     /// `None` or its summary, bit for bit.
+    ///
+    /// With a finite `cutoff`, where the skips run, the floors are first taken at the plan's
+    /// own positions (each step's nearest pedestrian, `Self::floors_at`): a plan whose sum of
+    /// them already proves it infeasible with a score of at least `cutoff` is dropped before
+    /// any step is evaluated, and the early exit assumes them for the steps not yet
+    /// evaluated. Again `None` only for such a plan, else the summary, bit for bit.
     pub fn risk_summary_below(
-        &self,
+        &mut self,
         ctx: &RiskContext,
         positions: &[Vec2; K],
         predictions: &[[Moments; K]],
         cutoff: f32,
     ) -> Option<RiskSummary> {
-        let floor = |k| self.floor(k);
         if self.prunes(ctx, predictions.len()) {
+            let mut floors = [-1.0f32; K];
+            if cutoff < f32::INFINITY && self.tries() {
+                let (lower, top) = self.floors_at(ctx, positions, predictions.len(), &mut floors);
+                if top > 0.0 && lower >= cutoff {
+                    self.credit = self.credit.saturating_add(3).min(32);
+                    return None;
+                }
+                self.credit = self.credit.saturating_sub(1).max(-32);
+            } else {
+                for (k, f) in floors.iter_mut().enumerate() {
+                    *f = self.floor(k);
+                }
+            }
             summary_below(
                 ctx,
                 positions,
                 cutoff,
                 |p, k| self.step_max_risk(ctx, p, predictions, k),
-                floor,
+                |k| floors[k],
             )
         } else if FLOORS_ALWAYS && matches!(ctx.model, RiskModel::Paper | RiskModel::Tight) {
             summary_below(
@@ -481,13 +523,78 @@ impl<const K: usize, const P: usize> Screen<K, P> {
                 positions,
                 cutoff,
                 |p, k| step_max_risk(ctx, p, predictions, k),
-                floor,
+                |k| self.floor(k),
             )
         } else {
             // The code of the free function, unchanged: on a 64-bit host, with fewer than
             // `PRUNE_FROM` pedestrians the skips and the floors did not pay (see `PRUNE_FROM`).
             risk_summary_below(ctx, positions, predictions, cutoff)
         }
+    }
+
+    /// Each step's floor at the positions themselves, into `floors`: the larger of the
+    /// screen's floor and [`risk::value_floor_given`] of the step's smallest eigenvalue bound at
+    /// the distance of the nearest pedestrian (a lower bound of that pedestrian's value, so of
+    /// the step's maximum), and their sum `Σ γ^k·floor_k` as [`summary_below`] sums the score
+    /// (in the same order, with the same `γ^k`; each term at most the step's, so the sum at
+    /// most the score: `f32` multiplication by `γ^k > 0` and addition are monotone), with the
+    /// largest floor (`> 0`: the plan is infeasible).
+    fn floors_at(
+        &self,
+        ctx: &RiskContext,
+        positions: &[Vec2; K],
+        n: usize,
+        floors: &mut [f32; K],
+    ) -> (f32, f32) {
+        const C: usize = risk::MAX_VALUE_LANES;
+        let n = n.min(P).min(255);
+        let (mut lower, mut g, mut top) = (0.0f32, 1.0f32, -1.0f32);
+        for (k, (p, floor)) in positions.iter().zip(floors.iter_mut()).enumerate() {
+            g *= ctx.discount;
+            let (xs, ys) = (&self.x[k][..n], &self.y[k][..n]);
+            // The smallest squared distance, lane-wise over blocks of eight, then across.
+            let mut s = [f32::INFINITY; C];
+            let (mut bx, mut by) = (xs, ys);
+            while let (Some((cx, rx)), Some((cy, ry))) =
+                (bx.split_first_chunk::<C>(), by.split_first_chunk::<C>())
+            {
+                for j in 0..C {
+                    let (dx, dy) = (p.x - cx[j], p.y - cy[j]);
+                    let d2 = dx * dx + dy * dy;
+                    s[j] = if d2 < s[j] { d2 } else { s[j] };
+                }
+                (bx, by) = (rx, ry);
+            }
+            for ((s, x), y) in s.iter_mut().zip(bx).zip(by) {
+                let (dx, dy) = (p.x - x, p.y - y);
+                let d2 = dx * dx + dy * dy;
+                *s = if d2 < *s { d2 } else { *s };
+            }
+            let near = risk::value_floor_given(
+                ctx.model,
+                self.lambda_min[k],
+                crate::geom::sqrtf(min_lanes(s)),
+                ctx.collision_radius,
+                ctx.epsilon,
+            );
+            *floor = risk::raise(self.floor(k), near);
+            top = risk::raise(top, *floor);
+            lower += g * *floor;
+        }
+        (lower, top)
+    }
+
+    /// Whether to try dropping the next plan by its floors at its positions (see `credit`).
+    fn tries(&mut self) -> bool {
+        if self.credit > -32 {
+            return true;
+        }
+        self.passed += 1;
+        if self.passed < 16 {
+            return false;
+        }
+        self.passed = 0;
+        true
     }
 
     /// The floor of step `k` (see the field; never below `−1`, as the stored value is not
@@ -853,5 +960,104 @@ mod tests {
         let order = set.index_order();
         let by_order: [u32; 16] = core::array::from_fn(|i| set.inputs()[order[i]][0].x as u32);
         assert_eq!(by_order, want);
+    }
+
+    #[test]
+    fn floors_at_the_positions_are_below_each_steps_maximum() {
+        // Crowds of 25 to 32 (where the screen computes them), anisotropic covariances up to
+        // 10⁴ apart, the position at each step beside a pedestrian along its minor axis (where
+        // the value is smallest for its distance), sometimes inside its collision disk: each
+        // step's floor is at most its maximum over every pair (`risk::evaluate`), and their
+        // discounted sum at most the score, which is summed the same way.
+        const K: usize = 6;
+        let mut state = 0x853c_49e6_748f_ea9bu64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 40) as f32 + 0.5) / 16_777_216.0
+        };
+        let mut tight = 0;
+        for case in 0..3_000 {
+            let model = if case % 2 == 0 {
+                RiskModel::Paper
+            } else {
+                RiskModel::Tight
+            };
+            let ctx = RiskContext {
+                model,
+                collision_radius: 0.1 + next(),
+                epsilon: 0.001 + 0.4 * next(),
+                discount: 0.9 + 0.1 * next(),
+            };
+            let n = 25 + (next() * 8.0) as usize;
+            let equal = case % 3 == 0;
+            let mut peds = [[Moments::default(); K]; 32];
+            for ped in peds.iter_mut().take(n) {
+                let (a, r) = (core::f32::consts::TAU * next(), 1.0 + 6.0 * next());
+                let l1 = libm::powf(10.0, 2.0 * next() - 1.0);
+                let l2 = l1 / libm::powf(10.0, 4.0 * next());
+                let th = core::f32::consts::PI * next();
+                let (sn, c) = (libm::sinf(th), libm::cosf(th));
+                for (k, m) in ped.iter_mut().enumerate() {
+                    let grow = 1.0 + 0.3 * k as f32;
+                    m.mean = Vec2::new(r * libm::cosf(a) + 0.1 * k as f32, r * libm::sinf(a));
+                    m.cov = if equal {
+                        Sym2::new(0.5, 0.0, 0.5)
+                    } else {
+                        let (l1, l2) = (l1 * grow, l2 * grow);
+                        Sym2::new(
+                            l1 * c * c + l2 * sn * sn,
+                            (l1 - l2) * c * sn,
+                            l1 * sn * sn + l2 * c * c,
+                        )
+                    };
+                }
+            }
+            let peds = &peds[..n];
+            let mut positions = [Vec2::ZERO; K];
+            for (k, p) in positions.iter_mut().enumerate() {
+                let m = &peds[(next() * n as f32) as usize % n][k];
+                // The minor axis of `Σ`: perpendicular to the major one.
+                let th = 0.5 * libm::atan2f(2.0 * m.cov.xy, m.cov.xx - m.cov.yy);
+                let minor = Vec2::new(-libm::sinf(th), libm::cosf(th));
+                *p = m.mean + minor * (ctx.collision_radius * 3.0 * next());
+            }
+            let mut screen = Screen::<K, 32>::new();
+            screen.build(&ctx, peds, None);
+            let mut floors = [0.0f32; K];
+            let (lower, top) = screen.floors_at(&ctx, &positions, n, &mut floors);
+            let (mut score, mut g, mut max_risk) = (0.0f32, 1.0f32, -1.0f32);
+            for (k, p) in positions.iter().enumerate() {
+                g *= ctx.discount;
+                let mut max = -1.0f32;
+                for ped in peds {
+                    max = libm::fmaxf(
+                        max,
+                        risk::evaluate(model, *p, &ped[k], ctx.collision_radius, ctx.epsilon).value,
+                    );
+                }
+                assert!(
+                    floors[k] <= max,
+                    "case {case} step {k}: floor {} above {max}",
+                    floors[k]
+                );
+                if floors[k] >= max - 0.01 * (1.0 + libm::fabsf(max)) {
+                    tight += 1;
+                }
+                max_risk = libm::fmaxf(max_risk, max);
+                score += g * max;
+            }
+            assert!(
+                lower <= score,
+                "case {case}: {lower} above the score {score}"
+            );
+            assert!(top <= max_risk);
+        }
+        // The floors are not vacuous: many are within 1 % of the maximum.
+        assert!(
+            tight > 3_000,
+            "only {tight} floors within 1 % of their maximum"
+        );
     }
 }

@@ -415,8 +415,9 @@ fn beyond(r_c: f32, d2: f32) -> f32 {
 /// With `λ = λ_min(Σ) = tr Σ − λ_max(Σ)` (at least 0) and `d ≤ d_max = reach − r_c`:
 /// `nᵀΣn ≥ λ`, so paper `value ≥ −1 + λ/(ε d_max²)` (the term across is not negative) and tight
 /// `value ≥ −1 + (1−ε)λ/(ε d_max²)`, both capped at [`RISK_CAP`] like the value; a position in
-/// the disk (`d ≤ 0`) has a penetration value above `RISK_CAP`, and so has every position when
-/// `d_max ≤ 0`. For `f32` rounding, `λ` is lowered by `10⁻⁵·λ_max` (the subtraction's error is
+/// the disk (`d ≤ 0`) has a penetration value above `RISK_CAP`, and when `d_max ≤ 0` every
+/// position is in the disk, with a value of at least `PENETRATION_RISK·(1 − d_max/r_c)` (the
+/// value decreases with `d`). For `f32` rounding, `λ` is lowered by `10⁻⁵·λ_max` (the subtraction's error is
 /// a few `2⁻²⁴·λ_max`), `reach` raised by `10⁻⁵` of itself plus `10⁻⁴`, and the bound lowered
 /// by `10⁻³·(1 + |bound|)` (the evaluation's relative rounding is about `10⁻⁶`). Tested
 /// against the evaluation on the disk's boundary.
@@ -434,6 +435,34 @@ pub(crate) fn value_floor_of(
     r_c: f32,
     epsilon: f32,
 ) -> f32 {
+    value_floor_given(
+        model,
+        smallest_eigenvalue_below(cov, lambda_max),
+        reach,
+        r_c,
+        epsilon,
+    )
+}
+
+/// A lower bound of `λ_min(Σ)`, at least 0: `tr Σ − λ_max` lowered by `10⁻⁵·|λ_max|` (the
+/// subtraction's error is a few `2⁻²⁴·λ_max`), given `lambda_max` as [`value_floor_of`] takes
+/// it.
+pub(crate) fn smallest_eigenvalue_below(cov: Sym2, lambda_max: f32) -> f32 {
+    let lambda = (cov.trace() - lambda_max) - 1.0e-5 * libm::fabsf(lambda_max);
+    libm::fmaxf(lambda, 0.0)
+}
+
+/// [`value_floor`] given `lambda_min`, a lower bound of `λ_min(Σ)` (at least 0, as
+/// [`smallest_eigenvalue_below`] gives it): a lower bound of the value for every pedestrian
+/// whose covariance has `λ_min(Σ) ≥ lambda_min`, within `reach` of the position (the bound is
+/// monotone in `lambda_min`, as are the `f32` operations).
+pub(crate) fn value_floor_given(
+    model: RiskModel,
+    lambda_min: f32,
+    reach: f32,
+    r_c: f32,
+    epsilon: f32,
+) -> f32 {
     let a = match model {
         RiskModel::Paper => 1.0,
         RiskModel::Tight => 1.0 - epsilon,
@@ -444,10 +473,10 @@ pub(crate) fn value_floor_of(
         return f32::NEG_INFINITY;
     }
     let bound = if d_max <= 0.0 {
-        RISK_CAP
+        // Every position is in the disk, its clearance at most `d_max` (monotone rounding).
+        penetration(d_max, r_c).value
     } else {
-        let lambda = (cov.trace() - lambda_max) - 1.0e-5 * libm::fabsf(lambda_max);
-        let v = -1.0 + a * libm::fmaxf(lambda, 0.0) / (epsilon * (d_max * d_max));
+        let v = -1.0 + a * lambda_min / (epsilon * (d_max * d_max));
         libm::fminf(v, RISK_CAP)
     };
     bound - 1.0e-3 * (1.0 + libm::fabsf(bound))

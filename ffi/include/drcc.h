@@ -13,13 +13,13 @@
 // Storage size (bytes) for `drcc_paper_init`: the size of the paper configuration's storage on
 // the 64-bit targets, which is also enough on 32-bit ones (checked at compile time on every
 // target).
-#define DRCC_PAPER_STORAGE_SIZE 37520
+#define DRCC_PAPER_STORAGE_SIZE 37688
 
 // Storage alignment (bytes) for `drcc_paper_init`.
 #define DRCC_PAPER_STORAGE_ALIGN 8
 
 // Storage size (bytes) for `drcc_small_init` (see `DRCC_PAPER_STORAGE_SIZE`).
-#define DRCC_SMALL_STORAGE_SIZE 9712
+#define DRCC_SMALL_STORAGE_SIZE 9792
 
 // Storage alignment (bytes) for `drcc_small_init`.
 #define DRCC_SMALL_STORAGE_ALIGN 8

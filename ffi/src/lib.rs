@@ -58,11 +58,11 @@ pub use status::*;
 /// Storage size (bytes) for `drcc_paper_init`: the size of the paper configuration's storage on
 /// the 64-bit targets, which is also enough on 32-bit ones (checked at compile time on every
 /// target).
-pub const DRCC_PAPER_STORAGE_SIZE: usize = 37_520;
+pub const DRCC_PAPER_STORAGE_SIZE: usize = 37_688;
 /// Storage alignment (bytes) for `drcc_paper_init`.
 pub const DRCC_PAPER_STORAGE_ALIGN: usize = 8;
 /// Storage size (bytes) for `drcc_small_init` (see `DRCC_PAPER_STORAGE_SIZE`).
-pub const DRCC_SMALL_STORAGE_SIZE: usize = 9_712;
+pub const DRCC_SMALL_STORAGE_SIZE: usize = 9_792;
 /// Storage alignment (bytes) for `drcc_small_init`.
 pub const DRCC_SMALL_STORAGE_ALIGN: usize = 8;
 /// Most samples per step that `drcc_push_samples` takes (they are copied to the stack, 8 bytes

@@ -265,8 +265,10 @@ proptest! {
     #![proptest_config(cfg())]
 
     /// The screen's risk summary (`Screen::risk_summary_below`, which skips the blocks of eight
-    /// pedestrians that `risk::dominated_distance_squared` proves cannot raise a step's maximum)
-    /// is [`cem::risk_summary_below`]'s, bit for bit, and its maximum and score are the
+    /// pedestrians that `risk::Dominance` proves cannot raise a step's maximum, and drops a
+    /// plan whose score its floors at the plan's own positions prove at least the cutoff) is
+    /// `None` only for an infeasible plan whose score is at least the cutoff, else
+    /// [`cem::risk_summary_below`]'s, bit for bit, and its maximum and score are the
     /// brute-force ones over every pair. Crowds of up to 40 pedestrians (five blocks), many of
     /// them at nearly the same distance from the path (a ring around it, where the skip is
     /// closest to its threshold), covariances that change with the step or nearly equal ones.
@@ -278,11 +280,12 @@ proptest! {
         rc in 0.1f32..1.0,
         path in proptest::collection::vec((-3.0f32..3.0, -3.0f32..3.0), 8),
         ring in 0.0f32..8.0,
-        similar in prop_oneof![Just(None), (-2.0f32..1.0).prop_map(Some)],
+        similar in prop_oneof![Just(None), ((-2.0f32..1.0), prop_oneof![Just(0.05f32), Just(0.0)]).prop_map(Some)],
         peds in proptest::collection::vec(((0.0f32..1.0, -0.05f32..0.05), (-3.0f32..1.5, 0.0f32..3.0, 0.0f32..3.2, 0.0f32..0.3)), 0..41),
         cutoff in prop_oneof![Just(f32::INFINITY), -8.0f32..8.0, 1.0e3f32..1.0e7],
         decoy in proptest::option::of((0.0f32..0.05, 0.0f32..0.02, 0.1f32..2.0)),
         origin in (-3.0f32..3.0, -3.0f32..3.0),
+        near_cutoff in proptest::option::of(-0.01f32..0.01),
     ) {
         let ctx = RiskContext { model, collision_radius: rc, epsilon: eps, discount: 0.99 };
         let mut pos = [Vec2::ZERO; 8];
@@ -298,11 +301,12 @@ proptest! {
             for (k, m) in steps.iter_mut().enumerate() {
                 // `similar`: nearly isotropic covariances within 5 % of each other, so that the
                 // nearest pedestrian's value is not always the step's largest and many values
-                // lie close to the skip's threshold.
+                // lie close to the skip's threshold; or (spread 0) one isotropic covariance for
+                // all, where the floors at the positions are within 0.1 % of the values.
                 let (l1, l2) = match similar {
-                    Some(base) => {
-                        let l1 = 10f32.powf(base) * (1.0 + 0.05 * (ll + 3.0) / 4.5);
-                        (l1, l1 * (1.0 - 0.01 * la / 3.0))
+                    Some((base, spread)) => {
+                        let l1 = 10f32.powf(base) * (1.0 + spread * (ll + 3.0) / 4.5);
+                        (l1, l1 * (1.0 - spread / 5.0 * la / 3.0))
                     }
                     None => {
                         let l1 = 10f32.powf(*ll) * (1.0 + growth * k as f32);
@@ -328,15 +332,22 @@ proptest! {
                 };
             }
         }
+        let (brute, score) = brute_force_summary(model, rc, eps, &pos, &pr);
+        // `near_cutoff`: a cutoff within 1 % of the score itself, where a floor or a sum that
+        // is too optimistic by more than that drops a plan below it.
+        let cutoff = near_cutoff.map_or(cutoff, |rel| score + rel * (1.0 + score.abs()));
         let mut screen = cem::Screen::<8, 40>::new();
         screen.build(&ctx, &pr, None);
         let full = cem::risk_summary_below(&ctx, &pos, &pr, cutoff);
         let screened = screen.risk_summary_below(&ctx, &pos, &pr, cutoff);
-        prop_assert_eq!(
-            screened.map(|s| (s.max_risk.to_bits(), s.score.to_bits())),
-            full.map(|s| (s.max_risk.to_bits(), s.score.to_bits()))
-        );
-        let (brute, score) = brute_force_summary(model, rc, eps, &pos, &pr);
+        let bits = |s: cem::RiskSummary| (s.max_risk.to_bits(), s.score.to_bits());
+        match screened {
+            None => prop_assert!(brute > 0.0 && score >= cutoff, "max {brute} score {score} below {cutoff}"),
+            Some(s) => {
+                prop_assert_eq!(Some(bits(s)), full.map(bits));
+                prop_assert_eq!(bits(s), (brute.to_bits(), score.to_bits()));
+            }
+        }
         let all = screen.risk_summary_below(&ctx, &pos, &pr, f32::INFINITY);
         prop_assert_eq!(all.map(|s| (s.max_risk.to_bits(), s.score.to_bits())), Some((brute.to_bits(), score.to_bits())));
         // Built with a reach that covers the path (from a random origin, the path's largest
