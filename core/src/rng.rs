@@ -279,15 +279,76 @@ impl Normal {
                 }
                 return if hz > 0 { R as f32 } else { -(R as f32) };
             }
-            let f0 = self.fn_[iz];
-            let f1 = self.fn_[iz - 1];
             let u = uniform_f32(rng);
-            if f0 + u * (f1 - f0) < libm::expf(-0.5 * x * x) {
+            if self.wedge(iz, x, u) {
                 return x;
             }
             bits = rng.next_u32();
         }
         x
+    }
+}
+
+impl Normal {
+    /// Marsaglia & Tsang's wedge test of strip `iz ≥ 1` for the sample `x` and the uniform `u`:
+    /// `y = f₀ + u·(f₁ − f₀) < expf(−x²/2)`, with `f₀ = fn[iz]`, `f₁ = fn[iz−1]`, the same
+    /// `bool` as that expression, the exponential computed only where [`Self::squeeze`] cannot
+    /// settle it (3 % of the wedge draws).
+    #[inline]
+    fn wedge(&self, iz: usize, x: f32, u: f32) -> bool {
+        match self.squeeze(iz, libm::fabsf(x), u) {
+            Some(accept) => accept,
+            None => {
+                let (f0, f1) = (self.fn_[iz], self.fn_[iz - 1]);
+                f0 + u * (f1 - f0) < libm::expf(-0.5 * x * x)
+            }
+        }
+    }
+
+    /// The wedge test settled by a chord or a tangent of `f(x) = e^{−x²/2}`, or `None`.
+    ///
+    /// Strip `iz`'s wedge spans `|x| ∈ [a, b]`, `a = x_{iz−1}` (0 for the top strip), `b = x_iz`
+    /// (each `wn·2²⁴`, exact), and `y` runs from `f(b) ≈ f₀` at `u = 0` to `f(a) ≈ f₁` at
+    /// `u = 1`, so the chord through the wedge's corners is `u = w = (b − |x|)/(b − a)`. Where
+    /// `f` is convex (`a > 1`) it lies below the chord (`u > w` rejects) and above its tangent
+    /// at `b`, `f(b)(1 + b(b − |x|))` (`u·(f₁ − f₀) < f₀·b·(b − |x|)` accepts); where it is
+    /// concave (`b < 1`) it lies above the chord (`u < w` accepts) and below its tangent at `a`
+    /// (`(1 − u)(f₁ − f₀) < f₁·a·(|x| − a)` rejects); the strip with the inflection point is
+    /// left to the exponential. Each test keeps `2⁻⁸` of the wedge's height (in `u`) as a
+    /// margin: the tables' `f₀, f₁` are `f(a), f(b)` within `10⁻⁶` relative, `expf` and its
+    /// argument within `2·10⁻⁶`, `|x|` lies at most `3·10⁻⁷·b` below `a` (the fast test's
+    /// truncated `kn`) and each test's own `f32` rounding is a few `10⁻⁷` of `b`; against a
+    /// wedge height of at least `1.6 %` of `f₁` (`(f₁ − f₀)/f₁ = v/(b·f₁)`, smallest near
+    /// `b = 1`), those are below `10⁻³` in `u`. Tested against the exponential's verdict at
+    /// every strip, on both sides of its boundary.
+    #[inline]
+    fn squeeze(&self, iz: usize, ax: f32, u: f32) -> Option<bool> {
+        const MARGIN: f32 = 1.0 / 256.0;
+        const SCALE: f32 = M1 as f32;
+        let (f0, f1) = (self.fn_[iz], self.fn_[iz - 1]);
+        let b = self.strips[iz].wn * SCALE;
+        let a = if iz == 1 {
+            0.0
+        } else {
+            self.strips[iz - 1].wn * SCALE
+        };
+        let (h, height, wh) = (b - a, f1 - f0, b - ax);
+        if a > 1.001 {
+            if u * h > wh + MARGIN * h {
+                return Some(false);
+            }
+            if u * height < f0 * b * wh - MARGIN * height {
+                return Some(true);
+            }
+        } else if b < 0.999 {
+            if u * h < wh - MARGIN * h {
+                return Some(true);
+            }
+            if (1.0 - u) * height < f1 * a * (ax - a) - MARGIN * height {
+                return Some(false);
+            }
+        }
+        None
     }
 }
 
@@ -539,6 +600,95 @@ mod tests {
     /// The integer path gives `uniform(rng) as f32` (f64 arithmetic, the oracle) bit for bit:
     /// at the edges of the two rounding cases (`m` around `2⁵²`, the largest `m`, zero, ties
     /// of the `f32` rounding) and on two million random words (half of them with `m ≥ 2⁵²`).
+    #[test]
+    fn wedge_squeeze_agrees_with_the_exponential() {
+        // Every strip with a wedge; abscissae across it (its edges among them) and uniforms at
+        // random, at the exponential's own boundary (within 8 ulps and within 2⁻¹²…2⁻⁶
+        // relative) and at the chord's and the tangent's (within 1.5 margins): where the
+        // squeeze settles the test, it agrees with `f₀ + u·(f₁ − f₀) < expf(−x²/2)`; and it
+        // settles most random wedge draws.
+        let z = Normal::new();
+        let mut rng = SplitMix64::new(0x005e_ed0f_5eed);
+        let (mut random, mut decided) = (0u64, 0u64);
+        let exact = |iz: usize, x: f32, u: f32| {
+            let (f0, f1) = (z.fn_[iz], z.fn_[iz - 1]);
+            f0 + u * (f1 - f0) < libm::expf(-0.5 * x * x)
+        };
+        let check = |iz: usize, x: f32, u: f32| {
+            if !(u > 0.0 && u < 1.0) {
+                return;
+            }
+            if let Some(accept) = z.squeeze(iz, libm::fabsf(x), u) {
+                assert_eq!(accept, exact(iz, x, u), "strip {iz} x {x} u {u}");
+            }
+            assert_eq!(z.wedge(iz, x, u), exact(iz, x, u), "strip {iz} x {x} u {u}");
+        };
+        for iz in 1..STRIPS {
+            let strip = z.strips[iz];
+            let kn: i64 = if strip.offset == 1 << 31 {
+                0
+            } else {
+                i64::from(strip.offset) + 1
+            };
+            let top = 1i64 << 24;
+            let mut hzs = [0i64; 406];
+            hzs[..6].copy_from_slice(&[kn, kn + 1, top - 1, -kn, -top, (kn + top) / 2]);
+            for (i, hz) in hzs.iter_mut().enumerate().skip(6) {
+                let h = kn + (rng.next_u64() % (top - kn) as u64) as i64;
+                *hz = if i % 2 == 0 { h } else { -h };
+            }
+            for &hz in &hzs {
+                let hz = hz.clamp(-top, top - 1) as i32;
+                if strip.inside(hz) {
+                    continue;
+                }
+                let x = hz as f32 * strip.wn;
+                for _ in 0..20 {
+                    let u = uniform_f32(&mut rng);
+                    check(iz, x, u);
+                    random += 1;
+                    decided += u64::from(z.squeeze(iz, libm::fabsf(x), u).is_some());
+                }
+                let (f0, f1) = (f64::from(z.fn_[iz]), f64::from(z.fn_[iz - 1]));
+                let e = f64::from(libm::expf(-0.5 * x * x));
+                let star = (e - f0) / (f1 - f0);
+                let near = star as f32;
+                for k in -8i32..=8 {
+                    check(iz, x, f32::from_bits(near.to_bits().wrapping_add_signed(k)));
+                }
+                for m in 6..=12 {
+                    let d = star * libm::exp2(-f64::from(m));
+                    check(iz, x, (star + d) as f32);
+                    check(iz, x, (star - d) as f32);
+                }
+                let b = f64::from(strip.wn) * M1;
+                let a = if iz == 1 {
+                    0.0
+                } else {
+                    f64::from(z.strips[iz - 1].wn) * M1
+                };
+                let ax = f64::from(libm::fabsf(x));
+                let chord = (b - ax) / (b - a);
+                let tangent = if a > 1.0 {
+                    f0 * b * (b - ax) / (f1 - f0)
+                } else {
+                    1.0 - f1 * a * (ax - a) / (f1 - f0)
+                };
+                for edge in [chord, tangent] {
+                    for t in [-1.5, -1.0, -0.5, 0.5, 1.0, 1.5] {
+                        check(iz, x, (edge + t / 256.0) as f32);
+                    }
+                }
+            }
+        }
+        // Most random wedge draws are settled without the exponential.
+        let share = decided as f64 / random as f64;
+        assert!(
+            share > 0.95,
+            "the squeeze settled only {share:.3} of the wedge draws"
+        );
+    }
+
     #[test]
     fn uniform_f32_is_uniform_rounded_to_f32() {
         let mut words = [0u64; 64];
