@@ -467,9 +467,8 @@ impl<const K: usize, const P: usize> Screen<K, P> {
     /// [`risk_summary_below`] of positions `p[1..=K]` against the `predictions` the screen was
     /// built from: the same result, bit for bit, or `None` for a plan that is infeasible with a
     /// score of at least `cutoff` (which no full elite set of that cutoff takes: below), with
-    /// less work under the paper and tight
-    /// models from 25 pedestrians on (`PRUNE_FROM`; on 32-bit MCUs the floors below are
-    /// assumed for fewer too, `FLOORS_ALWAYS`).
+    /// less work under the paper and tight models from 25 pedestrians on (`PRUNE_FROM`; on
+    /// 32-bit MCUs the floors below are assumed for fewer too, `FLOORS_ALWAYS`).
     ///
     /// Each step's maximum over pedestrians evaluates the block of eight (in index order) with
     /// the nearest pedestrian first, then only the blocks whose smallest clearance

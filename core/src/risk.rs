@@ -417,10 +417,10 @@ fn beyond(r_c: f32, d2: f32) -> f32 {
 /// `value ≥ −1 + (1−ε)λ/(ε d_max²)`, both capped at [`RISK_CAP`] like the value; a position in
 /// the disk (`d ≤ 0`) has a penetration value above `RISK_CAP`, and when `d_max ≤ 0` every
 /// position is in the disk, with a value of at least `PENETRATION_RISK·(1 − d_max/r_c)` (the
-/// value decreases with `d`). For `f32` rounding, `λ` is lowered by `10⁻⁵·λ_max` (the subtraction's error is
-/// a few `2⁻²⁴·λ_max`), `reach` raised by `10⁻⁵` of itself plus `10⁻⁴`, and the bound lowered
-/// by `10⁻³·(1 + |bound|)` (the evaluation's relative rounding is about `10⁻⁶`). Tested
-/// against the evaluation on the disk's boundary.
+/// value decreases with `d`). For `f32` rounding, `λ` is lowered by `10⁻⁵·λ_max` (the
+/// subtraction's error is a few `2⁻²⁴·λ_max`), `reach` raised by `10⁻⁵` of itself plus `10⁻⁴`,
+/// and the bound lowered by `10⁻³·(1 + |bound|)` (the evaluation's relative rounding is about
+/// `10⁻⁶`). Tested against the evaluation on the disk's boundary.
 pub fn value_floor(model: RiskModel, cov: Sym2, reach: f32, r_c: f32, epsilon: f32) -> f32 {
     value_floor_of(model, cov, cov.max_eigenvalue(), reach, r_c, epsilon)
 }
