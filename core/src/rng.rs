@@ -603,7 +603,7 @@ mod tests {
     #[test]
     fn wedge_squeeze_agrees_with_the_exponential() {
         // Every strip with a wedge; abscissae across it (its edges among them) and uniforms at
-        // random, at the exponential's own boundary (within 8 ulps and within 2⁻¹²…2⁻⁶
+        // random (and 1, which `uniform_f32` can round to), at the exponential's own boundary (within 8 ulps and within 2⁻¹²…2⁻⁶
         // relative) and at the chord's and the tangent's (within 1.5 margins): where the
         // squeeze settles the test, it agrees with `f₀ + u·(f₁ − f₀) < expf(−x²/2)`; and it
         // settles most random wedge draws.
@@ -615,7 +615,7 @@ mod tests {
             f0 + u * (f1 - f0) < libm::expf(-0.5 * x * x)
         };
         let check = |iz: usize, x: f32, u: f32| {
-            if !(u > 0.0 && u < 1.0) {
+            if !(u > 0.0 && u <= 1.0) {
                 return;
             }
             if let Some(accept) = z.squeeze(iz, libm::fabsf(x), u) {
@@ -679,6 +679,8 @@ mod tests {
                         check(iz, x, (edge + t / 256.0) as f32);
                     }
                 }
+                // `uniform_f32` can round up to 1.
+                check(iz, x, 1.0);
             }
         }
         // Most random wedge draws are settled without the exponential.
