@@ -551,7 +551,10 @@ impl<const K: usize, const P: usize> Screen<K, P> {
         for (k, (p, floor)) in positions.iter().zip(floors.iter_mut()).enumerate() {
             g *= ctx.discount;
             let (xs, ys) = (&self.x[k][..n], &self.y[k][..n]);
-            // The smallest squared distance, lane-wise over blocks of eight, then across.
+            // The smallest squared distance, lane-wise over blocks of eight, then across. (The
+            // distances of `step_max_risk`'s scan, in a loop of their own: computed per block
+            // through one shared function, the worst-case bench took 13 to 26 % more
+            // instructions.)
             let mut s = [f32::INFINITY; C];
             let (mut bx, mut by) = (xs, ys);
             while let (Some((cx, rx)), Some((cy, ry))) =
@@ -969,13 +972,7 @@ mod tests {
         // step's floor is at most its maximum over every pair (`risk::evaluate`), and their
         // discounted sum at most the score, which is summed the same way.
         const K: usize = 6;
-        let mut state = 0x853c_49e6_748f_ea9bu64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 40) as f32 + 0.5) / 16_777_216.0
-        };
+        let mut next = crate::test_support::uniform(0x853c_49e6_748f_ea9bu64);
         let mut tight = 0;
         for case in 0..3_000 {
             let model = if case % 2 == 0 {
@@ -997,19 +994,13 @@ mod tests {
                 let l1 = libm::powf(10.0, 2.0 * next() - 1.0);
                 let l2 = l1 / libm::powf(10.0, 4.0 * next());
                 let th = core::f32::consts::PI * next();
-                let (sn, c) = (libm::sinf(th), libm::cosf(th));
                 for (k, m) in ped.iter_mut().enumerate() {
                     let grow = 1.0 + 0.3 * k as f32;
                     m.mean = Vec2::new(r * libm::cosf(a) + 0.1 * k as f32, r * libm::sinf(a));
                     m.cov = if equal {
                         Sym2::new(0.5, 0.0, 0.5)
                     } else {
-                        let (l1, l2) = (l1 * grow, l2 * grow);
-                        Sym2::new(
-                            l1 * c * c + l2 * sn * sn,
-                            (l1 - l2) * c * sn,
-                            l1 * sn * sn + l2 * c * c,
-                        )
+                        crate::test_support::rotated(l1 * grow, l2 * grow, th)
                     };
                 }
             }

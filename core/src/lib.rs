@@ -17,6 +17,8 @@ pub mod geom;
 pub mod moments;
 pub mod risk;
 pub mod rng;
+#[cfg(test)]
+mod test_support;
 
 pub use controller::{
     BatchEvaluator, Controller, ControllerConfig, PaperController, PaperPredictions, Plan, Problem,

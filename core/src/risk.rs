@@ -600,6 +600,7 @@ pub fn normal_quantile(q: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{rotated, uniform};
 
     /// Independent `f64` oracle: builds `E = Qᵀ D Q` with rows `Q = [nᵀ; tᵀ]`, `D = diag(1/d²,
     /// 1/R²)` explicitly and returns `−1 + tr(ΣE)/ε`.
@@ -849,27 +850,6 @@ mod tests {
             RiskAllocation::Joint.per_pair_epsilon(0.1, 0, 40),
             0.1 / 40.0
         );
-    }
-
-    /// Uniform draws in `[0, 1)` from a xorshift64 generator seeded with `seed` (the sweeps'
-    /// deterministic source).
-    fn uniform(mut seed: u64) -> impl FnMut() -> f32 {
-        move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as f32 / (1u64 << 24) as f32
-        }
-    }
-
-    /// The covariance with eigenvalues `l1` along angle `th` and `l2` across it.
-    fn rotated(l1: f32, l2: f32, th: f32) -> Sym2 {
-        let (c, s) = (libm::cosf(th), libm::sinf(th));
-        Sym2::new(
-            l1 * c * c + l2 * s * s,
-            (l1 - l2) * c * s,
-            l1 * s * s + l2 * c * c,
-        )
     }
 
     /// A sweep's pair: a covariance with largest eigenvalue `10^(lo + 5u)`, the other equal to
