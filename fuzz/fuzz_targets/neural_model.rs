@@ -32,14 +32,10 @@ fn check(data: &[u8]) {
     let bytes = model.to_bytes();
     let again =
         ModelFile::from_bytes(&bytes, Path::new("fuzz.dnf")).expect("a written model reads");
-    // A model with a NaN weight is not equal to itself; that one must round-trip byte for byte
-    // instead (CI's fuzzing found such a file, fuzz/regressions/neural_model/nan-weight.dnf).
-    #[allow(clippy::eq_op)]
-    let has_nan = model != model;
-    assert!(
-        again == model || (has_nan && again.to_bytes() == bytes),
-        "a model does not survive being written and read"
-    );
+    // The reader refuses every non-finite number (weights and training record), so a model
+    // that reads equals itself (CI's fuzzing once found one with a NaN in its training record
+    // that did not: fuzz/regressions/neural_model/nan-in-record.dnf, refused now).
+    assert!(again == model, "a model does not survive being written and read");
     if data.get(8..12) == Some(&2u32.to_le_bytes()[..]) {
         assert!(bytes == data, "a version 2 file does not round-trip");
     }

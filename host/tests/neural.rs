@@ -437,6 +437,43 @@ fn ensembles_round_trip_join_and_read_version_1() {
     assert!(e.contains("model 2 was trained on other files"), "{e}");
 }
 
+#[test]
+fn non_finite_numbers_behind_a_good_checksum_are_refused() {
+    // Written from the documented layout with a correct checksum, so only the number is wrong.
+    let read =
+        |m: &Member| ModelFile::from_bytes(&version1_bytes(m, 5, &["a"]), Path::new("n.dnf"));
+    let good = member(Weights::init(4), 4);
+    assert_eq!(read(&good).unwrap().members, vec![good.clone()]);
+    for (field, value) in [
+        (0, f32::NAN),
+        (1, f32::NAN),
+        (2, f32::INFINITY),
+        (3, f32::NEG_INFINITY),
+    ] {
+        let mut m = good.clone();
+        m.log.push(train::EpochLog {
+            epoch: 2,
+            ..m.log[0]
+        });
+        let e = &mut m.log[1];
+        *[
+            &mut e.train_energy,
+            &mut e.val_energy,
+            &mut e.val_best_ade,
+            &mut e.seconds,
+        ][field] = value;
+        let e = read(&m).unwrap_err().to_string();
+        assert!(
+            e.starts_with("n.dnf: ") && e.contains("epoch 2") && e.contains("non-finite"),
+            "{e}"
+        );
+    }
+    let mut m = good.clone();
+    m.weights.layers[3].bias[5] = f32::NAN;
+    let e = read(&m).unwrap_err().to_string();
+    assert!(e.contains("layer 3 holds a non-finite weight"), "{e}");
+}
+
 /// The weights of a network that forecasts constant velocity shifted sideways by `dy` metres
 /// times σ at every step (a zero last layer but for the bias of the y outputs).
 fn shifted(seed: u64, dy: f32) -> Weights {

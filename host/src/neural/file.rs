@@ -236,7 +236,7 @@ impl ModelFile {
             if epochs > MAX_EPOCHS || epochs * 20 > r.left() {
                 return Err(err(format!("{epochs} epochs in the training record")));
             }
-            Ok((0..epochs)
+            let log: Vec<EpochLog> = (0..epochs)
                 .map(|_| EpochLog {
                     epoch: r.u32(),
                     train_energy: r.f32(),
@@ -244,7 +244,20 @@ impl ModelFile {
                     val_best_ade: r.f32(),
                     seconds: r.f32(),
                 })
-                .collect::<Vec<_>>())
+                .collect();
+            // Training refuses a loss that is not finite, so a record that holds one was not
+            // written by it: the file is damaged behind a rewritten checksum.
+            if let Some(e) = log.iter().find(|e| {
+                ![e.train_energy, e.val_energy, e.val_best_ade, e.seconds]
+                    .iter()
+                    .all(|v| v.is_finite())
+            }) {
+                return Err(err(format!(
+                    "the training record of epoch {} holds a non-finite number ({retrain})",
+                    e.epoch
+                )));
+            }
+            Ok(log)
         };
         // (seed, best_epoch, log) of version 1's one member, whose log follows the sources.
         let v1 = v1
