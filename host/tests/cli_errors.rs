@@ -555,6 +555,14 @@ fn negative_values_reach_the_flags_own_checks() {
             "--spread-scale: \"-1\" is not",
         ),
         (
+            &["forecast-eval", "--neural-spread", "-1", "--quiet"][..],
+            "--neural-spread: \"-1\" is not",
+        ),
+        (
+            &["forecast-eval", "--neural-spread", "1.2,0", "--quiet"][..],
+            "--neural-spread: \"1.2,0\" is not",
+        ),
+        (
             &["eval", "--runs", "-3"][..],
             "--runs: \"-3\" is not a run list",
         ),

@@ -274,6 +274,10 @@ pub struct ForecastEvalArgs {
     /// shipped models, host/models/neural/forecaster-{scene}.dnf); `none` leaves it out.
     #[arg(long)]
     pub neural: Option<String>,
+    /// Factor on the neural forecaster's spread about its per-step mean, S or S,F (F for first
+    /// sightings), as `eval --spread-scale` applies it (1: as forecast).
+    #[arg(long, default_value = "1", allow_hyphen_values = true)]
+    pub neural_spread: String,
     /// Output folder.
     #[arg(long, default_value = "out/forecast")]
     pub out: PathBuf,

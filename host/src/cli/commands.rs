@@ -673,6 +673,10 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), CliError> {
             Some(p) => Some(p.to_string()),
             None => Some(crate::neural::default_models()),
         },
+        neural_spread: super::parse_spread_scale(&a.neural_spread).map_err(|e| ValueError {
+            flag: "neural-spread",
+            ..e
+        })?,
     };
     prepare_dir(&a.out)?;
     let t0 = Instant::now();
@@ -695,6 +699,7 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), CliError> {
         "tool": concat!("drcc ", env!("CARGO_PKG_VERSION")),
         "split": a.split,
         "config": learned::describe_config(&opts.config),
+        "neural_spread": [opts.neural_spread.0, opts.neural_spread.1],
         "wall_s": t0.elapsed().as_secs_f64(),
         "scenes": results,
     }))?;

@@ -189,6 +189,10 @@ pub struct ForecastEvalOptions {
     /// The neural forecaster's model files (`{scene}` replaced by the scene), or `None` to
     /// leave it out.
     pub neural: Option<String>,
+    /// Factors on the neural forecaster's spread `(tracked, first sightings)`
+    /// ([`crate::predict::SpreadScaled`], eq. S1; `(1, 1)`: as forecast), as `drcc eval
+    /// --spread-scale` applies them in the closed loop.
+    pub neural_spread: (f64, f64),
 }
 
 impl Default for ForecastEvalOptions {
@@ -202,6 +206,7 @@ impl Default for ForecastEvalOptions {
             split: Split::Test,
             progress: true,
             neural: None,
+            neural_spread: (1.0, 1.0),
         }
     }
 }
@@ -636,8 +641,8 @@ fn score_neural(
     test_states: &[FrameStates],
 ) -> Result<NeuralResult, ForecastEvalError> {
     let path = std::path::PathBuf::from(pattern.replace("{scene}", scene.as_str()));
-    let neural = crate::neural::Neural::load(&path)?;
-    let own = neural.file.sources_from(scene);
+    let file = crate::neural::ModelFile::load(&path)?;
+    let own = file.sources_from(scene);
     if opts.split == Split::Test && !own.is_empty() {
         return Err(ForecastEvalError::NeuralSeen {
             path: path.display().to_string(),
@@ -645,7 +650,22 @@ fn score_neural(
             scene,
         });
     }
-    let (accuracy, mine) = score_windows(&neural, wins, seed, opts)?;
+    let (train_windows, epochs) = (
+        file.windows as usize,
+        file.members
+            .iter()
+            .map(|m| (m.best_epoch, m.log.len()))
+            .collect(),
+    );
+    let label = format!("neural:{}", path.display());
+    let (tracked, fresh) = opts.neural_spread;
+    let neural = crate::predict::SpreadScaled::wrap(
+        Box::new(crate::neural::Neural::new(file, label)),
+        tracked,
+        fresh,
+    )?;
+    let neural = neural.as_ref();
+    let (accuracy, mine) = score_windows(neural, wins, seed, opts)?;
     let mut young = Vec::new();
     for len in 1..HISTORY {
         let yw: Vec<Window> = test
@@ -655,22 +675,17 @@ fn score_neural(
             .collect();
         if !yw.is_empty() {
             let s = combine(seed, len as u64);
-            young.push((len, yw.len(), score(&neural, &yw, s, opts)?));
+            young.push((len, yw.len(), score(neural, &yw, s, opts)?));
         }
     }
-    let (times, counts) = test_frame_times(&neural, test, opts.samples)?;
+    let (times, counts) = test_frame_times(neural, test, opts.samples)?;
     let crowded = frames_where(&times, &counts, |c| c >= 20);
     let upto30 = frames_where(&times, &counts, |c| (20..=30).contains(&c));
     Ok(NeuralResult {
         model: path.display().to_string(),
         frame_ms_20_to_30: TimeStats::of(&upto30),
-        train_windows: neural.file.windows as usize,
-        epochs: neural
-            .file
-            .members
-            .iter()
-            .map(|m| (m.best_epoch, m.log.len()))
-            .collect(),
+        train_windows,
+        epochs,
         accuracy,
         minus_learned: PairedDiff::of(&mine, each.0, wins),
         minus_cv: PairedDiff::of(&mine, each.1, wins),

@@ -291,8 +291,17 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
     if rows.is_empty() {
         return;
     }
+    let scaled = match opts.neural_spread {
+        (1.0, 1.0) => String::new(),
+        (t, f) if t == f => format!(
+            " Its samples are moved about their per-step mean by the factor {t} (`--neural-spread`), for best-of-N, the energy score, the spread factor and the calibration alike."
+        ),
+        (t, f) => format!(
+            " Its samples are moved about their per-step mean by the factor {t}, {f} for first sightings (`--neural-spread`), for best-of-N, the energy score, the spread factor and the calibration alike."
+        ),
+    };
     s.push_str(&format!(
-        "## Neural forecaster: best-of-{} ADE/FDE (m), 12 steps\n\nThe network of `drcc fit-forecaster --kind neural` (host/src/neural), one model per held-out scene, trained on the other scenes' train parts (model files below). Bold: lower than the learned (retrieval) forecaster on both ADE and FDE.\n\n| scene | neural | learned | CV | Trajectron++ (published) | Trajectron++ (fixed, #53) | neural energy score (10 steps) | learned energy score | neural best spread factor |\n|---|---|---|---|---|---|---:|---:|---:|\n",
+        "## Neural forecaster: best-of-{} ADE/FDE (m), 12 steps\n\nThe network of `drcc fit-forecaster --kind neural` (host/src/neural), one model per held-out scene, trained on the other scenes' train parts (model files below). Bold: lower than the learned (retrieval) forecaster on both ADE and FDE.{scaled}\n\n| scene | neural | learned | CV | Trajectron++ (published) | Trajectron++ (fixed, #53) | neural energy score (10 steps) | learned energy score | neural best spread factor |\n|---|---|---|---|---|---|---:|---:|---:|\n",
         opts.best_of
     ));
     let mut avg = [0.0f64; 6];
