@@ -575,6 +575,25 @@ fn fork_windows(n: usize, seed: u64) -> Windows {
     w
 }
 
+/// A validation score that is not finite stops training (the model file would refuse its
+/// record), as a non-finite loss does.
+#[test]
+fn a_non_finite_validation_score_stops_training() {
+    let (tr, mut va) = (fork_windows(64, 1), fork_windows(16, 2));
+    let cfg = TrainConfig {
+        epochs: 3,
+        ..small_config()
+    };
+    assert!(train::train(&tr, &va, &cfg, 7, |_, _, _, _| {}).is_ok());
+    va.future[5] = f32::INFINITY;
+    let e = train::train(&tr, &va, &cfg, 7, |_, _, _, _| {}).unwrap_err();
+    assert_eq!(e, train::TrainError::Diverged(1), "{e}");
+    assert!(
+        e.to_string().contains("validation score is not finite"),
+        "{e}"
+    );
+}
+
 fn small_config() -> TrainConfig {
     TrainConfig {
         epochs: 150,

@@ -245,8 +245,9 @@ impl ModelFile {
                     seconds: r.f32(),
                 })
                 .collect();
-            // Training refuses a loss that is not finite, so a record that holds one was not
-            // written by it: the file is damaged behind a rewritten checksum.
+            // Training stops at a loss or a validation score that is not finite, so a record
+            // that holds one was not written by it: the file is damaged behind a rewritten
+            // checksum.
             if let Some(e) = log.iter().find(|e| {
                 ![e.train_energy, e.val_energy, e.val_best_ade, e.seconds]
                     .iter()

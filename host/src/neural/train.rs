@@ -12,7 +12,8 @@
 //! energy score (eq. N7 alone) with 20 samples; the weights of the best epoch are kept, and
 //! training stops
 //! after [`TrainConfig::patience`] epochs without a better one, or once
-//! [`TrainConfig::max_minutes`] have passed. Every random choice comes from PCG streams seeded by
+//! [`TrainConfig::max_minutes`] have passed; a loss or a validation score that is not finite ends
+//! it with [`TrainError::Diverged`]. Every random choice comes from PCG streams seeded by
 //! the seed, so a seed fixes the model (on one machine: `burn`'s CPU kernels are deterministic
 //! for a given thread count).
 
@@ -108,8 +109,8 @@ pub enum TrainError {
     /// A setting out of range.
     #[error("{0}")]
     Config(String),
-    /// The loss became NaN or infinite.
-    #[error("epoch {0}: the loss is not finite (lower --learning-rate)")]
+    /// The loss, or the validation score, became NaN or infinite.
+    #[error("epoch {0}: the loss or the validation score is not finite (lower --learning-rate)")]
     Diverged(u32),
 }
 
@@ -309,6 +310,11 @@ pub fn train(
         }
         let weights = net.weights();
         let (val_es, val_ade) = validate(&weights, val, &val_idx, seed);
+        // A network that forecasts non-finite samples on the validation windows is as broken
+        // as a non-finite loss (and the model file refuses such a training record).
+        if !(val_es.is_finite() && val_ade.is_finite()) {
+            return Err(TrainError::Diverged(epoch));
+        }
         log.push(EpochLog {
             epoch,
             train_energy: (sum / train.len() as f64) as f32,
