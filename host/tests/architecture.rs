@@ -61,6 +61,7 @@ const LAYERS: &[(&str, usize, &str)] = &[
     ("eval::summary", 5, "evaluation"),
     ("eval::merge", 5, "evaluation"),
     ("forecast_eval", 5, "evaluation"),
+    ("forecast_eval::neural", 5, "evaluation"),
     ("demo", 5, "evaluation"),
     ("eval::report", 6, "reports and figures"),
     ("eval::motion_report", 6, "reports and figures"),
