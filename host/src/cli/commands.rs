@@ -120,7 +120,7 @@ fn eval_options(
     shard: Option<&str>,
     run: &RunArgs,
 ) -> Result<EvalOptions, CliError> {
-    let spread = super::parse_spread_scale(&c.spread_scale)?;
+    let spread = super::parse_spread_scale("spread-scale", &c.spread_scale)?;
     let method = super::parse_method(&c.method)?;
     let backend = super::parse_backend(&c.backend)?;
     let (scenes, layouts) = super::parse_scenarios(scenes)?;
@@ -449,7 +449,7 @@ fn cmd_demo(a: &DemoArgs) -> Result<(), CliError> {
         interpolation: super::parse_interpolation(&c.interp)?,
         eth_time_scale: super::parse_eth_clock(&c.eth_clock)?,
         samples: samples(c.samples)?,
-        spread: super::parse_spread_scale(&c.spread_scale)?,
+        spread: super::parse_spread_scale("spread-scale", &c.spread_scale)?,
         control: control_options(c, &method, backend)?,
         backend,
         method,
@@ -673,10 +673,7 @@ fn cmd_forecast_eval(a: &ForecastEvalArgs) -> Result<(), CliError> {
             Some(p) => Some(p.to_string()),
             None => Some(crate::neural::default_models()),
         },
-        neural_spread: super::parse_spread_scale(&a.neural_spread).map_err(|e| ValueError {
-            flag: "neural-spread",
-            ..e
-        })?,
+        neural_spread: super::parse_spread_scale("neural-spread", &a.neural_spread)?,
     };
     prepare_dir(&a.out)?;
     let t0 = Instant::now();

@@ -254,16 +254,15 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), ValueError> {
 }
 
 /// `--spread-scale S` or `S,F` (pedestrians observed at least twice, first sightings):
-/// positive, finite factors.
-pub fn parse_spread_scale(s: &str) -> Result<(f64, f64), ValueError> {
+/// positive, finite factors; `flag` names the flag in the error (`spread-scale`,
+/// `neural-spread`).
+pub fn parse_spread_scale(flag: &'static str, s: &str) -> Result<(f64, f64), ValueError> {
     let parse = |t: &str| {
         t.trim()
             .parse::<f64>()
             .ok()
             .filter(|v| *v > 0.0 && v.is_finite())
-            .ok_or_else(|| {
-                ValueError::new("spread-scale", s, "S or S,F with positive, finite factors")
-            })
+            .ok_or_else(|| ValueError::new(flag, s, "S or S,F with positive, finite factors"))
     };
     match s.split_once(',') {
         Some((a, b)) => Ok((parse(a)?, parse(b)?)),

@@ -55,8 +55,8 @@ pub(super) fn evaluate(
     test_states: &[FrameStates],
 ) -> Result<NeuralResult, ForecastEvalError> {
     let path = std::path::PathBuf::from(pattern.replace("{scene}", scene.as_str()));
-    let file = crate::neural::ModelFile::load(&path)?;
-    let own = file.sources_from(scene);
+    let neural = crate::neural::Neural::load(&path)?;
+    let own = neural.file.sources_from(scene);
     if opts.split == Split::Test && !own.is_empty() {
         return Err(ForecastEvalError::NeuralSeen {
             path: path.display().to_string(),
@@ -65,19 +65,16 @@ pub(super) fn evaluate(
         });
     }
     let (train_windows, epochs) = (
-        file.windows as usize,
-        file.members
+        neural.file.windows as usize,
+        neural
+            .file
+            .members
             .iter()
             .map(|m| (m.best_epoch, m.log.len()))
             .collect(),
     );
-    let label = format!("neural:{}", path.display());
     let (tracked, fresh) = opts.neural_spread;
-    let neural = crate::predict::SpreadScaled::wrap(
-        Box::new(crate::neural::Neural::new(file, label)),
-        tracked,
-        fresh,
-    )?;
+    let neural = crate::predict::SpreadScaled::wrap(Box::new(neural), tracked, fresh)?;
     let neural = neural.as_ref();
     let (accuracy, mine) = score_windows(neural, wins, seed, opts)?;
     let mut young = Vec::new();

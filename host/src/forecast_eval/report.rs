@@ -293,11 +293,13 @@ fn neural_section(s: &mut String, results: &[SceneResult], opts: &ForecastEvalOp
     }
     let scaled = match opts.neural_spread {
         (1.0, 1.0) => String::new(),
-        (t, f) if t == f => format!(
-            " Its samples are moved about their per-step mean by the factor {t} (`--neural-spread`), for best-of-N, the energy score, the spread factor and the calibration alike."
-        ),
         (t, f) => format!(
-            " Its samples are moved about their per-step mean by the factor {t}, {f} for first sightings (`--neural-spread`), for best-of-N, the energy score, the spread factor and the calibration alike."
+            " Its samples are moved about their per-step mean by the factor {t}{} (`--neural-spread`), for best-of-N, the energy score, the spread factor and the calibration alike.",
+            if t == f {
+                String::new()
+            } else {
+                format!(", {f} for first sightings")
+            }
         ),
     };
     s.push_str(&format!(
