@@ -56,7 +56,7 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(eps) = parse_eps_list(s) {
         assert!(eps.iter().all(|e| *e > 0.0 && *e < 1.0), "{s:?} -> {eps:?}");
     }
-    if let Ok((a, b)) = parse_spread_scale(s) {
+    if let Ok((a, b)) = parse_spread_scale("spread-scale", s) {
         assert!(
             a > 0.0 && a.is_finite() && b > 0.0 && b.is_finite(),
             "{s:?}"

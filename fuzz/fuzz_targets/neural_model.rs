@@ -35,7 +35,10 @@ fn check(data: &[u8]) {
     // The reader refuses every non-finite number (weights and training record), so a model
     // that reads equals itself (CI's fuzzing once found one with a NaN in its training record
     // that did not: fuzz/regressions/neural_model/nan-in-record.dnf, refused now).
-    assert!(again == model, "a model does not survive being written and read");
+    assert!(
+        again == model,
+        "a model does not survive being written and read"
+    );
     if data.get(8..12) == Some(&2u32.to_le_bytes()[..]) {
         assert!(bytes == data, "a version 2 file does not round-trip");
     }
